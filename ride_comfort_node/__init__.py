@@ -1,0 +1,1 @@
+"""ROS 2 node, drive-log replay, recording sinks and the ``ride-comfort`` command."""
