@@ -1,0 +1,534 @@
+"""Reduced FRF tables: the file the online node runs on.
+
+Two kinds of table share one interface (``inputs``, ``input_positions_m``, ``wheelbase_m``,
+``track_m``, ``outputs``, ``provenance``, ``frf``, ``select``, ``save``):
+
+:class:`PoleResidueTable`
+    ``H(s) = sum_r R_r / (s - lam_r) + D0 + D1 s + D2 s^2`` with ``s = i 2 pi f``; exact at any
+    frequency for the modes it keeps. Built by :func:`solver.modal.build_table`.
+:class:`TabulatedTable`
+    a frequency grid with complex ``H`` (imported FRFs), evaluated through a common-pole
+    rational fit of the grid (vector fitting, see :func:`vector_fit`), which follows the shape
+    of resonances between grid points much better than polynomial interpolation.
+
+``H`` maps road elevation at the inputs (m) to each output in its unit (``outputs[i]["unit"]``),
+shape ``(F, n_out, n_in)``.
+
+File format (``.npz``, loaded with ``allow_pickle=False``): array ``header`` holds a JSON
+document with ``"format": "ride-comfort-table"``, ``"version": 1``, ``"type"``
+(``"pole_residue"`` | ``"tabulated"``), ``inputs``, ``outputs`` (with units), ``band_hz``,
+``modes`` (natural frequency Hz and damping ratio of each kept mode), ``provenance``
+(source model sha256, parameters, UTC date, software version) and ``shapes``; the numeric
+arrays are ``input_positions_m`` and either ``poles``/``residues``/``direct`` or ``f_hz``/``H``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+FORMAT = "ride-comfort-table"
+VERSION = 1
+UNITS = {
+    "displacement": "m",
+    "velocity": "m/s",
+    "acceleration": "m/s^2",
+    "relative_displacement": "m",
+    "force": "N",
+    "relative_force": "1",
+}
+OUTPUT_KEYS = ("name", "quantity", "unit", "location", "axis", "weighting", "factor")
+
+
+def modal_parameters(poles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Undamped natural frequency (Hz) and damping ratio of each pole: ``|lam|/2pi``,
+    ``-Re(lam)/|lam|``."""
+    p = np.asarray(poles, dtype=complex)
+    wn = np.abs(p)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        zeta = np.where(wn > 0, -p.real / wn, 0.0)
+    return wn / (2 * np.pi), zeta
+
+
+def _check_outputs(outputs: list[dict]) -> list[dict]:
+    clean = []
+    for k, o in enumerate(outputs):
+        if not isinstance(o, dict):
+            raise ValueError(f"outputs[{k}] must be a dict, got {type(o).__name__}")
+        missing = [key for key in OUTPUT_KEYS if key not in o]
+        if missing:
+            raise ValueError(f"outputs[{k}] ({o.get('name')!r}): missing keys {missing}")
+        q = o["quantity"]
+        if q not in UNITS:
+            raise ValueError(f"outputs[{k}] ({o['name']!r}): unknown quantity {q!r}")
+        if o["unit"] != UNITS[q]:
+            raise ValueError(f"outputs[{k}] ({o['name']!r}): unit {o['unit']!r} inconsistent "
+                             f"with quantity {q!r} (expected {UNITS[q]!r})")
+        clean.append({key: o[key] for key in OUTPUT_KEYS} | {"factor": float(o["factor"])})
+    names = [o["name"] for o in clean]
+    if len(set(names)) != len(names):
+        raise ValueError(f"output names must be unique, got {names}")
+    return clean
+
+
+@dataclass
+class _TableBase:
+    inputs: list[str]
+    input_positions_m: np.ndarray
+    outputs: list[dict]
+    provenance: dict
+
+    def _check_base(self, n_out: int, n_in: int) -> None:
+        self.inputs = [str(i) for i in self.inputs]
+        self.input_positions_m = np.asarray(self.input_positions_m, dtype=float)
+        if len(self.inputs) != n_in:
+            raise ValueError(f"{len(self.inputs)} input names for {n_in} inputs in the arrays")
+        if self.input_positions_m.shape != (n_in, 2):
+            raise ValueError(f"input_positions_m has shape {self.input_positions_m.shape}, "
+                             f"expected ({n_in}, 2)")
+        self.outputs = _check_outputs(list(self.outputs))
+        if len(self.outputs) != n_out:
+            raise ValueError(f"{len(self.outputs)} output descriptions for {n_out} outputs in "
+                             f"the arrays")
+
+    @property
+    def wheelbase_m(self) -> float:
+        """Front-to-rear contact distance along x, m (0 for a single axle)."""
+        x = self.input_positions_m[:, 0]
+        return float(x.max() - x.min())
+
+    @property
+    def track_m(self) -> float:
+        """Left-to-right contact distance along y, m (0 for a single track)."""
+        y = self.input_positions_m[:, 1]
+        return float(y.max() - y.min())
+
+    @property
+    def output_names(self) -> list[str]:
+        return [o["name"] for o in self.outputs]
+
+    def _indices(self, names: list[str]) -> list[int]:
+        avail = self.output_names
+        missing = [n for n in names if n not in avail]
+        if missing:
+            raise ValueError(f"unknown outputs {missing}; available: {avail}")
+        return [avail.index(n) for n in names]
+
+    def _header(self) -> dict:
+        return {
+            "format": FORMAT,
+            "version": VERSION,
+            "inputs": self.inputs,
+            "outputs": self.outputs,
+            "provenance": self.provenance,
+        }
+
+
+@dataclass
+class PoleResidueTable(_TableBase):
+    """Pole-residue FRF table ``H(s) = sum_r R_r/(s - lam_r) + D0 + D1 s + D2 s^2``.
+
+    Attributes:
+        poles: (r,) complex, rad/s; complex poles appear with their conjugates (the conjugate
+            pole carries the conjugate residue), real poles carry real residues.
+        residues: (r, n_out, n_in) complex.
+        direct: (3, n_out, n_in) real: D0, D1 (s), D2 (s^2) in output units per m.
+        band_hz: the band used to select the modes, or None.
+        modes: one dict per kept mode (``natural_frequency_hz``, ``damping_ratio``).
+        inputs, input_positions_m, outputs, provenance: see module docstring.
+    """
+
+    poles: np.ndarray = None  # type: ignore[assignment]
+    residues: np.ndarray = None  # type: ignore[assignment]
+    direct: np.ndarray = None  # type: ignore[assignment]
+    band_hz: tuple[float, float] | None = None
+    modes: list[dict] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.poles = np.asarray(self.poles, dtype=complex).reshape(-1)
+        self.residues = np.asarray(self.residues, dtype=complex)
+        self.direct = np.asarray(self.direct)
+        if np.iscomplexobj(self.direct):
+            raise ValueError("direct must be real (3, n_out, n_in)")
+        self.direct = self.direct.astype(float)
+        r = self.poles.size
+        if self.residues.ndim != 3 or self.residues.shape[0] != r:
+            raise ValueError(f"residues has shape {self.residues.shape}, expected ({r}, n_out, "
+                             f"n_in) for {r} poles")
+        n_out, n_in = self.residues.shape[1:]
+        if self.direct.shape != (3, n_out, n_in):
+            raise ValueError(f"direct has shape {self.direct.shape}, expected (3, {n_out}, "
+                             f"{n_in})")
+        if not (np.all(np.isfinite(self.poles)) and np.all(np.isfinite(self.residues))
+                and np.all(np.isfinite(self.direct))):
+            raise ValueError("poles, residues and direct must be finite")
+        self._check_base(n_out, n_in)
+        self._prepare()
+
+    def _prepare(self) -> None:
+        """Split into conjugate pairs and real poles; precompute the real coefficient matrix.
+
+        A pair ``R/(s-lam) + conj(R)/(s-conj(lam))`` equals
+        ``(2 Re(R) s - 2 Re(R conj(lam))) / (s^2 - 2 Re(lam) s + |lam|^2)``, so the FRF is a
+        real matrix product ``Phi(f) @ W`` with ``Phi`` built from two scalars per pair.
+        """
+        p, R = self.poles, self.residues
+        scale = np.maximum(np.abs(p), 1e-300)
+        is_real = np.abs(p.imag) <= 1e-12 * scale
+        upper = np.flatnonzero(~is_real & (p.imag > 0))
+        lower = np.flatnonzero(~is_real & (p.imag < 0))
+        if upper.size != lower.size:
+            raise ValueError("poles must come in complex-conjugate pairs (plus real poles)")
+        partner = []
+        for k in upper:
+            d = np.abs(p[lower] - np.conj(p[k])) + np.abs(R[lower] - np.conj(R[k])).reshape(
+                lower.size, -1).max(axis=1) / max(np.abs(R[k]).max(), 1e-300)
+            j = lower[int(np.argmin(d))]
+            if not np.isclose(p[j], np.conj(p[k]), rtol=1e-9, atol=0) or not np.allclose(
+                    R[j], np.conj(R[k]), rtol=1e-7, atol=1e-12 * max(np.abs(R[k]).max(), 1e-300)):
+                raise ValueError(f"pole {p[k]} has no conjugate partner with conjugate residue")
+            partner.append(j)
+        if len(set(partner)) != len(partner):
+            raise ValueError("poles must come in complex-conjugate pairs (plus real poles)")
+        real = np.flatnonzero(is_real)
+        if real.size and np.abs(R[real].imag).max() > 1e-9 * max(np.abs(R[real]).max(), 1e-300):
+            raise ValueError("real poles must have real residues")
+        lam = p[upper]
+        n_out, n_in = R.shape[1:]
+        oi = n_out * n_in
+        Ru = R[upper].reshape(-1, oi)
+        self._sigma = lam.real.copy()                      # Re(lam), rad/s
+        self._wn2 = (np.abs(lam) ** 2)                     # |lam|^2, rad^2/s^2
+        self._real_poles = p[real].real.copy()
+        W = np.concatenate([
+            2 * Ru.real,                                    # multiplies s q
+            -2 * (Ru * np.conj(lam)[:, None]).real,         # multiplies q
+            R[real].reshape(-1, oi).real,                   # multiplies 1/(s - lam)
+            self.direct.reshape(3, oi),                     # 1, s, s^2
+        ])
+        self._W = np.ascontiguousarray(W)
+        self._np = lam.size
+
+    @property
+    def n_poles(self) -> int:
+        return self.poles.size
+
+    @property
+    def n_out(self) -> int:
+        return self.residues.shape[1]
+
+    @property
+    def n_in(self) -> int:
+        return self.residues.shape[2]
+
+    def frf(self, f_hz: np.ndarray) -> np.ndarray:
+        """FRF ``H(i 2 pi f)``, (F, n_out, n_in) complex, for frequencies ``f_hz`` (Hz, any sign).
+
+        Cost: one real (2F x m) @ (m x n_out n_in) product with m = r + 3.
+        """
+        f = np.asarray(f_hz, dtype=float).reshape(-1)
+        w = 2 * np.pi * f
+        npair, nreal = self._np, self._real_poles.size
+        m = self._W.shape[0]
+        phi = np.empty((2, f.size, m))
+        # pair k: q = 1/((|lam|^2 - w^2) - 2 i Re(lam) w) = (a + i b)/(a^2 + b^2)
+        a = self._wn2 - (w * w)[:, None]
+        b = (2 * w)[:, None] * self._sigma
+        den = 1.0 / (a * a + b * b)
+        qr = a * den
+        qi = b * den
+        phi[0, :, :npair] = -w[:, None] * qi            # Re(i w q)
+        phi[1, :, :npair] = w[:, None] * qr             # Im(i w q)
+        phi[0, :, npair:2 * npair] = qr
+        phi[1, :, npair:2 * npair] = qi
+        if nreal:
+            # 1/(i w - lam) = (-lam - i w)/(lam^2 + w^2)
+            lam = self._real_poles
+            d = 1.0 / (lam * lam + (w * w)[:, None])
+            phi[0, :, 2 * npair:2 * npair + nreal] = -lam * d
+            phi[1, :, 2 * npair:2 * npair + nreal] = -w[:, None] * d
+        phi[0, :, m - 3] = 1.0
+        phi[1, :, m - 3] = 0.0
+        phi[0, :, m - 2] = 0.0
+        phi[1, :, m - 2] = w
+        phi[0, :, m - 1] = -w * w
+        phi[1, :, m - 1] = 0.0
+        y = phi.reshape(2 * f.size, m) @ self._W
+        H = np.empty((f.size, self.n_out * self.n_in), dtype=complex)
+        H.real = y[:f.size]
+        H.imag = y[f.size:]
+        return H.reshape(f.size, self.n_out, self.n_in)
+
+    def modal_parameters(self) -> tuple[np.ndarray, np.ndarray]:
+        """(natural frequency Hz, damping ratio) of the poles with Im >= 0, ascending."""
+        p = self.poles[self.poles.imag >= 0]
+        fn, zeta = modal_parameters(p)
+        order = np.argsort(fn)
+        return fn[order], zeta[order]
+
+    def select(self, names: list[str]) -> PoleResidueTable:
+        """Copy keeping only the named outputs, in that order."""
+        idx = self._indices(list(names))
+        return dataclasses.replace(self, residues=self.residues[:, idx],
+                                   direct=self.direct[:, idx],
+                                   outputs=[self.outputs[i] for i in idx])
+
+    def save(self, path: str | Path) -> None:
+        """Write the table as ``.npz`` with a JSON header (see module docstring)."""
+        header = self._header() | {
+            "type": "pole_residue",
+            "band_hz": None if self.band_hz is None else [float(x) for x in self.band_hz],
+            "modes": self.modes,
+            "shapes": {"poles": list(self.poles.shape), "residues": list(self.residues.shape),
+                       "direct": list(self.direct.shape)},
+        }
+        _write(path, header, poles=self.poles, residues=self.residues, direct=self.direct,
+               input_positions_m=self.input_positions_m)
+
+
+@dataclass
+class TabulatedTable(_TableBase):
+    """FRF table from a frequency grid (quasi-stationary use only).
+
+    Attributes:
+        f_hz: (G,) strictly increasing grid, Hz (>= 0).
+        H: (G, n_out, n_in) complex FRF on the grid.
+        fit_poles: number of poles of the rational fit (even); None picks the smallest of
+            4, 8, ... 60 reaching ``fit_tol``.
+        fit_tol: target relative RMS misfit of the fit on the grid.
+
+    ``frf(f)`` evaluates a common-pole rational model fitted to all grid FRFs by vector
+    fitting (:func:`vector_fit`), which is exact to ``fit_rms_error`` at the grid points and
+    follows resonance peaks between them. Frequencies outside ``[f_hz[0], f_hz[-1]]`` raise
+    ValueError (include 0 Hz in the grid for use from standstill). ``fit_rms_error`` is the
+    relative RMS misfit on the grid, ``holdout_error`` the relative RMS error at the midpoints
+    of a fit made on every other grid point (an estimate of the interpolation error).
+    """
+
+    f_hz: np.ndarray = None  # type: ignore[assignment]
+    H: np.ndarray = None  # type: ignore[assignment]
+    fit_poles: int | None = None
+    fit_tol: float = 1e-6
+
+    def __post_init__(self) -> None:
+        self.f_hz = np.asarray(self.f_hz, dtype=float).reshape(-1)
+        self.H = np.asarray(self.H, dtype=complex)
+        g = self.f_hz.size
+        if g < 8:
+            raise ValueError(f"f_hz needs at least 8 grid points, got {g}")
+        if not np.all(np.isfinite(self.f_hz)) or self.f_hz[0] < 0 or np.any(
+                np.diff(self.f_hz) <= 0):
+            raise ValueError("f_hz must be finite, >= 0 and strictly increasing")
+        if self.H.ndim != 3 or self.H.shape[0] != g:
+            raise ValueError(f"H has shape {self.H.shape}, expected ({g}, n_out, n_in)")
+        if not np.all(np.isfinite(self.H)):
+            raise ValueError("H must be finite")
+        self._check_base(self.H.shape[1], self.H.shape[2])
+        self._fit: _Rational | None = None
+        self.fit_rms_error: float | None = None
+
+    def _fitted(self) -> _Rational:
+        if self._fit is None:
+            self._fit, self.fit_rms_error = _fit_grid(self.f_hz, self.H, self.fit_poles,
+                                                      self.fit_tol)
+        return self._fit
+
+    def holdout_error(self) -> float:
+        """Relative RMS error at odd grid points of a fit made on the even ones."""
+        f, H = self.f_hz, self.H
+        fit, _ = _fit_grid(f[::2], H[::2], self.fit_poles, self.fit_tol)
+        ref = H[1::2]
+        err = fit(f[1::2]) - ref
+        return float(np.sqrt(np.mean(np.abs(err) ** 2 / _elem_scale(H)[None] ** 2)))
+
+    def frf(self, f_hz: np.ndarray) -> np.ndarray:
+        """Interpolated FRF, (F, n_out, n_in) complex, for ``f_hz`` within the grid (Hz)."""
+        f = np.asarray(f_hz, dtype=float).reshape(-1)
+        lo, hi = self.f_hz[0], self.f_hz[-1]
+        tol = 1e-9 * max(hi, 1.0)
+        if f.size and (f.min() < lo - tol or f.max() > hi + tol):
+            raise ValueError(f"f_hz must lie within the tabulated grid [{lo}, {hi}] Hz, got "
+                             f"[{f.min()}, {f.max()}]")
+        return self._fitted()(f)
+
+    def select(self, names: list[str]) -> TabulatedTable:
+        """Copy keeping only the named outputs, in that order."""
+        idx = self._indices(list(names))
+        return TabulatedTable(self.inputs, self.input_positions_m,
+                              [self.outputs[i] for i in idx], self.provenance, self.f_hz,
+                              self.H[:, idx], self.fit_poles, self.fit_tol)
+
+    def save(self, path: str | Path) -> None:
+        """Write the table as ``.npz`` with a JSON header (see module docstring)."""
+        header = self._header() | {
+            "type": "tabulated",
+            "fit_poles": self.fit_poles,
+            "fit_tol": self.fit_tol,
+            "shapes": {"f_hz": list(self.f_hz.shape), "H": list(self.H.shape)},
+        }
+        _write(path, header, f_hz=self.f_hz, H=self.H, input_positions_m=self.input_positions_m)
+
+
+# -- rational fit of tabulated FRFs (vector fitting) -------------------------------------------
+@dataclass
+class _Rational:
+    """``H(s) = sum_r c_r/(s - a_r) + d + e s`` with complex coefficients (fit-range model)."""
+
+    poles: np.ndarray     # (N,)
+    coef: np.ndarray      # (N + 2, K): residues, d, e
+    shape: tuple          # (n_out, n_in)
+
+    def __call__(self, f_hz: np.ndarray) -> np.ndarray:
+        s = 2j * np.pi * np.asarray(f_hz, dtype=float).reshape(-1)
+        return (_basis(s, self.poles) @ self.coef).reshape((s.size,) + tuple(self.shape))
+
+
+def _basis(s: np.ndarray, poles: np.ndarray) -> np.ndarray:
+    return np.column_stack([1.0 / (s[:, None] - poles[None, :]), np.ones_like(s), s])
+
+
+def _elem_scale(H: np.ndarray) -> np.ndarray:
+    """Per-element RMS magnitude (floor: 1e-12 of the largest) used to weight the fit."""
+    scale = np.sqrt(np.mean(np.abs(H) ** 2, axis=0))
+    return np.maximum(scale, 1e-12 * max(scale.max(), 1e-300))
+
+
+def vector_fit(f_hz: np.ndarray, H: np.ndarray, n_poles: int, n_iter: int = 12,
+               weight: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+    """Common-pole rational fit of K sampled FRFs by vector fitting (Gustavsen & Semlyen 1999).
+
+    Args:
+        f_hz: (G,) frequencies, Hz.
+        H: (G, K) complex samples.
+        n_poles: number of (complex) poles N; starting poles are lightly damped and spread
+            logarithmically over the band.
+        n_iter: pole-relocation iterations.
+        weight: (K,) per-element scale; each column is divided by it (relative fit).
+
+    Returns:
+        ``(poles (N,), coef (N + 2, K), rms)`` with ``H ~ sum c_r/(s - a_r) + d + e s`` and the
+        weighted relative RMS misfit on the samples. Positive-real-part poles are reflected.
+    """
+    f = np.asarray(f_hz, dtype=float)
+    s = 2j * np.pi * f
+    w = np.ones(H.shape[1]) if weight is None else np.asarray(weight, dtype=float)
+    Hw = H / w
+    g, k = Hw.shape
+    fmin = max(f[f > 0].min() if np.any(f > 0) else 1.0, 1e-3)
+    beta = 2 * np.pi * np.geomspace(fmin, max(f.max(), 2 * fmin), n_poles)
+    poles = -beta / 100 + 1j * beta
+    for _ in range(n_iter):
+        phi = 1.0 / (s[:, None] - poles[None, :])                 # (G, N)
+        base = np.column_stack([phi, np.ones(g), s])                # (G, N+2)
+        q, _ = np.linalg.qr(base)                                   # (G, N+2)
+        # sigma(s) H(s) - H_fit(s) = H: project out the per-element unknowns and
+        # solve for sigma's residues from the stacked orthogonal complement.
+        blocks = []
+        rhs = []
+        for j in range(k):
+            A2 = -Hw[:, j:j + 1] * phi
+            blocks.append(A2 - q @ (q.conj().T @ A2))
+            rhs.append(Hw[:, j] - q @ (q.conj().T @ Hw[:, j]))
+        ct, *_ = np.linalg.lstsq(np.vstack(blocks), np.concatenate(rhs), rcond=None)
+        new = np.linalg.eigvals(np.diag(poles) - np.ones((n_poles, 1)) @ ct[None, :])
+        new = np.where(new.real > 0, -new.real + 1j * new.imag, new)
+        poles = new
+    base = _basis(s, poles)
+    coef, *_ = np.linalg.lstsq(base, Hw, rcond=None)
+    rms = float(np.sqrt(np.mean(np.abs(base @ coef - Hw) ** 2)))
+    return poles, coef * w, rms
+
+
+def _fit_grid(f_hz: np.ndarray, H: np.ndarray, n_poles: int | None,
+              tol: float) -> tuple[_Rational, float]:
+    shape = H.shape[1:]
+    Hk = H.reshape(H.shape[0], -1)
+    scale = _elem_scale(H).reshape(-1)
+    candidates = [n_poles] if n_poles else list(range(4, 61, 4))
+    best = None
+    for n in candidates:
+        if n + 2 > f_hz.size:
+            break
+        poles, coef, rms = vector_fit(f_hz, Hk, n, weight=scale)
+        if best is None or rms < best[2]:
+            best = (poles, coef, rms, n)
+        if rms <= tol:
+            break
+    if best is None:
+        raise ValueError(f"grid of {f_hz.size} points too short for a rational fit")
+    return _Rational(best[0], best[1], shape), best[2]
+
+
+# -- file I/O ---------------------------------------------------------------------------------
+def _write(path: str | Path, header: dict, **arrays: np.ndarray) -> None:
+    text = json.dumps(header, sort_keys=True)
+    with open(path, "wb") as fh:
+        np.savez(fh, header=np.array(text), **arrays)
+
+
+def load(path: str | Path) -> PoleResidueTable | TabulatedTable:
+    """Read a table written by ``save``; ValueError with the reason if the file is unusable."""
+    path = Path(path)
+    raw = path.read_bytes()
+    try:
+        with np.load(io.BytesIO(raw), allow_pickle=False) as npz:
+            data = {k: npz[k] for k in npz.files}
+    except ValueError as exc:
+        if "pickle" in str(exc).lower():
+            raise ValueError(f"{path}: table contains object (pickled) arrays, which are never "
+                             f"loaded") from None
+        raise ValueError(f"{path}: not a readable ride-comfort table (truncated or corrupt?): "
+                         f"{exc}") from None
+    except (zipfile.BadZipFile, EOFError, OSError, KeyError) as exc:
+        raise ValueError(f"{path}: not a readable ride-comfort table (truncated or corrupt?): "
+                         f"{exc}") from None
+    if "header" not in data:
+        raise ValueError(f"{path}: missing 'header' array; not a ride-comfort table")
+    try:
+        header = json.loads(str(data["header"]))
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: header is not valid JSON: {exc}") from None
+    if not isinstance(header, dict) or header.get("format") != FORMAT:
+        raise ValueError(f"{path}: header format is "
+                         f"{header.get('format') if isinstance(header, dict) else None!r}, "
+                         f"expected {FORMAT!r}")
+    if header.get("version") != VERSION:
+        raise ValueError(f"{path}: unsupported table version {header.get('version')!r} "
+                         f"(this software reads version {VERSION})")
+    for key in ("type", "inputs", "outputs", "provenance", "shapes"):
+        if key not in header:
+            raise ValueError(f"{path}: header is missing key {key!r}")
+    kind = header["type"]
+    needed = {"pole_residue": ("poles", "residues", "direct"),
+              "tabulated": ("f_hz", "H")}.get(kind)
+    if needed is None:
+        raise ValueError(f"{path}: unknown table type {kind!r}")
+    for key in needed + ("input_positions_m",):
+        if key not in data:
+            raise ValueError(f"{path}: missing array {key!r}")
+    for key in needed:
+        if list(data[key].shape) != list(header["shapes"].get(key, [])):
+            raise ValueError(f"{path}: array {key!r} has shape {list(data[key].shape)}, header "
+                             f"says {header['shapes'].get(key)}")
+    try:
+        if kind == "pole_residue":
+            band = header.get("band_hz")
+            return PoleResidueTable(header["inputs"], data["input_positions_m"],
+                                    header["outputs"], header["provenance"],
+                                    poles=data["poles"], residues=data["residues"],
+                                    direct=data["direct"],
+                                    band_hz=None if band is None else tuple(band),
+                                    modes=header.get("modes", []))
+        return TabulatedTable(header["inputs"], data["input_positions_m"], header["outputs"],
+                              header["provenance"], f_hz=data["f_hz"], H=data["H"],
+                              fit_poles=header.get("fit_poles"),
+                              fit_tol=float(header.get("fit_tol", 1e-6)))
+    except ValueError as exc:
+        raise ValueError(f"{path}: inconsistent table: {exc}") from None
