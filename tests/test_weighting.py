@@ -34,11 +34,12 @@ ISO_VALUES = [
 
 @pytest.mark.parametrize(("name", "f", "printed"), ISO_VALUES)
 def test_iso_table_values(name, f, printed):
-    # half a unit in the last printed digit, plus 1e-6 for the standard's own rounding of
-    # the parameters (We 7.943 Hz evaluates to 0.126348: 0.2e-6 outside a strict +-0.5)
+    # strictly half a unit in the last printed digit, no extra allowance: evaluated at the
+    # frequencies listed (nominal, or exact 10^(k/10) where stated) every value fits, the
+    # tightest being We(7.943 Hz) = 0.126348 and Wk(1 Hz) = 0.482473
     half_ulp = 0.5 * 10.0 ** (-(len(printed.split(".")[1])))
     got = abs(weighting(name).freqresp(f))
-    assert abs(got - float(printed)) <= half_ulp + 1e-6, (name, f, got)
+    assert abs(got - float(printed)) <= half_ulp, (name, f, got)
 
 
 def test_limits_and_shape():
