@@ -1,0 +1,142 @@
+"""Online ride-comfort estimator: one vehicle state (t, v[, a]) in, seat comfort metrics out.
+
+ROS-free; the node, the replay tool and the benchmarks all use it, so the same numbers come
+out online and offline. Per state it evaluates the weighted transient spatial PSD of the
+selected outputs on a fixed spatial grid (quasi-stationary), or advances the exact
+evolutionary mode states from the previous state (evolutionary), then integrates over n.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .pem import (
+    METHODS,
+    SpatialPEM,
+    advance_between,
+    apply_weightings,
+    rms,
+    seat_totals,
+    spatial_grid,
+    table_response,
+)
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Estimator settings.
+
+    method : "quasi-stationary" (default) or "evolutionary".
+    n_frequencies : size of the log-spaced spatial grid over the road band.
+    outputs : table output names to evaluate; None = every weighted seat acceleration output.
+    max_substep_s : largest evolutionary sub-step, s.
+    """
+
+    method: str = "quasi-stationary"
+    n_frequencies: int = 256
+    outputs: tuple[str, ...] | None = None
+    max_substep_s: float = 0.01
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+        if not 8 <= int(self.n_frequencies) <= 1_000_000:
+            raise ValueError(f"n_frequencies must be in [8, 1e6], got {self.n_frequencies}")
+        if not (self.max_substep_s > 0 and np.isfinite(self.max_substep_s)):
+            raise ValueError(f"max_substep_s must be > 0, got {self.max_substep_s}")
+
+
+@dataclass
+class Metrics:
+    """Comfort metrics at one state.
+
+    a_w : seat → axis → weighted RMS acceleration, m/s².
+    a_v : seat → point vibration total value √Σ k²a_w², m/s².
+    label : seat → ISO 2631-1 Annex C comfort reaction.
+    psd : (len(output_names), N) weighted spatial PSD, (m/s²)²/(cycles/m).
+    """
+
+    t_s: float
+    v_mps: float
+    a_mps2: float | None
+    a_w: dict = field(default_factory=dict)
+    a_v: dict = field(default_factory=dict)
+    label: dict = field(default_factory=dict)
+    psd: np.ndarray | None = None
+
+
+class Estimator:
+    """Seat comfort from a pole–residue table and a road, one state at a time."""
+
+    def __init__(self, table, road, config: EstimatorConfig = EstimatorConfig()):
+        from .weighting import weighting
+
+        self.config = config
+        meta = {o["name"]: o for o in table.outputs}
+        names = config.outputs or tuple(
+            k for k, m in meta.items()
+            if m.get("quantity") == "acceleration" and m.get("weighting")
+            and "seat" in str(m.get("location", "")) and m.get("axis") in ("x", "y", "z")
+        )
+        if not names:
+            raise ValueError("the table has no weighted seat acceleration outputs; name outputs")
+        h = table_response(table, names)
+        for k in names:
+            if meta[k].get("quantity") != "acceleration" or not meta[k].get("weighting"):
+                raise ValueError(f"output {k!r} is not an acceleration with an ISO weighting")
+        self._metas = [meta[k] for k in names]
+        hw = apply_weightings(h, [weighting(m["weighting"]) for m in self._metas])
+        self.n_cycles_per_m = spatial_grid(road, int(config.n_frequencies))
+        x = road.pseudo_excitations(self.n_cycles_per_m, table.wheelbase_m, table.track_m)
+        self._engine = SpatialPEM(hw, self.n_cycles_per_m, x)
+        self.output_names = tuple(names)
+        self.seats = tuple(seat_totals(np.zeros(len(names)), self._metas))
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the history: the next state starts from static equilibrium at its speed."""
+        self._last = None  # (t, v, a, s)
+        self._z = None
+
+    def update(self, t_s: float, v_mps: float, a_mps2: float | None = None) -> Metrics:
+        """Metrics at a new state; raises ValueError on NaN/inf, negative speed or t not increasing."""
+        t, v = float(t_s), float(v_mps)
+        if not (np.isfinite(t) and np.isfinite(v)):
+            raise ValueError(f"state must be finite, got t={t_s}, v={v_mps}")
+        if v < 0:
+            raise ValueError(f"speed must be >= 0 m/s (reversing is outside the method), got {v}")
+        if a_mps2 is not None and not np.isfinite(a_mps2):
+            raise ValueError(f"acceleration must be finite, got {a_mps2}")
+        if self._last is not None and t <= self._last[0]:
+            raise ValueError(f"time stamp {t} s is not after the previous one {self._last[0]} s")
+        psd = self._psd(t, v, a_mps2)
+        return self._metrics(t, v, a_mps2, psd)
+
+    def _psd(self, t, v, a):
+        eng = self._engine
+        if self.config.method == "quasi-stationary":
+            self._last = (t, v, a, 0.0)
+            return eng.stationary(v)
+        if self._last is None:
+            self._z, s = eng.equilibrium(v), 0.0
+        else:
+            t0, v0, a0, s0 = self._last
+            given = (a0, a) if a0 is not None and a is not None else (None, None)
+            self._z, ds = advance_between(eng, self._z, t0, t, s0, v0, v,
+                                          self.config.max_substep_s, *given)
+            s = s0 + ds
+        self._last = (t, v, a, s)
+        a_now = 0.0 if a is None else a
+        return eng.evolutionary_psd(self._z, s, v, a_now)
+
+    def _metrics(self, t, v, a, psd) -> Metrics:
+        from .comfort import comfort_label
+
+        a_w_all = rms(psd, self.n_cycles_per_m)
+        a_w: dict[str, dict[str, float]] = {}
+        for m, value in zip(self._metas, a_w_all):
+            a_w.setdefault(m["location"], {})[m["axis"]] = float(value)
+        a_v = {k: float(x) for k, x in seat_totals(a_w_all, self._metas).items()}
+        return Metrics(t, v, a, a_w, a_v, {k: comfort_label(x) for k, x in a_v.items()}, psd)

@@ -1,0 +1,161 @@
+"""The paper's verification (Section 5): 7-DOF car, class A road, 0 → 30 m/s at 2 m/s² over 15 s.
+
+Both PEM forms against the independent Monte Carlo reference, each timed in the same run.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .profile import SpeedProfile, constant_acceleration
+
+#: the nine responses of the paper's Figures 4-5
+PAPER_RESPONSES = (
+    "body_cg.z",
+    *(f"suspension_deflection.{w}" for w in ("LF", "LR", "RF", "RR")),
+    *(f"relative_wheel_load.{w}" for w in ("LF", "LR", "RF", "RR")),
+)
+
+
+@dataclass
+class Verification:
+    """Results of one verification run (errors are relative RMS errors against Monte Carlo)."""
+
+    names: tuple[str, ...]
+    t_s: np.ndarray
+    sigma: dict  # method -> (T, O) RMS; "monte-carlo" included
+    mc_rel_error: np.ndarray  # (T, O) one standard error of the MC RMS, relative
+    max_error: dict  # method -> (O,) max over the window of |σ − σ_MC| / σ_MC
+    mc_max_rel_error: np.ndarray  # (O,) max over the window of the MC relative standard error
+    seconds: dict  # method -> run time, s
+    window_s: tuple[float, float]
+    psd: dict = field(default_factory=dict)  # method -> (T, O, N)
+    n_cycles_per_m: np.ndarray | None = None
+    settings: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        """Plain-JSON summary."""
+        mc = self.seconds["monte-carlo"]
+        return {
+            "settings": self.settings,
+            "window_s": list(self.window_s),
+            "responses": {
+                k: {
+                    **{f"max_error_{m}": float(self.max_error[m][i]) for m in self.max_error},
+                    "mc_max_rel_std_error": float(self.mc_max_rel_error[i]),
+                }
+                for i, k in enumerate(self.names)
+            },
+            "seconds": self.seconds,
+            "time_ratio_to_monte_carlo": {m: s / mc for m, s in self.seconds.items()},
+        }
+
+
+def response_names(model) -> tuple[str, ...]:
+    """The paper's nine responses as named in the model (body CG acceleration, deflections, loads)."""
+    names = [r.name for r in model.responses]
+    missing = [k for k in PAPER_RESPONSES if k not in names]
+    if missing:
+        raise ValueError(f"model lacks the paper's responses {missing}")
+    return PAPER_RESPONSES
+
+
+def run(
+    n_samples: int = 5000,
+    road_class: str = "A",
+    n_frequencies: int = 256,
+    dt_s: float = 1e-3,
+    seed: int = 0,
+    profile: SpeedProfile | None = None,
+    window_s: tuple[float, float] = (1.0, 15.0),
+    max_substep_s: float = 0.01,
+) -> Verification:
+    """Run the verification; all methods are timed in this one run."""
+    from . import montecarlo, pem
+    from .modal import build_table
+    from .models import load_model
+    from .road import Road
+
+    model = load_model("full_car_7dof")
+    names = response_names(model)
+    road = Road.from_class(road_class)
+    profile = profile or constant_acceleration(0.0, 2.0, 15.0, 0.1)
+    table = build_table(model.select(list(names)))
+    n = pem.spatial_grid(road, n_frequencies)
+    sigma, psd, seconds = {}, {}, {}
+    for method in pem.METHODS:
+        pem.transient_psd(table, road, profile, n, method, max_substep_s=max_substep_s)  # warm-up
+        t0 = time.perf_counter()
+        res = pem.transient_psd(table, road, profile, n, method, max_substep_s=max_substep_s)
+        seconds[method] = time.perf_counter() - t0
+        sigma[method], psd[method] = res.sigma, res.psd
+    t0 = time.perf_counter()
+    mc = montecarlo.simulate(model, road, profile, n_samples, dt_s, seed, list(names), weighted=False)
+    seconds["monte-carlo"] = time.perf_counter() - t0
+    sigma["monte-carlo"] = mc.sigma
+    win = (profile.t_s >= window_s[0]) & (profile.t_s <= window_s[1])
+    max_error = {
+        m: np.max(np.abs(sigma[m][win] - mc.sigma[win]) / mc.sigma[win], axis=0) for m in pem.METHODS
+    }
+    settings = {
+        "model": model.name, "model_sha256": model.hash(), "road_class": road_class,
+        "coherence": type(road.coherence).__name__, "band_cycles_per_m": [road.n_min, road.n_max],
+        "n_frequencies": n_frequencies, "n_samples": n_samples, "mc_dt_s": dt_s, "seed": seed,
+        "profile": "0 -> 30 m/s at 2 m/s^2, 15 s, 151 points" if profile.t_s.size == 151 else "custom",
+        "evolutionary_max_substep_s": max_substep_s,
+    }
+    return Verification(names, profile.t_s, sigma, mc.rel_error, max_error,
+                        np.max(mc.rel_error[win], axis=0), seconds, window_s, psd, n, settings)
+
+
+def write_figures(v: Verification, out_dir) -> list:
+    """PNG figures: RMS curves PEM vs Monte Carlo, and the PSD surfaces G(n, t). Returns paths."""
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    fig, axes = plt.subplots(3, 3, figsize=(13, 10), sharex=True)
+    for i, (ax, name) in enumerate(zip(axes.flat, v.names)):
+        mc = v.sigma["monte-carlo"][:, i]
+        err = v.mc_rel_error[:, i] * mc
+        ax.fill_between(v.t_s, mc - 2 * err, mc + 2 * err, color="0.8", label="MC ±2 s.e.")
+        ax.plot(v.t_s, mc, "k", lw=1, label="Monte Carlo")
+        ax.plot(v.t_s, v.sigma["quasi-stationary"][:, i], "C0--", label="PEM quasi-stationary")
+        ax.plot(v.t_s, v.sigma["evolutionary"][:, i], "C3:", lw=2, label="PEM evolutionary")
+        ax.set_title(name, fontsize=10)
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t (s)")
+    axes.flat[0].legend(fontsize=7)
+    fig.suptitle("RMS responses, 7-DOF car, 0→30 m/s at 2 m/s² (paper Fig. 5)")
+    fig.tight_layout()
+    paths.append(out / "rms_pem_vs_mc.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    fig, axes = plt.subplots(3, 3, figsize=(13, 10), sharex=True, sharey=True)
+    for i, (ax, name) in enumerate(zip(axes.flat, v.names)):
+        g = v.psd["evolutionary"][:, i, :]
+        mesh = ax.pcolormesh(v.n_cycles_per_m, v.t_s, np.log10(np.maximum(g, g.max() * 1e-8)),
+                             shading="auto", cmap="viridis")
+        ax.set_xscale("log")
+        ax.set_title(name, fontsize=10)
+        fig.colorbar(mesh, ax=ax, label="log10 G(n, t)")
+    for ax in axes[-1]:
+        ax.set_xlabel("n (cycles/m)")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("t (s)")
+    fig.suptitle("Transient spatial PSD G(n, t), evolutionary PEM (paper Fig. 4)")
+    fig.tight_layout()
+    paths.append(out / "psd_surfaces.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    return paths

@@ -1,0 +1,340 @@
+"""Transient spatial PSD of vehicle responses by the pseudo-excitation method (PEM).
+
+Under non-uniform speed the road is stationary in *space*, so the response to the pseudo
+road input x̃_j(n)·e^{i2πn s(t)} gives the transient spatial PSD G_y(n, t) = Σ_j |ỹ_j(n, t)|².
+With the table in pole–residue form H(s) = Σ_r R_r/(s − λ_r) + D0 + D1 s + D2 s² every pseudo
+response has the same structure
+
+    ỹ(n, o, j) = Σ_r P[n, r, o, j] · g[n, r] + (polynomial terms)·w,   P = R·X (speed-free),
+
+with w = e^{i2πn s(t)} and g the state of the scalar mode equation g' = λ_r g + w:
+
+* ``quasi-stationary`` (the paper's form): g is the steady state at the current speed,
+  g = w / (i2πv(t)n − λ_r);
+* ``evolutionary`` (exact for the linear system): g is integrated in time from static
+  equilibrium with exact exponential steps (speed constant within a sub-step).
+
+ISO 2631-1 weighting is applied by forming W(s)·H(s) in pole–residue form, i.e. by appending
+the weighting filter's states as extra poles, so weighted results are exact in both forms.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .profile import SpeedProfile
+
+METHODS = ("quasi-stationary", "evolutionary")
+
+
+@dataclass(frozen=True)
+class PoleResidue:
+    """H(s) = Σ_r R_r/(s − λ_r) + D0 + D1·s + D2·s² for a set of outputs (complex arrays).
+
+    poles (r,), residues (r, O, I), direct (3, O, I); ``names`` label the O outputs.
+    """
+
+    poles: np.ndarray
+    residues: np.ndarray
+    direct: np.ndarray
+    names: tuple[str, ...]
+
+    def frf(self, s: np.ndarray) -> np.ndarray:
+        """H at Laplace variables s (F,), returns (F, O, I)."""
+        s = np.asarray(s, dtype=complex)
+        g = 1.0 / (s[:, None] - self.poles[None, :])
+        h = np.tensordot(g, self.residues, axes=(1, 0))
+        return h + sum(self.direct[k][None] * s[:, None, None] ** k for k in range(3))
+
+    def select(self, idx) -> PoleResidue:
+        """The outputs at indices ``idx``."""
+        return PoleResidue(
+            self.poles, self.residues[:, idx], self.direct[:, idx], tuple(self.names[i] for i in idx)
+        )
+
+
+def table_response(table, outputs=None) -> PoleResidue:
+    """The pole–residue form of a table's outputs (all, or those named in ``outputs``)."""
+    names = [o["name"] for o in table.outputs]
+    pick = list(range(len(names))) if outputs is None else [_index(names, o) for o in outputs]
+    if not hasattr(table, "poles"):
+        raise ValueError(
+            f"{type(table).__name__} has no poles: the PEM engine needs a pole-residue table "
+            "(tabulated FRFs can only be evaluated with frf(f))"
+        )
+    return PoleResidue(
+        poles=np.asarray(table.poles, dtype=complex),
+        residues=np.asarray(table.residues, dtype=complex)[:, pick, :],
+        direct=np.asarray(table.direct, dtype=complex)[:, pick, :],
+        names=tuple(names[i] for i in pick),
+    )
+
+
+def _index(names, name):
+    try:
+        return names.index(name)
+    except ValueError:
+        raise ValueError(f"unknown output {name!r}; the table has {names}") from None
+
+
+def apply_weightings(h: PoleResidue, weightings) -> PoleResidue:
+    """W_o(s)·H_o(s) for each output o, in pole–residue form.
+
+    ``weightings`` is a sequence of ``solver.weighting.Weighting`` (or None for unweighted),
+    one per output. The result has the table's poles plus each distinct weighting's poles;
+    residues follow from the partial fractions of the product (all poles simple):
+    at λ_r the residue is R_r·W(λ_r), at a weighting pole μ_k it is ρ_k·H(μ_k). Every ISO
+    weighting has relative degree ≥ 2, so only the s² term of H survives at infinity.
+    """
+    if len(weightings) != len(h.names):
+        raise ValueError("one weighting (or None) per output is required")
+    distinct = {w.name: w for w in weightings if w is not None}
+    wpf = {name: w.poles_residues() for name, w in distinct.items()}
+    poles = np.concatenate([h.poles] + [np.asarray(wpf[k][0], complex) for k in distinct])
+    n_in = h.residues.shape[2]
+    residues = np.zeros((poles.size, len(h.names), n_in), dtype=complex)
+    direct = np.zeros_like(h.direct)
+    r = h.poles.size
+    offsets = {}
+    for name in distinct:
+        offsets[name] = r
+        r += len(wpf[name][0])
+    for o, w in enumerate(weightings):
+        if w is None:
+            residues[: h.poles.size, o] = h.residues[:, o]
+            direct[:, o] = h.direct[:, o]
+            continue
+        num, den = (np.asarray(c, dtype=float) for c in w.tf())
+        num = np.trim_zeros(num, "f")
+        degree = (len(den) - 1) - (len(num) - 1)
+        if degree < 2:
+            raise ValueError(f"weighting {w.name} has relative degree {degree} < 2")
+        w_at = np.polyval(num, h.poles) / np.polyval(den, h.poles)
+        residues[: h.poles.size, o] = h.residues[:, o] * w_at[:, None]
+        mu, rho = (np.asarray(x, complex) for x in wpf[w.name][:2])
+        h_mu = h.select([o]).frf(mu)[:, 0, :]
+        k0 = offsets[w.name]
+        residues[k0 : k0 + mu.size, o] = rho[:, None] * h_mu
+        # lim s→∞ s²·W(s) is the leading-coefficient ratio when the relative degree is 2
+        c2 = num[0] / den[0] if degree == 2 else 0.0
+        direct[0, o] = c2 * h.direct[2, o]
+    return PoleResidue(poles, residues, direct, h.names)
+
+
+class SpatialPEM:
+    """Pseudo responses of a pole–residue model to a road's pseudo-excitations on a spatial grid.
+
+    Parameters
+    ----------
+    h : PoleResidue with I = 4 inputs ordered [LF, RF, LR, RR].
+    n_cycles_per_m : (N,) spatial frequencies, cycles/m.
+    x : (N, 4, J) pseudo-excitations (road.pseudo_excitations), m/√(cycles/m).
+    """
+
+    def __init__(self, h: PoleResidue, n_cycles_per_m: np.ndarray, x: np.ndarray):
+        self.h = h
+        self.n = np.asarray(n_cycles_per_m, dtype=float)
+        n_out, n_j = len(h.names), x.shape[2]
+        self.shape = (n_out, n_j)
+        # P[n, r, (o, j)] = Σ_i R[r, o, i] X[n, i, j]: contiguous for one batched matmul per state
+        p = np.einsum("roi,nij->nroj", h.residues, x)
+        self.p = np.ascontiguousarray(p.reshape(self.n.size, h.poles.size, n_out * n_j))
+        self.dx = np.einsum("koi,nij->knoj", h.direct, x).reshape(3, self.n.size, n_out * n_j)
+        self.two_pi_n = 2.0 * np.pi * self.n
+
+    def _psd(self, y: np.ndarray) -> np.ndarray:
+        """(…, N, O·J) pseudo responses → (…, O, N) spatial PSD Σ_j |ỹ_j|²."""
+        y = y.reshape(y.shape[:-1] + self.shape)
+        g = (y.real**2 + y.imag**2).sum(axis=-1)
+        return np.moveaxis(g, -2, -1)
+
+    def _direct(self, s, s2) -> np.ndarray:
+        return self.dx[0] + s[..., None] * self.dx[1] + s2[..., None] * self.dx[2]
+
+    def stationary(self, v_mps) -> np.ndarray:
+        """Quasi-stationary spatial PSD at speed(s) v: scalar → (O, N); (T,) → (T, O, N)."""
+        v = np.asarray(v_mps, dtype=float)
+        s = 1j * np.multiply.outer(v, self.two_pi_n)  # (…, N)
+        g = 1.0 / (s[..., None] - self.h.poles)  # (…, N, r)
+        if v.ndim == 0:
+            y = np.matmul(g[:, None, :], self.p)[:, 0, :]
+        else:  # batch: one (T × r)·(r × O·J) product per spatial frequency
+            y = np.matmul(np.moveaxis(g, 0, 1), self.p)  # (N, T, O·J)
+            y = np.moveaxis(y, 0, 1)
+        return self._psd(y + self._direct(s, s * s))
+
+    # --- evolutionary form -------------------------------------------------------------
+    def equilibrium(self, v_mps: float = 0.0) -> np.ndarray:
+        """Mode states (N, r) in steady state at speed v on the road at s = 0 (static if v = 0)."""
+        s = 1j * v_mps * self.two_pi_n
+        return 1.0 / (s[:, None] - self.h.poles[None, :])
+
+    def advance(self, z: np.ndarray, s0_m: float, s1_m: float, h_s: float) -> np.ndarray:
+        """Exact step of g' = λg + e^{i2πn s(t)} over h_s with s linear from s0_m to s1_m.
+
+        ∫₀ʰ e^{λ(h−τ)} w0 e^{iωτ} dτ = w0 e^{λh} h φ₁((iω − λ)h), φ₁(x) = (eˣ − 1)/x.
+        """
+        lam_h = self.h.poles * h_s
+        w0 = np.exp(1j * self.two_pi_n * s0_m)
+        x = (1j * self.two_pi_n * (s1_m - s0_m))[:, None] - lam_h[None, :]
+        small = np.abs(x) < 1e-8
+        phi1 = np.where(small, 1.0 + x / 2, np.expm1(x) / np.where(small, 1.0, x))
+        e = np.exp(lam_h)[None, :]
+        return e * z + (w0[:, None] * h_s) * e * phi1
+
+    def evolutionary_psd(self, z, s_m, v_mps, a_mps2) -> np.ndarray:
+        """(O, N) PSD from mode states z (N, r) at distance s_m, speed v and acceleration a."""
+        w = np.exp(1j * self.two_pi_n * s_m)
+        y = np.matmul(z[:, None, :], self.p)[:, 0, :]
+        iwn = 1j * self.two_pi_n * v_mps  # d/dt of the phase
+        y = y + self._direct(iwn, iwn * iwn + 1j * self.two_pi_n * a_mps2) * w[:, None]
+        return self._psd(y)
+
+
+def substeps(t0, t1, v0, v1, max_step_s, a0=None, a1=None):
+    """Sub-step boundaries (times, distances from t0, speeds) between two states.
+
+    Speed is linear between the states, or the cubic Hermite matching both accelerations when
+    a0 and a1 are given (unless that cubic would dip below zero). Distances integrate the speed
+    exactly (Simpson's rule is exact for cubics).
+    """
+    m = max(1, int(np.ceil((t1 - t0) / max_step_s - 1e-9)))
+    frac = np.linspace(0.0, 1.0, 2 * m + 1)  # boundaries and midpoints
+    dt = t1 - t0
+    v = v0 + (v1 - v0) * frac
+    if a0 is not None and a1 is not None:
+        h00, h10 = 2 * frac**3 - 3 * frac**2 + 1, frac**3 - 2 * frac**2 + frac
+        h01, h11 = -2 * frac**3 + 3 * frac**2, frac**3 - frac**2
+        cubic = h00 * v0 + h10 * dt * a0 + h01 * v1 + h11 * dt * a1
+        if np.all(cubic >= 0):
+            v = cubic
+    ds = (v[:-2:2] + 4 * v[1:-1:2] + v[2::2]) * (dt / m) / 6.0
+    return t0 + dt * frac[::2], np.concatenate([[0.0], np.cumsum(ds)]), v[::2]
+
+
+def advance_between(engine, z, t0, t1, s0, v0, v1, max_substep_s, a0=None, a1=None):
+    """Advance mode states from one state to the next through sub-steps of ≤ max_substep_s.
+
+    Returns the new states and the distance travelled, m.
+    """
+    tt, ss, _ = substeps(t0, t1, v0, v1, max_substep_s, a0, a1)
+    for i in range(tt.size - 1):
+        z = engine.advance(z, s0 + ss[i], s0 + ss[i + 1], tt[i + 1] - tt[i])
+    return z, ss[-1]
+
+
+def run_profile(engine: SpatialPEM, profile: SpeedProfile, method: str, max_substep_s: float):
+    """(T, O, N) PSDs along a profile with either method (vectorised over n, and over t for QS)."""
+    if method == "quasi-stationary":
+        return engine.stationary(profile.v_mps)
+    if method != "evolutionary":
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    t, v, a = profile.t_s, profile.v_mps, profile.acceleration_mps2
+    given = profile.a_mps2
+    z, s = engine.equilibrium(v[0]), 0.0
+    out = np.empty((t.size,) + (engine.shape[0], engine.n.size))
+    out[0] = engine.evolutionary_psd(z, s, v[0], a[0])
+    for k in range(1, t.size):
+        a0, a1 = (None, None) if given is None else (given[k - 1], given[k])
+        z, ds = advance_between(engine, z, t[k - 1], t[k], s, v[k - 1], v[k], max_substep_s, a0, a1)
+        s += ds
+        out[k] = engine.evolutionary_psd(z, s, v[k], a[k])
+    return out
+
+
+@dataclass
+class TransientPSD:
+    """Transient spatial PSDs of a batch run.
+
+    t_s (T,), v_mps (T,), n_cycles_per_m (N,); ``psd`` (T, O, N) in output² per cycles/m and
+    ``sigma`` (T, O) its RMS for ``names``; ``weighted_psd`` (T, W, N) and ``a_w`` (T, W), m/s²,
+    for the ``weighted_names`` (acceleration outputs with an ISO 2631-1 weighting); ``a_v``
+    maps each seat location to its point vibration total value (T,), m/s².
+    """
+
+    method: str
+    t_s: np.ndarray
+    v_mps: np.ndarray
+    n_cycles_per_m: np.ndarray
+    names: tuple[str, ...]
+    psd: np.ndarray
+    sigma: np.ndarray
+    weighted_names: tuple[str, ...]
+    weighted_psd: np.ndarray
+    a_w: np.ndarray
+    a_v: dict
+
+
+def rms(psd: np.ndarray, n_cycles_per_m: np.ndarray) -> np.ndarray:
+    """√∫ G(n) dn over the last axis (trapezoidal rule on the given grid)."""
+    return np.sqrt(np.trapezoid(psd, n_cycles_per_m, axis=-1))
+
+
+def spatial_grid(road, size: int = 256) -> np.ndarray:
+    """Log-spaced spatial frequencies over the road band, cycles/m."""
+    if size < 8:
+        raise ValueError(f"grid size must be >= 8, got {size}")
+    return np.geomspace(road.n_min, road.n_max, size)
+
+
+def transient_psd(
+    table,
+    road,
+    profile: SpeedProfile,
+    n_cycles_per_m: np.ndarray | None = None,
+    method: str = "quasi-stationary",
+    outputs=None,
+    max_substep_s: float = 0.01,
+) -> TransientPSD:
+    """Transient spatial PSD of the table's responses along a speed profile.
+
+    Parameters
+    ----------
+    table : pole–residue FRF table (solver.table), inputs [LF, RF, LR, RR].
+    road : solver.road.Road (class, band, coherence).
+    profile : speed history; speeds ≥ 0, times strictly increasing (checked).
+    n_cycles_per_m : spatial grid (default 256 log-spaced points over the road band).
+    method : "quasi-stationary" or "evolutionary".
+    outputs : names of table outputs (default all).
+    max_substep_s : largest evolutionary sub-step, s.
+    """
+    from .weighting import weighting
+
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    n = spatial_grid(road) if n_cycles_per_m is None else np.asarray(n_cycles_per_m, float)
+    x = road.pseudo_excitations(n, table.wheelbase_m, table.track_m)
+    h = table_response(table, outputs)
+    meta = {o["name"]: o for o in table.outputs}
+    psd = run_profile(SpatialPEM(h, n, x), profile, method, max_substep_s)
+    wnames = tuple(k for k in h.names if _weighting_name(meta[k]))
+    if wnames:
+        hw = apply_weightings(h.select([h.names.index(k) for k in wnames]),
+                              [weighting(_weighting_name(meta[k])) for k in wnames])
+        wpsd = run_profile(SpatialPEM(hw, n, x), profile, method, max_substep_s)
+    else:
+        wpsd = np.zeros((profile.t_s.size, 0, n.size))
+    a_w = rms(wpsd, n)
+    return TransientPSD(
+        method, profile.t_s, profile.v_mps, n, h.names, psd, rms(psd, n), wnames, wpsd, a_w,
+        seat_totals(a_w, [meta[k] for k in wnames]),
+    )
+
+
+def _weighting_name(meta: dict) -> str | None:
+    """An output's ISO weighting when it is an acceleration that carries one."""
+    return meta.get("weighting") if meta.get("quantity") == "acceleration" else None
+
+
+def seat_totals(a_w: np.ndarray, metas) -> dict:
+    """Point vibration total value per location, √Σ k²·a_w² over its axes (last axis of a_w = outputs)."""
+    groups: dict[str, list[int]] = {}
+    for i, m in enumerate(metas):
+        if m.get("axis") in ("x", "y", "z") and "seat" in str(m.get("location", "")):
+            groups.setdefault(m["location"], []).append(i)
+    return {
+        loc: np.sqrt(sum((float(metas[i].get("factor", 1.0)) * a_w[..., i]) ** 2 for i in idx))
+        for loc, idx in groups.items()
+    }

@@ -1,0 +1,191 @@
+"""Transient spatial PSD (PEM) against independent references.
+
+* constant speed: σ² from direct numerical integration of diag(H S Hᴴ) over n, with H from the
+  full model's direct FRF and S the full 4×4 road PSD matrix (no table, no pseudo-excitation);
+* evolutionary under acceleration: direct time integration (scipy solve_ivp) of the full model's
+  state space driven by the complex pseudo road input, for single spatial frequencies;
+* weighting: W·H in pole–residue form against W(f) from the analytic weighting times H(f);
+* Monte Carlo (independent code path) with a tolerance from its own sampling error.
+"""
+
+import numpy as np
+import pytest
+from scipy.integrate import quad, solve_ivp
+
+from solver import montecarlo, pem
+from solver.estimator import Estimator, EstimatorConfig
+from solver.modal import build_table
+from solver.models import load_model
+from solver.profile import SpeedProfile, constant_acceleration
+from solver.road import Road
+from solver.weighting import weighting
+
+
+@pytest.fixture(scope="module")
+def car():
+    model = load_model("full_car_7dof")
+    return model, build_table(model, band_hz=None)
+
+
+@pytest.fixture(scope="module")
+def road():
+    return Road.from_class("B")
+
+
+def test_constant_speed_rms_equals_direct_integration(car, road):
+    model, table = car
+    v = 17.0
+    names = ["body_cg.z", "suspension_deflection.LR", "relative_wheel_load.RF"]
+    sub = model.select(names)
+
+    def g_direct(n):
+        h = sub.direct_frf(np.atleast_1d(v * n))
+        s = road.input_psd_matrix(np.atleast_1d(n), model.wheelbase_m, model.track_m)
+        return np.einsum("noi,nij,noj->no", h, s, h.conj()).real[0]
+
+    # quad over log n, one response at a time, with the body and wheel resonances as break points
+    breaks = [1.0 / v, 1.5 / v, 11.0 / v]
+    ref = [
+        np.sqrt(quad(lambda u, k=k: g_direct(np.exp(u))[k] * np.exp(u), np.log(road.n_min),
+                     np.log(road.n_max), points=np.log(breaks), limit=400, epsrel=1e-10)[0])
+        for k in range(len(names))
+    ]
+    n = np.geomspace(road.n_min, road.n_max, 4096)
+    prof = SpeedProfile(np.array([0.0, 1.0]), np.array([v, v]))
+    res = pem.transient_psd(table, road, prof, n, "quasi-stationary", outputs=names)
+    np.testing.assert_allclose(res.sigma[0], ref, rtol=2e-5)
+
+
+def _pseudo_response_ivp(model, road, n, profile_fn, t_eval):
+    """|ỹ|² summed over the two pseudo-excitations, by direct integration of the full model."""
+    ss = model.state_space()
+    x_tilde = road.pseudo_excitations(np.array([n]), model.wheelbase_m, model.track_m)[0]
+    K = model.dense()[2]
+    Fk = model.input_matrices()[0]
+    total = np.zeros((t_eval.size, ss.C.shape[0]))
+    for j in range(x_tilde.shape[1]):
+        xj = x_tilde[:, j]
+
+        def rhs(t, y, xj=xj):
+            s, v, _a = profile_fn(t)
+            w = np.exp(2j * np.pi * n * s)
+            return ss.A @ y + ss.B @ (xj * w) + ss.Bd @ (xj * w * 2j * np.pi * n * v)
+
+        _s0, v0, _ = profile_fn(0.0)
+        y0 = np.concatenate([np.linalg.solve(K, Fk @ xj), np.zeros(model.ndof)]).astype(complex)
+        assert v0 == 0.0
+        sol = solve_ivp(rhs, (0.0, t_eval[-1]), y0, t_eval=t_eval, rtol=1e-10, atol=1e-14,
+                        method="DOP853")
+        for k, t in enumerate(t_eval):
+            s, v, _a = profile_fn(t)
+            w = np.exp(2j * np.pi * n * s)
+            y = ss.C @ sol.y[:, k] + ss.D @ (xj * w) + ss.Dd @ (xj * w * 2j * np.pi * n * v)
+            total[k] += np.abs(y) ** 2
+    return total
+
+
+@pytest.mark.parametrize("n", [0.05, 0.3])
+def test_evolutionary_equals_direct_time_integration(car, road, n):
+    """Start-up from rest at 3 m/s²: exact PEM vs solve_ivp of the unreduced model."""
+    model, table = car
+    names = ["body_cg.z", "suspension_deflection.LF", "relative_wheel_load.RR"]
+    acc = 3.0
+    t_eval = np.linspace(0.0, 4.0, 41)
+    ref = _pseudo_response_ivp(model.select(names), road, n,
+                               lambda t: (0.5 * acc * t * t, acc * t, acc), t_eval)
+    prof = SpeedProfile(t_eval, acc * t_eval, np.full_like(t_eval, acc))
+    res = pem.transient_psd(table, road, prof, np.array([n, 2 * n]), "evolutionary",
+                            outputs=names, max_substep_s=0.002)
+    got = res.psd[:, :, 0]
+    scale = ref.max(axis=0)
+    # sub-steps hold the speed constant: the error is O(h²), 3e-5 at h = 2 ms (1e-6 at 0.5 ms)
+    np.testing.assert_allclose(got / scale, ref / scale, rtol=1e-4, atol=1e-10)
+    # and the quasi-stationary form is measurably wrong during start-up (the reason to have both)
+    qs = pem.transient_psd(table, road, prof, np.array([n, 2 * n]), "quasi-stationary",
+                           outputs=names).psd[:, :, 0]
+    assert np.max(np.abs(qs[1:] - ref[1:]) / ref[1:].max(axis=0)) > 1e-3
+
+
+def test_weighted_pole_residue_equals_analytic_weighting(car):
+    model, table = car
+    names = ["driver_seat.z", "driver_seat.x", "body_cg.z"]
+    h = pem.table_response(table, names)
+    ws = [weighting("Wk"), weighting("Wd"), None]
+    hw = pem.apply_weightings(h, ws)
+    f = np.geomspace(0.05, 200.0, 300)
+    ref = model.select(names).direct_frf(f)
+    for o, w in enumerate(ws):
+        if w is not None:
+            ref[:, o] *= w.freqresp(f)[:, None]
+    got = hw.frf(2j * np.pi * f)
+    scale = np.abs(ref).max(axis=0)
+    np.testing.assert_allclose(got, ref, atol=1e-9 * scale.max(), rtol=1e-8)
+
+
+def test_zero_speed_and_stop(car, road):
+    """Standstill: no acceleration response; after braking to rest the response decays."""
+    _model, table = car
+    names = ["driver_seat.z", "body_cg.z"]
+    t = np.linspace(0.0, 12.0, 121)
+    v = np.where(t < 4.0, 15.0 - 3.75 * t, 0.0)  # braking 15 → 0 m/s in 4 s, then standstill
+    prof = SpeedProfile(t, np.maximum(v, 0.0))
+    qs = pem.transient_psd(table, road, prof, method="quasi-stationary", outputs=names)
+    assert np.all(qs.sigma[t > 4.0 + 1e-9] < 1e-9 * qs.sigma[0])  # at rest: no excitation at all
+    ev = pem.transient_psd(table, road, prof, method="evolutionary", outputs=names)
+    late = ev.sigma[:, 1]
+    # decays like the slowest mode after the stop (body modes: ζ ≈ 0.2-0.3, f ≈ 1-1.6 Hz)
+    assert late[t.searchsorted(6.0)] < 0.05 * late[0]
+    assert late[-1] < 1e-4 * late[0]
+    still = SpeedProfile(np.linspace(0, 2, 5), np.zeros(5))
+    res = pem.transient_psd(table, road, still, method="evolutionary", outputs=names)
+    assert np.all(res.sigma < 1e-9)
+
+
+@pytest.mark.parametrize(
+    ("t", "v", "match"),
+    [([0, 1, 1], [1, 2, 3], "strictly increasing"), ([0, 1, 2], [1, -1, 2], ">= 0"),
+     ([0, 1, 2], [1, np.nan, 2], "NaN")],
+)
+def test_bad_profiles(t, v, match):
+    with pytest.raises(ValueError, match=match):
+        SpeedProfile(np.array(t, float), np.array(v, float))
+
+
+def test_bad_method(car, road):
+    with pytest.raises(ValueError, match="method"):
+        pem.transient_psd(car[1], road, constant_acceleration(0, 1, 1, 0.1), method="exact")
+
+
+def test_monte_carlo_agrees_with_evolutionary_within_sampling_error(car, road):
+    """Start-up 0 → 12 m/s in 4 s; N = 600 realisations; tolerance 4 standard errors + 1.5 %.
+
+    The 1.5 % allowance covers the realisation's discrete spectral lines and the linear
+    interpolation of the road between grid points (both documented in solver.montecarlo).
+    """
+    model, table = car
+    names = ["body_cg.z", "suspension_deflection.RF", "relative_wheel_load.LR", "driver_seat.z"]
+    prof = constant_acceleration(0.0, 3.0, 4.0, 0.1)
+    mc = montecarlo.simulate(model, road, prof, n_samples=600, dt_s=1e-3, seed=7, outputs=names)
+    ev = pem.transient_psd(table, road, prof, method="evolutionary", outputs=names,
+                           n_cycles_per_m=np.geomspace(road.n_min, road.n_max, 512))
+    got = np.column_stack([ev.sigma[:, :3], ev.a_w[:, 0]])
+    win = prof.t_s >= 0.5
+    dev = np.abs(got[win] - mc.sigma[win]) / mc.sigma[win]
+    assert np.all(dev <= 4 * mc.rel_error[win] + 0.015), dev.max()
+
+
+def test_online_estimator_matches_batch(car, road):
+    """The node's per-state path gives the batch numbers (both methods)."""
+    _, table = car
+    prof = constant_acceleration(0.0, 2.0, 3.0, 0.05)
+    for method in pem.METHODS:
+        est = Estimator(table, road, EstimatorConfig(method=method, n_frequencies=128))
+        states = [est.update(t, v, a) for t, v, a in zip(prof.t_s, prof.v_mps, prof.a_mps2)]
+        online = np.array([[m.a_w["driver_seat"][ax] for ax in "zxy"] for m in states])
+        batch = pem.transient_psd(table, road, prof, est.n_cycles_per_m, method,
+                                  outputs=["driver_seat.z", "driver_seat.x", "driver_seat.y"])
+        np.testing.assert_allclose(online, batch.a_w, rtol=1e-10, atol=1e-14)
+        with pytest.raises(ValueError, match="not after"):
+            est.update(prof.t_s[-1], 1.0)
+        with pytest.raises(ValueError, match=">= 0"):
+            est.update(prof.t_s[-1] + 1, -1.0)
