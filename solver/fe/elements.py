@@ -1,0 +1,564 @@
+"""Element matrices in the basic coordinate system, vectorised over elements.
+
+Every function returns element matrices ordered node by node with six degrees of freedom
+per node ``(u_x, u_y, u_z, r_x, r_y, r_z)`` in the basic (global rectangular) system, in SI
+units: stiffness in N/m, N/rad, N·m/rad; mass in kg, kg·m, kg·m²; viscous damping in N·s/m.
+
+Mass matrices are either ``"consistent"`` (shape-function based) or ``"lumped"``
+(translational mass split equally to the nodes, no rotary inertia, like Nastran's default
+``COUPMASS`` off). Shells come from pyfe3d (``Quad4``: bilinear FSDT shell with Hughes'
+selective shear integration; ``Tria3DSG``: discrete shear gap triangle); beams, solids,
+bushings and concentrated masses are written here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "beam_matrices",
+    "beam_section",
+    "rigid_offset",
+    "skew",
+    "bush_matrix",
+    "conm2_matrix",
+    "solid_matrices",
+    "shell_matrices",
+]
+
+
+def skew(r: np.ndarray) -> np.ndarray:
+    """Cross-product matrix S(r) with S(r) @ a = r × a, for r of shape (..., 3)."""
+    r = np.asarray(r, dtype=float)
+    s = np.zeros(r.shape[:-1] + (3, 3))
+    s[..., 0, 1], s[..., 0, 2] = -r[..., 2], r[..., 1]
+    s[..., 1, 0], s[..., 1, 2] = r[..., 2], -r[..., 0]
+    s[..., 2, 0], s[..., 2, 1] = -r[..., 1], r[..., 0]
+    return s
+
+
+def rigid_offset(r: np.ndarray) -> np.ndarray:
+    """6×6 map from grid motion to the motion of a point rigidly offset by r (m) from it.
+
+    u_point = u_grid + θ_grid × r, θ_point = θ_grid. Shape (..., 6, 6) for r of shape (..., 3).
+    """
+    r = np.asarray(r, dtype=float)
+    t = np.zeros(r.shape[:-1] + (6, 6))
+    t[..., :3, :3] = np.eye(3)
+    t[..., 3:, 3:] = np.eye(3)
+    t[..., :3, 3:] = -skew(r)
+    return t
+
+
+def _block_rotation(R: np.ndarray, n_nodes: int) -> np.ndarray:
+    """Block-diagonal (e, 6n, 6n) matrix with the 3×3 rotations R (e, 3, 3) on the diagonal."""
+    e = R.shape[0]
+    T = np.zeros((e, 6 * n_nodes, 6 * n_nodes))
+    for k in range(2 * n_nodes):
+        T[:, 3 * k:3 * k + 3, 3 * k:3 * k + 3] = R
+    return T
+
+
+# --------------------------------------------------------------------------- beams
+
+def beam_section(beam_type: str, dim) -> dict[str, float]:
+    """Section properties of a PBARL/PBEAML standard section.
+
+    Nastran dimension conventions as read by pyNastran: I1 bends in plane 1 (element x–y),
+    I2 in plane 2 (element x–z). Returns ``A`` (m²), ``I1``, ``I2``, ``J`` (m⁴). J is the
+    Saint-Venant torsion constant: exact series approximation for a solid rectangle
+    (Roark), Bredt's thin-walled formula for BOX, exact for ROD/TUBE, thin open-section
+    sum (1/3 Σ b t³) for I.
+    """
+    d = [float(x) for x in dim]
+    t = beam_type.upper()
+    if t == "ROD":
+        (r,) = d
+        A = np.pi * r**2
+        I1 = I2 = np.pi * r**4 / 4
+        J = np.pi * r**4 / 2
+    elif t == "TUBE":
+        ro, ri = d
+        if not ro > ri >= 0:
+            raise ValueError(f"TUBE: need DIM1 > DIM2 >= 0, got {d}")
+        A = np.pi * (ro**2 - ri**2)
+        I1 = I2 = np.pi * (ro**4 - ri**4) / 4
+        J = np.pi * (ro**4 - ri**4) / 2
+    elif t == "BAR":
+        b, h = d
+        A = b * h
+        I1 = b * h**3 / 12
+        I2 = h * b**3 / 12
+        a, c = max(b, h), min(b, h)
+        J = a * c**3 * (1 / 3 - 0.21 * c / a * (1 - c**4 / (12 * a**4)))
+    elif t == "BOX":
+        b, h, t1, t2 = d
+        if not (b > 2 * t2 and h > 2 * t1):
+            raise ValueError(f"BOX: need DIM1 > 2*DIM4 and DIM2 > 2*DIM3, got {d}")
+        bi, hi = b - 2 * t2, h - 2 * t1
+        A = b * h - bi * hi
+        I1 = (b * h**3 - bi * hi**3) / 12
+        I2 = (h * b**3 - hi * bi**3) / 12
+        # Bredt–Batho on the wall mid-line rectangle (b - t2) × (h - t1).
+        J = 2 * t1 * t2 * (b - t2) ** 2 * (h - t1) ** 2 / (b * t2 + h * t1 - t2**2 - t1**2)
+    elif t == "I":
+        h, a, b, tw, ta, tb = d
+        hw = h - ta - tb
+        if hw <= 0:
+            raise ValueError(f"I: need DIM1 > DIM5 + DIM6, got {d}")
+        hf = h - 0.5 * (ta + tb)
+        A = ta * a + hw * tw + b * tb
+        # neutral axis measured from the bottom flange mid-line
+        yc = (0.5 * hw * (hw + ta) * tw + hf * tb * b) / A
+        I1 = ((a * ta**3 + b * tb**3 + tw * hw**3) / 12 + (hf - yc) ** 2 * b * tb
+              + yc**2 * a * ta + (yc - 0.5 * (hw + ta)) ** 2 * hw * tw)
+        I2 = (tb * b**3 + ta * a**3 + hw * tw**3) / 12
+        J = (a * ta**3 + b * tb**3 + hf * tw**3) / 3
+    else:
+        raise ValueError(f"beam section type {beam_type!r} not supported (ROD, TUBE, BAR, BOX, I)")
+    return {"A": A, "I1": I1, "I2": I2, "J": J}
+
+
+def beam_matrices(xa, xb, v, A, I1, I2, J, E, G, rho, nsm=0.0, k1=None, k2=None,
+                  mass="consistent"):
+    """Stiffness and mass of 2-node beams (CBAR/CBEAM without warping), basic system.
+
+    Parameters
+    ----------
+    xa, xb : (e, 3) end positions (m). v : (e, 3) orientation vector (element x–y plane).
+    A (m²), I1 (plane 1, about element z), I2 (plane 2, about element y), J (m⁴),
+    E, G (Pa), rho (kg/m³), nsm (kg/m) : arrays (e,) or scalars.
+    k1, k2 : shear area factors (shear area = k·A) for Timoshenko shear flexibility in
+        planes 1 and 2; None or 0 means rigid in shear (Euler–Bernoulli), as Nastran.
+    mass : "consistent" (Euler–Bernoulli cubic shape functions plus polar rotary inertia
+        ρ(I1+I2) in torsion) or "lumped" (half the mass at each node, translations only).
+
+    Returns K, M : (e, 12, 12).
+    """
+    xa, xb, v = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (xa, xb, v))
+    e = xa.shape[0]
+    bc = lambda a: np.broadcast_to(np.asarray(a, dtype=float), (e,)).copy()  # noqa: E731
+    A, I1, I2, J, E, G, rho, nsm = map(bc, (A, I1, I2, J, E, G, rho, nsm))
+    dx = xb - xa
+    L = np.linalg.norm(dx, axis=1)
+    if np.any(L <= 0):
+        raise ValueError("beam with coincident end grids (zero length)")
+    ex = dx / L[:, None]
+    ez = np.cross(ex, v)
+    nz = np.linalg.norm(ez, axis=1)
+    if np.any(nz <= 1e-12 * np.linalg.norm(v, axis=1)) or np.any(nz == 0):
+        raise ValueError("beam orientation vector is parallel to the beam axis")
+    ez /= nz[:, None]
+    ey = np.cross(ez, ex)
+    R = np.stack([ex, ey, ez], axis=1)  # rows: element axes in basic -> u_el = R u_basic
+
+    def phi(k, I):
+        if k is None:
+            return np.zeros(e)
+        kk = bc(k)
+        out = np.zeros(e)
+        ok = kk > 0
+        out[ok] = 12 * E[ok] * I[ok] / (G[ok] * kk[ok] * A[ok] * L[ok] ** 2)
+        return out
+
+    py, pz = phi(k1, I1), phi(k2, I2)  # plane 1 (v, rz) uses I1; plane 2 (w, ry) uses I2
+    K = np.zeros((e, 12, 12))
+    ea = E * A / L
+    gj = G * J / L
+    for i, j, val in ((0, 0, ea), (6, 6, ea), (0, 6, -ea), (3, 3, gj), (9, 9, gj), (3, 9, -gj)):
+        K[:, i, j] = val
+    # plane 1: v (1, 7), rz (5, 11), EI1
+    c = E * I1 / (L**3 * (1 + py))
+    b1 = {(1, 1): 12, (1, 5): 6 * L, (1, 7): -12, (1, 11): 6 * L,
+          (5, 5): (4 + py) * L**2, (5, 7): -6 * L, (5, 11): (2 - py) * L**2,
+          (7, 7): 12, (7, 11): -6 * L, (11, 11): (4 + py) * L**2}
+    for (i, j), val in b1.items():
+        K[:, i, j] = c * val
+    # plane 2: w (2, 8), ry (4, 10), EI2 (sign flips because ry = -dw/dx)
+    c = E * I2 / (L**3 * (1 + pz))
+    b2 = {(2, 2): 12, (2, 4): -6 * L, (2, 8): -12, (2, 10): -6 * L,
+          (4, 4): (4 + pz) * L**2, (4, 8): 6 * L, (4, 10): (2 - pz) * L**2,
+          (8, 8): 12, (8, 10): 6 * L, (10, 10): (4 + pz) * L**2}
+    for (i, j), val in b2.items():
+        K[:, i, j] = c * val
+    iu = np.triu_indices(12, 1)
+    K[:, iu[1], iu[0]] = K[:, iu[0], iu[1]]
+
+    m = (rho * A + nsm) * L
+    Mm = np.zeros((e, 12, 12))
+    if mass == "lumped":
+        for k in (0, 1, 2, 6, 7, 8):
+            Mm[:, k, k] = m / 2
+    elif mass == "consistent":
+        for i, j, val in ((0, 0, 2), (6, 6, 2), (0, 6, 1)):
+            Mm[:, i, j] = m * val / 6
+        ip = rho * (I1 + I2) * L
+        for i, j, val in ((3, 3, 2), (9, 9, 2), (3, 9, 1)):
+            Mm[:, i, j] = ip * val / 6
+        c = m / 420
+        for (i, j), val in {(1, 1): 156, (1, 5): 22 * L, (1, 7): 54, (1, 11): -13 * L,
+                            (5, 5): 4 * L**2, (5, 7): 13 * L, (5, 11): -3 * L**2,
+                            (7, 7): 156, (7, 11): -22 * L, (11, 11): 4 * L**2}.items():
+            Mm[:, i, j] = c * val
+        for (i, j), val in {(2, 2): 156, (2, 4): -22 * L, (2, 8): 54, (2, 10): 13 * L,
+                            (4, 4): 4 * L**2, (4, 8): -13 * L, (4, 10): -3 * L**2,
+                            (8, 8): 156, (8, 10): 22 * L, (10, 10): 4 * L**2}.items():
+            Mm[:, i, j] = c * val
+        Mm[:, iu[1], iu[0]] = Mm[:, iu[0], iu[1]]
+    else:
+        raise ValueError(f"mass must be 'consistent' or 'lumped', got {mass!r}")
+    T = _block_rotation(R, 2)
+    Tt = np.transpose(T, (0, 2, 1))
+    return Tt @ K @ T, Tt @ Mm @ T
+
+
+# --------------------------------------------------------------------------- CBUSH
+
+def bush_matrix(k6, R, xa, xb, xs):
+    """Two-node 6-DOF spring (CBUSH) in the basic system.
+
+    k6 : (6,) diagonal stiffness (or damping) in element axes; R : (3, 3) whose rows are the
+    element axes in basic; xa, xb : node positions (m), ``xb=None`` for a grounded bush;
+    xs : spring location (m). Rigid links join each node to the spring point, so a bush whose
+    spring point is off the line of its nodes couples translations and rotations, as
+    Nastran's CBUSH. Returns (12, 12) (or (6, 6) when grounded).
+    """
+    T6 = np.zeros((6, 6))
+    T6[:3, :3] = R
+    T6[3:, 3:] = R
+    kel = np.diag(np.asarray(k6, dtype=float))
+    Ta = T6 @ rigid_offset(np.asarray(xs) - np.asarray(xa))
+    if xb is None:
+        return Ta.T @ kel @ Ta
+    Tb = T6 @ rigid_offset(np.asarray(xs) - np.asarray(xb))
+    D = np.hstack([-Ta, Tb])  # relative motion B - A at the spring point, element axes
+    return D.T @ kel @ D
+
+
+# --------------------------------------------------------------------------- CONM2
+
+def conm2_matrix(m, offset, inertia):
+    """6×6 mass of a CONM2 at its grid (basic): mass m (kg) at offset (m) from the grid,
+    inertia tensor (3, 3) about the mass centre in basic axes (kg·m², positive-definite
+    form, i.e. off-diagonals already carry Nastran's minus sign)."""
+    Mc = np.zeros((6, 6))
+    Mc[:3, :3] = m * np.eye(3)
+    Mc[3:, 3:] = inertia
+    T = rigid_offset(offset)
+    return T.T @ Mc @ T
+
+
+# --------------------------------------------------------------------------- solids
+
+def _gauss(n):
+    x, w = np.polynomial.legendre.leggauss(n)
+    return x, w
+
+
+def _hex_rule():
+    x, w = _gauss(2)
+    p = np.array([[a, b, c] for c in x for b in x for a in x])
+    wt = np.array([wa * wb * wc for wc in w for wb in w for wa in w])
+    return p, wt
+
+
+_HEX_NODES = np.array([[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1],
+                       [-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]], dtype=float)
+
+
+def _hex_shape(p):
+    n = 0.125 * np.prod(1 + p[:, None, :] * _HEX_NODES[None], axis=2)  # (q, 8)
+    dn = np.empty((p.shape[0], 8, 3))
+    for k in range(3):
+        o = [j for j in range(3) if j != k]
+        dn[:, :, k] = 0.125 * _HEX_NODES[None, :, k] * np.prod(
+            1 + p[:, None, o] * _HEX_NODES[None][:, :, o], axis=2)
+    return n, dn
+
+
+def _penta_shape():
+    # 2 × 3-point rule: triangle (1/6, 1/6), (2/3, 1/6), (1/6, 2/3) weights 1/6, Gauss in ζ.
+    tri = np.array([[1 / 6, 1 / 6], [2 / 3, 1 / 6], [1 / 6, 2 / 3]])
+    zx, zw = _gauss(2)
+    pts, wts = [], []
+    for z, wz in zip(zx, zw):
+        for r, s in tri:
+            pts.append((r, s, z))
+            wts.append(wz / 6)
+    pts, wts = np.array(pts), np.array(wts)
+    r, s, z = pts.T
+    L = np.stack([1 - r - s, r, s], axis=1)
+    dL = np.array([[-1, -1], [1, 0], [0, 1]], dtype=float)
+    n = np.concatenate([L * (1 - z)[:, None] / 2, L * (1 + z)[:, None] / 2], axis=1)
+    dn = np.zeros((len(z), 6, 3))
+    for a in range(3):
+        for half, sg in ((0, -1), (1, 1)):
+            k = a + 3 * half
+            dn[:, k, 0] = dL[a, 0] * (1 + sg * z) / 2
+            dn[:, k, 1] = dL[a, 1] * (1 + sg * z) / 2
+            dn[:, k, 2] = sg * L[:, a] / 2
+    return n, dn, wts
+
+
+def _tet_shape():
+    a, b = 0.5854101966249685, 0.1381966011250105
+    pts = np.array([[b, b, b], [a, b, b], [b, a, b], [b, b, a]])
+    w = np.full(4, 1 / 24)
+    r, s, t = pts.T
+    n = np.stack([1 - r - s - t, r, s, t], axis=1)
+    dn = np.broadcast_to(np.array([[-1, -1, -1], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float),
+                         (4, 4, 3)).copy()
+    return n, dn, w
+
+
+def solid_matrices(kind, X, E, nu, rho, mass="consistent"):
+    """Linear isoparametric solids: kind "hexa" (8 nodes, 2×2×2 Gauss), "penta" (6 nodes,
+    3×2 points) or "tetra" (4 nodes). X : (e, nn, 3) node positions (m); E (Pa), nu, rho
+    (kg/m³) arrays (e,). Full integration (no incompatible modes): stiff in bending for
+    coarse meshes, exact for constant strain. Returns K, M (e, 6nn, 6nn) with the node
+    rotations carrying no stiffness or mass (they are removed by AUTOSPC in assembly).
+    """
+    X = np.asarray(X, dtype=float)
+    e, nn, _ = X.shape
+    if kind == "hexa":
+        p, w = _hex_rule()
+        N, dN = _hex_shape(p)
+    elif kind == "penta":
+        N, dN, w = _penta_shape()
+    elif kind == "tetra":
+        N, dN, w = _tet_shape()
+    else:
+        raise ValueError(f"unknown solid kind {kind!r}")
+    E, nu, rho = (np.broadcast_to(np.asarray(a, float), (e,)) for a in (E, nu, rho))
+    lam = E * nu / ((1 + nu) * (1 - 2 * nu))
+    mu = E / (2 * (1 + nu))
+    D = np.zeros((e, 6, 6))
+    D[:, :3, :3] = lam[:, None, None]
+    D[:, [0, 1, 2], [0, 1, 2]] += 2 * mu[:, None]
+    D[:, [3, 4, 5], [3, 4, 5]] = mu[:, None]
+    K3 = np.zeros((e, 3 * nn, 3 * nn))
+    M3 = np.zeros((e, 3 * nn, 3 * nn))
+    for q in range(len(w)):
+        Jm = np.einsum("ai,eaj->eij", dN[q], X)  # (e, 3, 3): d x_j / d xi_i
+        detJ = np.linalg.det(Jm)
+        if np.any(detJ <= 0):
+            raise ValueError("solid element with non-positive Jacobian (check node order)")
+        dx = np.linalg.solve(Jm, np.broadcast_to(dN[q].T, (e, 3, nn)))  # (e, 3, nn)
+        B = np.zeros((e, 6, 3 * nn))
+        B[:, 0, 0::3] = dx[:, 0]
+        B[:, 1, 1::3] = dx[:, 1]
+        B[:, 2, 2::3] = dx[:, 2]
+        B[:, 3, 0::3], B[:, 3, 1::3] = dx[:, 1], dx[:, 0]
+        B[:, 4, 1::3], B[:, 4, 2::3] = dx[:, 2], dx[:, 1]
+        B[:, 5, 0::3], B[:, 5, 2::3] = dx[:, 2], dx[:, 0]
+        wd = w[q] * detJ
+        K3 += np.einsum("e,eki,ekl,elj->eij", wd, B, D, B)
+        if mass == "consistent":
+            nn_ = np.outer(N[q], N[q])
+            M3 += (rho * wd)[:, None, None] * np.kron(nn_, np.eye(3))[None]
+        else:
+            M3 += (rho * wd)[:, None, None] * np.kron(np.diag(N[q] * 0 + 1 / nn),
+                                                       np.eye(3))[None]
+    if mass not in ("consistent", "lumped"):
+        raise ValueError(f"mass must be 'consistent' or 'lumped', got {mass!r}")
+    idx = (6 * np.arange(nn)[:, None] + np.arange(3)[None]).ravel()
+    K = np.zeros((e, 6 * nn, 6 * nn))
+    M = np.zeros((e, 6 * nn, 6 * nn))
+    K[:, idx[:, None], idx[None, :]] = K3
+    M[:, idx[:, None], idx[None, :]] = M3
+    return K, M
+
+
+# --------------------------------------------------------------------------- shells
+
+def shell_matrices(kind, X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent"):
+    """Shell element stiffness and mass, basic system.
+
+    kind "quad" (CQUAD4 -> :func:`mitc4_matrices`) or "tria" (CTRIA3 -> pyfe3d Tria3DSG,
+    discrete-shear-gap triangle); X (e, nn, 3)
+    node positions (m); t thickness (m), E (Pa), nu, rho (kg/m³), nsm (kg/m²), offset
+    (m, ZOFFS) arrays (e,). Transverse shear factor 5/6. Returns K, M (e, 6nn, 6nn).
+    """
+    from pyfe3d import DOF, INT, DOUBLE
+    from pyfe3d.shellprop_utils import isotropic_plate
+
+    X = np.asarray(X, dtype=float)
+    e, nn, _ = X.shape
+    if kind == "quad":
+        return mitc4_matrices(X, t, E, nu, rho, nsm, offset, mass)
+    if kind == "tria":
+        from pyfe3d import Tria3DSG as Elem, Tria3DSGData as Data, Tria3DSGProbe as Probe
+    else:
+        raise ValueError(f"unknown shell kind {kind!r}")
+    if mass not in ("consistent", "lumped"):
+        raise ValueError(f"mass must be 'consistent' or 'lumped', got {mass!r}")
+    mtype = 0 if mass == "consistent" else 1
+    bc = lambda a: np.broadcast_to(np.asarray(a, float), (e,))  # noqa: E731
+    t, E, nu, rho, nsm, offset = map(bc, (t, E, nu, rho, nsm, offset))
+    data, probe = Data(), Probe()
+    nk, nm = data.KC0_SPARSE_SIZE, data.M_SPARSE_SIZE
+    ndof = DOF * nn
+    Kout = np.zeros((e, ndof, ndof))
+    Mout = np.zeros((e, ndof, ndof))
+    Kr = np.zeros(nk, dtype=INT)
+    Kc = np.zeros(nk, dtype=INT)
+    Mr = np.zeros(nm, dtype=INT)
+    Mc = np.zeros(nm, dtype=INT)
+    props = {}
+    elem = Elem(probe)
+    for attr, k in zip(("c1", "c2", "c3", "c4"), range(nn)):
+        setattr(elem, attr, DOF * k)
+    elem.init_k_KC0 = 0
+    elem.init_k_M = 0
+    for i in range(e):
+        # non-structural mass enters as an equivalent density; pyfe3d integrates rho·t
+        key = (t[i], E[i], nu[i], rho[i] + nsm[i] / t[i], offset[i])
+        prop = props.get(key)
+        if prop is None:
+            prop = props[key] = isotropic_plate(thickness=t[i], E=E[i], nu=nu[i],
+                                                rho=key[3], offset=offset[i])
+        x = np.ascontiguousarray(X[i].ravel(), dtype=DOUBLE)
+        elem.update_rotation_matrix(x)
+        elem.update_probe_xe(x)
+        Kv = np.zeros(nk, dtype=DOUBLE)
+        Mv = np.zeros(nm, dtype=DOUBLE)
+        elem.update_KC0(Kr, Kc, Kv, prop)
+        elem.update_M(Mr, Mc, Mv, prop, mtype)
+        np.add.at(Kout[i], (Kr, Kc), Kv)
+        np.add.at(Mout[i], (Mr, Mc), Mv)
+    return Kout, Mout
+
+
+def _shell_frame(X):
+    """Local frames of flat quadrilaterals: rows e_x, e_y, e_z (e, 3, 3) and the 2-D local
+    coordinates of the nodes (e, 4, 2), projected on the mean plane through the centroid."""
+    c = X.mean(axis=1)
+    ez = np.cross(X[:, 2] - X[:, 0], X[:, 3] - X[:, 1])
+    ez /= np.linalg.norm(ez, axis=1)[:, None]
+    ex = X[:, 1] - X[:, 0] + X[:, 2] - X[:, 3]
+    ex -= np.einsum("ei,ei->e", ex, ez)[:, None] * ez
+    ex /= np.linalg.norm(ex, axis=1)[:, None]
+    ey = np.cross(ez, ex)
+    R = np.stack([ex, ey, ez], axis=1)
+    xl = np.einsum("eaj,ekj->eak", X - c[:, None], R[:, :2])
+    return R, xl
+
+
+_Q4_NODES = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=float)
+
+
+def _q4_shape(xi, eta):
+    n = 0.25 * (1 + _Q4_NODES[:, 0] * xi) * (1 + _Q4_NODES[:, 1] * eta)
+    dn = np.stack([0.25 * _Q4_NODES[:, 0] * (1 + _Q4_NODES[:, 1] * eta),
+                   0.25 * _Q4_NODES[:, 1] * (1 + _Q4_NODES[:, 0] * xi)])  # (2, 4)
+    return n, dn
+
+
+def mitc4_matrices(X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent",
+                   drill=1e-3, kappa=5 / 6):
+    """Flat 4-node shell: bilinear membrane (2×2 Gauss) + Reissner–Mindlin plate with the
+    MITC4 assumed transverse shear strains (Bathe & Dvorkin 1985), free of shear locking
+    and of spurious zero-energy modes. Basic system, 6 DOFs per node.
+
+    X (e, 4, 3) m; t m; E Pa; nu; rho kg/m³; nsm kg/m²; offset m (ZOFFS, rigid offset of the
+    reference plane along the normal). ``drill``: drilling-rotation penalty as a fraction of
+    G·t·A (N·m/rad), acting on the deviation of each node's r_z from the element mean (like
+    Nastran's K6ROT, it only removes the singularity). Consistent mass: ρt (+nsm) on the
+    translations and ρt³/12 on the two bending rotations; lumped: translations only, A/4 each.
+    Returns K, M (e, 24, 24).
+    """
+    X = np.asarray(X, dtype=float)
+    e = X.shape[0]
+    bc = lambda a: np.broadcast_to(np.asarray(a, float), (e,))  # noqa: E731
+    t, E, nu, rho, nsm, offset = map(bc, (t, E, nu, rho, nsm, offset))
+    R, xl = _shell_frame(X)
+    G = E / (2 * (1 + nu))
+    Dm = np.zeros((e, 3, 3))
+    f = (E * t / (1 - nu**2))
+    Dm[:, 0, 0] = Dm[:, 1, 1] = f
+    Dm[:, 0, 1] = Dm[:, 1, 0] = f * nu
+    Dm[:, 2, 2] = f * (1 - nu) / 2
+    Db = Dm * (t**2 / 12)[:, None, None]
+    ds = kappa * G * t
+    gp = np.array([-1, 1]) / np.sqrt(3)
+
+    def jac(xi, eta):
+        _, dn = _q4_shape(xi, eta)
+        J = np.einsum("ka,eaj->ekj", dn, xl)  # (e, 2, 2) rows d/dxi, d/deta
+        return J, dn
+
+    # covariant transverse shear at the tying points, as rows over the 24 local DOFs:
+    # gamma_r = w,r + beta_x x,r + beta_y y,r with beta_x = r_y, beta_y = -r_x
+    def cov_shear(xi, eta, comp):
+        n, dn = _q4_shape(xi, eta)
+        J, _ = jac(xi, eta)
+        row = np.zeros((e, 24))
+        for a in range(4):
+            row[:, 6 * a + 2] = dn[comp, a]
+            row[:, 6 * a + 4] = n[a] * J[:, comp, 0]
+            row[:, 6 * a + 3] = -n[a] * J[:, comp, 1]
+        return row
+
+    gA, gC = cov_shear(0, 1, 0), cov_shear(0, -1, 0)
+    gB, gD = cov_shear(1, 0, 1), cov_shear(-1, 0, 1)
+    K = np.zeros((e, 24, 24))
+    Ml = np.zeros((e, 24, 24))
+    area = np.zeros(e)
+    mt = rho * t + nsm
+    mr = rho * t**3 / 12
+    for xi in gp:
+        for eta in gp:
+            n, _ = _q4_shape(xi, eta)
+            J, dn = jac(xi, eta)
+            detJ = np.linalg.det(J)
+            if np.any(detJ <= 0):
+                raise ValueError("CQUAD4 with non-positive Jacobian (check node order)")
+            Ji = np.linalg.inv(J)
+            dx = np.einsum("eij,ja->eia", Ji, dn)  # (e, 2, 4) d/dx, d/dy
+            Bm = np.zeros((e, 3, 24))
+            Bb = np.zeros((e, 3, 24))
+            for a in range(4):
+                Bm[:, 0, 6 * a] = dx[:, 0, a]
+                Bm[:, 1, 6 * a + 1] = dx[:, 1, a]
+                Bm[:, 2, 6 * a] = dx[:, 1, a]
+                Bm[:, 2, 6 * a + 1] = dx[:, 0, a]
+                Bb[:, 0, 6 * a + 4] = dx[:, 0, a]
+                Bb[:, 1, 6 * a + 3] = -dx[:, 1, a]
+                Bb[:, 2, 6 * a + 4] = dx[:, 1, a]
+                Bb[:, 2, 6 * a + 3] = -dx[:, 0, a]
+            cov = np.stack([0.5 * (1 + eta) * gA + 0.5 * (1 - eta) * gC,
+                            0.5 * (1 + xi) * gB + 0.5 * (1 - xi) * gD], axis=1)
+            Bs = np.einsum("eij,ejk->eik", Ji, cov)  # (e, 2, 24) gamma_xz, gamma_yz
+            K += detJ[:, None, None] * (
+                np.einsum("eki,ekl,elj->eij", Bm, Dm, Bm)
+                + np.einsum("eki,ekl,elj->eij", Bb, Db, Bb)
+                + ds[:, None, None] * np.einsum("eki,ekj->eij", Bs, Bs))
+            area += detJ
+            if mass == "consistent":
+                nn_ = np.outer(n, n)
+                for c, m in ((0, mt), (1, mt), (2, mt), (3, mr), (4, mr)):
+                    Ml[:, c::6, c::6] += (m * detJ)[:, None, None] * nn_[None]
+    if mass == "lumped":
+        for c in (0, 1, 2):
+            Ml[:, np.arange(c, 24, 6), np.arange(c, 24, 6)] = (mt * area / 4)[:, None]
+    elif mass != "consistent":
+        raise ValueError(f"mass must be 'consistent' or 'lumped', got {mass!r}")
+    kd = drill * G * t * area
+    P = np.eye(4) - 0.25
+    idx = np.arange(5, 24, 6)
+    K[:, idx[:, None], idx[None, :]] += kd[:, None, None] * P[None]
+    T = _block_rotation(R, 4)
+    if np.any(offset):
+        T = T @ _offset_blocks(offset[:, None] * R[:, 2])
+    Tt = np.transpose(T, (0, 2, 1))
+    return Tt @ K @ T, Tt @ Ml @ T
+
+
+def _offset_blocks(r):
+    """Block-diagonal (e, 24, 24) rigid offsets of the 4 nodes of each element by r (e, 3)."""
+    e = r.shape[0]
+    out = np.zeros((e, 24, 24))
+    ro = rigid_offset(r)
+    for a in range(4):
+        out[:, 6 * a:6 * a + 6, 6 * a:6 * a + 6] = ro
+    return out
