@@ -1,0 +1,46 @@
+"""``ride-comfort validate paper-7dof``: the paper's Section 5 verification, timed in one run."""
+
+from __future__ import annotations
+
+import json
+
+
+def register(sub) -> None:
+    p = sub.add_parser("validate", help="PEM vs Monte Carlo verification (the paper's Section 5)")
+    p.add_argument("case", choices=["paper-7dof"])
+    p.add_argument("--samples", type=int, default=5000, help="Monte Carlo realisations N")
+    p.add_argument("--road", default="A", help="ISO 8608 class (default A, as the paper)")
+    p.add_argument("--frequencies", type=int, default=256, help="spatial grid size")
+    p.add_argument("--dt", type=float, default=1e-3, help="Monte Carlo time step, s")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="out/validate", help="folder for the PNG figures")
+    p.add_argument("--json", metavar="FILE", help="write the summary as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from solver import paper
+
+    v = paper.run(args.samples, args.road, args.frequencies, args.dt, args.seed)
+    s = v.summary()
+    lo, hi = v.window_s
+    print(f"7-DOF car, class {args.road}, 0 -> 30 m/s at 2 m/s^2, N = {args.samples}; "
+          f"max relative RMS error over t in [{lo:g}, {hi:g}] s vs Monte Carlo")
+    print("(z = the same deviation in units of the Monte Carlo standard error at that time)")
+    print(f"{'response':28s} {'quasi-stat.':>11s} {'z':>5s} {'evolution.':>11s} {'z':>5s} {'MC s.e.':>8s}")
+    for name, r in s["responses"].items():
+        print(f"{name:28s} {r['max_error_quasi-stationary']:11.2%} {r['max_z_quasi-stationary']:5.1f}"
+              f" {r['max_error_evolutionary']:11.2%} {r['max_z_evolutionary']:5.1f}"
+              f" {r['mc_max_rel_std_error']:8.2%}")
+    mc = v.seconds["monte-carlo"]
+    for m in ("quasi-stationary", "evolutionary"):
+        print(f"{m:17s} {v.seconds[m]:9.4f} s   ratio to Monte Carlo {v.seconds[m] / mc:.2e}"
+              f"   ({mc / v.seconds[m]:,.0f}x faster)")
+    print(f"{'monte-carlo':17s} {mc:9.2f} s   (paper: PEM 239 s / MC 2480 s = 0.096, max error 5.32 %)")
+    for path in paper.write_figures(v, args.out):
+        print(f"wrote {path}")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(s, fh, indent=2)
+        print(f"wrote {args.json}")
+    return 0
