@@ -216,13 +216,16 @@ def iter_raw(path: str | Path, report: ReadReport | None = None) -> Iterator[Raw
 class Series:
     """A scalar signal from one topic: times (s) and values, in arrival order.
 
-    ``t_s`` is the header stamp when the type has one, else the log (receive) time.
+    ``t_s`` is the header stamp when the type has one (and it is set), else the log (receive)
+    time; ``log_ns`` the log (receive) times in ns; ``data`` the raw CDR bytes of each message.
     """
 
     topic: str
     msgtype: str
     t_s: np.ndarray
     values: np.ndarray
+    log_ns: np.ndarray
+    data: list[bytes]
 
 
 @dataclass
@@ -320,6 +323,8 @@ def _series(ts, msgs: list[RawMessage], topic: str, report: ReadReport, extract)
     msgtype = report.topics[topic]
     t = np.empty(len(msgs))
     v = np.empty(len(msgs))
+    log_ns = np.empty(len(msgs), dtype=np.int64)
+    data: list[bytes] = []
     k = 0
     bad = 0
     for m in msgs:
@@ -332,8 +337,10 @@ def _series(ts, msgs: list[RawMessage], topic: str, report: ReadReport, extract)
         # A zero header stamp means the publisher left it unset: use the log time instead.
         t[k] = (stamp if stamp else m.log_time_ns) * 1e-9
         v[k] = extract(msg, msgtype)
+        log_ns[k] = m.log_time_ns
+        data.append(m.data)
         k += 1
     if bad:
         report.problems.append(f"{topic}: {bad} message(s) failed to deserialise as {msgtype}")
-    return Series(topic, msgtype, t[:k], v[:k])
+    return Series(topic, msgtype, t[:k], v[:k], log_ns[:k], data)
 

@@ -107,6 +107,16 @@ class PsdLayout:
         )
 
     @classmethod
+    def from_seat_rows(cls, n_cycles_per_m, output_names, seat_rows: dict[str, dict[str, int]]):
+        """Layout from ``params.Engine.seat_rows`` (seat -> axis -> row); other rows -> "all"."""
+        groups: dict[str, tuple[int, ...]] = {s: tuple(r.values()) for s, r in seat_rows.items() if r}
+        used = {i for rows in groups.values() for i in rows}
+        rest = tuple(i for i in range(len(output_names)) if i not in used)
+        if rest:
+            groups["all"] = rest
+        return cls(np.asarray(n_cycles_per_m, dtype=float), tuple(output_names), groups)
+
+    @classmethod
     def from_estimator(cls, estimator) -> PsdLayout:
         """Layout of a ``solver.estimator.Estimator`` (its grid, output names and seats)."""
         seat_of = getattr(estimator, "output_seats", None)

@@ -1,0 +1,270 @@
+"""Offline replay of a drive log through the node's processing chain, as fast as possible (no ROS).
+
+The samples of the speed and acceleration topics are fed in receive (log-time) order to a
+``ride_comfort_node.pipeline.Pipeline`` built from ``NodeParams`` exactly as the node builds it
+(input policy, speed/acceleration fusion, estimator), each timed by its header stamp (or its
+receive time when the type has none), so a replay gives the numbers the node would have
+published. Optional sinks: an output MCAP (inputs as received + metrics + PSD) and a Rerun
+recording.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .drivelog import DriveLog, read_drive_log
+
+
+@dataclass
+class SeatSummary:
+    """Per-seat figures over the replay (m/s^2, VDV in m/s^1.75)."""
+
+    max_a_w: dict[str, float]  # axis -> max weighted RMS over time
+    max_a_v: float  # max point vibration total value
+    t_max_a_v_s: float  # time of it, s since the first state
+    a_v_eq: float  # energy-averaged a_v: sqrt(mean over time of a_v^2)
+    vdv: dict[str, float]  # axis -> Gaussian-expected VDV from the sigma history
+    label_max: str  # comfort reaction at max a_v
+    label_eq: str  # comfort reaction at a_v_eq
+
+
+@dataclass
+class ReplayResult:
+    """Time histories of the replayed states and the run's figures."""
+
+    log: DriveLog
+    t_s: np.ndarray  # state times (stamps), s
+    v_mps: np.ndarray
+    a_mps2: np.ndarray  # NaN where the state had no acceleration
+    a_w: dict[str, dict[str, np.ndarray]]  # seat -> axis -> (T,)
+    a_v: dict[str, np.ndarray]
+    summary: dict[str, SeatSummary]
+    stats: dict = field(default_factory=dict)  # pipeline counts (received, processed, dropped)
+    elapsed_s: float = math.nan  # wall time of the replay loop
+    duration_s: float = math.nan  # span of the log's input stamps
+
+    @property
+    def speedup(self) -> float:
+        """Log duration / wall time of the replay loop (x real time)."""
+        return self.duration_s / self.elapsed_s if self.elapsed_s > 0 else math.inf
+
+    def to_dict(self) -> dict:
+        """JSON-friendly summary (no time histories)."""
+        return {
+            "log": str(self.log.path),
+            "speed_topic": self.log.speed.topic,
+            "accel_topic": self.log.accel.topic if self.log.accel is not None else None,
+            "states": int(self.t_s.size),
+            "duration_s": self.duration_s,
+            "elapsed_s": self.elapsed_s,
+            "speedup": self.speedup,
+            "stats": self.stats,
+            "problems": list(self.log.report.problems),
+            "seats": {s: vars(v) for s, v in self.summary.items()},
+        }
+
+
+def summarise(t_s, a_w: dict[str, dict[str, np.ndarray]], a_v: dict[str, np.ndarray]) -> dict:
+    """Per-seat SeatSummary from time histories (needs >= 2 states for the time integrals)."""
+    from solver.comfort import comfort_label, vdv_from_sigma
+
+    t = np.asarray(t_s, dtype=float)
+    out = {}
+    for seat, axes in a_w.items():
+        av = np.asarray(a_v[seat])
+        k = int(np.argmax(av)) if av.size else 0
+        if t.size >= 2:
+            span = t[-1] - t[0]
+            eq = float(np.sqrt(np.trapezoid(av**2, t) / span))
+            vdv = {ax: float(vdv_from_sigma(t, np.asarray(x))) for ax, x in axes.items()}
+        else:
+            eq = float(av[0]) if av.size else math.nan
+            vdv = {ax: math.nan for ax in axes}
+        mx = float(av[k]) if av.size else math.nan
+        out[seat] = SeatSummary(
+            max_a_w={ax: float(np.max(x)) if len(x) else math.nan for ax, x in axes.items()},
+            max_a_v=mx,
+            t_max_a_v_s=float(t[k] - t[0]) if t.size else math.nan,
+            a_v_eq=eq,
+            vdv=vdv,
+            label_max=comfort_label(mx) if math.isfinite(mx) else "",
+            label_eq=comfort_label(eq) if math.isfinite(eq) else "",
+        )
+    return out
+
+
+def run_metadata(params, engine, log: DriveLog) -> dict:
+    """Metadata recorded with a run: table provenance, road, band, method, inputs."""
+    return {
+        "table_source": engine.table_source,
+        "table_provenance": engine.provenance,
+        "road_class": params.road_class,
+        "gd_n0_m3": params.gd_n0,
+        "waviness": params.waviness,
+        "band_cycles_per_m": [params.n_min_cycles_per_m, params.n_max_cycles_per_m],
+        "coherence": params.coherence,
+        "method": params.method,
+        "n_frequencies": params.n_frequencies,
+        "outputs": list(engine.estimator.output_names),
+        "input_log": str(log.path),
+        "speed_topic": log.speed.topic,
+        "accel_topic": log.accel.topic if log.accel is not None else "",
+        "fusion_trigger": params.fusion_trigger,
+    }
+
+
+def replay(
+    log_path,
+    *,
+    speed_topic: str | None = None,
+    accel_topic: str | None = None,
+    params=None,
+    engine=None,
+    out_mcap: str | Path | None = None,
+    rrd: str | Path | None = None,
+    rerun_sink=None,
+    progress: bool = False,
+) -> ReplayResult:
+    """Replay a drive log through the node's pipeline; see the module docstring.
+
+    params : ``ride_comfort_node.params.NodeParams`` (defaults if None); engine : a prebuilt
+    ``params.Engine`` (else built from params). ``out_mcap``/``rrd`` write the sinks;
+    ``rerun_sink`` passes any RerunSink (spawn/connect/serve) instead of ``rrd``.
+    Raises FileNotFoundError / DriveLogError for an unusable log.
+    """
+    from .inputs import SpeedAccelFilter
+    from .params import NodeParams, build_estimator
+    from .pipeline import Pipeline
+    from .policy import PolicyConfig
+
+    params = (params or NodeParams()).validate()
+    log = read_drive_log(log_path, speed_topic, accel_topic)
+    engine = engine or build_estimator(params)
+    est = engine.estimator
+    est.reset()
+    p = params
+    pipe = Pipeline(
+        est,
+        PolicyConfig(p.max_speed_mps, p.max_accel_mps2, p.negative_speed_tolerance_mps,
+                     p.max_gap_s, p.backwards_reset_s, p.min_interval_s),
+        SpeedAccelFilter(p.speed_noise_mps, p.accel_noise_mps2, p.accel_timeout_s),
+        p.fusion_trigger,
+    )
+
+    mcap = None
+    if out_mcap is not None:
+        from .mcap_sink import McapSink, PsdLayout
+
+        layout = PsdLayout.from_seat_rows(est.n_cycles_per_m, est.output_names, engine.seat_rows)
+        mcap = McapSink(out_mcap, run_metadata(params, engine, log), psd_layout=layout)
+    rr_sink = rerun_sink
+    if rr_sink is None and rrd is not None:
+        from .rerun_sink import RerunSink
+
+        rr_sink = RerunSink("save", rrd, seat_rows=engine.seat_rows)
+
+    # Receive order: merge both topics by log time (stable: speed first on ties).
+    sp, ac = log.speed, log.accel
+    kinds = [np.zeros(sp.t_s.size, dtype=np.int8)]
+    logs = [sp.log_ns]
+    if ac is not None:
+        kinds.append(np.ones(ac.t_s.size, dtype=np.int8))
+        logs.append(ac.log_ns)
+    kind = np.concatenate(kinds)
+    idx = np.concatenate([np.arange(x.size) for x in logs])
+    lt = np.concatenate(logs)
+    order = np.lexsort((kind, lt))
+    use_stamp = p.use_header_stamp
+
+    ts, vs, as_ = [], [], []
+    aw: dict[str, dict[str, list[float]]] = {}
+    av: dict[str, list[float]] = {}
+    n_grid = est.n_cycles_per_m
+
+    it = order
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=order.size, unit="msg", desc=Path(log_path).name, mininterval=0.2)
+    t_start = time.perf_counter()
+    step = 0
+    for j in it:
+        k, i = kind[j], idx[j]
+        ser = sp if k == 0 else ac
+        now = lt[j] * 1e-9
+        t = ser.t_s[i] if use_stamp else now
+        if mcap is not None:
+            mcap.write_input(ser.topic, ser.msgtype, int(lt[j]), ser.data[i])
+        m = pipe.on_speed(t, ser.values[i], now) if k == 0 else pipe.on_accel(t, ser.values[i], now)
+        if m is not None:
+            ts.append(m.t_s)
+            vs.append(m.v_mps)
+            as_.append(math.nan if m.a_mps2 is None else m.a_mps2)
+            for seat, axes in m.a_w.items():
+                d = aw.setdefault(seat, {})
+                for ax, val in axes.items():
+                    d.setdefault(ax, []).append(val)
+                av.setdefault(seat, []).append(m.a_v[seat])
+            if mcap is not None:
+                mcap.write_metrics(m, stamp_ns=int(lt[j]))
+            if rr_sink is not None:
+                rr_sink.log_metrics(m, n_grid)
+        step += 1
+        if bar is not None and step % 256 == 0:
+            bar.update(256)
+    elapsed = time.perf_counter() - t_start
+    if bar is not None:
+        bar.update(step % 256)
+        bar.close()
+    if mcap is not None:
+        mcap.close()
+    if rr_sink is not None and rerun_sink is None:
+        rr_sink.close()
+
+    t_arr = np.asarray(ts)
+    a_w = {s: {ax: np.asarray(x) for ax, x in d.items()} for s, d in aw.items()}
+    a_v = {s: np.asarray(x) for s, x in av.items()}
+    stamps = np.concatenate([sp.t_s] + ([ac.t_s] if ac is not None else []))
+    st = pipe.stats
+    stats = {
+        "received": dict(st.received),
+        "processed": st.processed,
+        "dropped": dict(st.dropped),
+        "policy": dict(getattr(pipe.policy, "counters", {})),
+    }
+    return ReplayResult(
+        log=log, t_s=t_arr, v_mps=np.asarray(vs), a_mps2=np.asarray(as_), a_w=a_w, a_v=a_v,
+        summary=summarise(t_arr, a_w, a_v) if t_arr.size else {}, stats=stats,
+        elapsed_s=elapsed, duration_s=float(stamps.max() - stamps.min()),
+    )
+
+
+def format_summary(res: ReplayResult) -> str:
+    """Human-readable per-seat table and run figures."""
+    lines = [
+        f"log {res.log.path}: speed {res.log.speed.topic} [{res.log.speed.msgtype}], "
+        + (f"accel {res.log.accel.topic} [{res.log.accel.msgtype}]" if res.log.accel else "no accel"),
+        f"{res.t_s.size} states over {res.duration_s:.1f} s in {res.elapsed_s:.3f} s "
+        f"({res.speedup:.0f}x real time)",
+    ]
+    for p in res.log.report.problems:
+        lines.append(f"warning: {p}")
+    dropped = res.stats.get("dropped", {})
+    policy = {k: v for k, v in res.stats.get("policy", {}).items() if v}
+    if dropped or policy:
+        lines.append(f"dropped states {dropped or '{}'}; input policy {policy or '{}'}")
+    lines.append(f"{'seat':<16} {'axis':>4} {'max a_w':>9} {'VDV':>9}   (m/s^2, m/s^1.75)")
+    for seat, s in res.summary.items():
+        for ax in s.max_a_w:
+            lines.append(f"{seat:<16} {ax:>4} {s.max_a_w[ax]:9.4f} {s.vdv[ax]:9.4f}")
+        lines.append(
+            f"{seat:<16} {'a_v':>4} {s.max_a_v:9.4f}   max at t={s.t_max_a_v_s:.2f} s: "
+            f"{s.label_max}; energy-averaged {s.a_v_eq:.4f}: {s.label_eq}"
+        )
+    return "\n".join(lines)
