@@ -16,13 +16,23 @@ def register(sub) -> None:
     p.add_argument("--road", default="B", help="ISO 8608 class A-H (default B)")
     p.add_argument("--gd-n0", type=float, help="custom G_d(n0) in m^3 (overrides --road)")
     p.add_argument("--waviness", type=float, default=2.0)
-    p.add_argument("--band", type=float, nargs=2, default=(0.011, 2.83), metavar=("NMIN", "NMAX"),
-                   help="spatial band, cycles/m")
-    p.add_argument("--coherence", default="isotropic",
-                   choices=["isotropic", "independent", "identical", "ammon-bormann"])
+    p.add_argument(
+        "--band",
+        type=float,
+        nargs=2,
+        default=(0.011, 2.83),
+        metavar=("NMIN", "NMAX"),
+        help="spatial band, cycles/m",
+    )
+    p.add_argument(
+        "--coherence",
+        default="isotropic",
+        choices=["isotropic", "independent", "identical", "ammon-bormann"],
+    )
     p.add_argument("--frequencies", type=int, default=256, help="spatial grid size")
-    p.add_argument("--method", default="quasi-stationary",
-                   choices=["quasi-stationary", "evolutionary"])
+    p.add_argument(
+        "--method", default="quasi-stationary", choices=["quasi-stationary", "evolutionary"]
+    )
     p.add_argument("--outputs", nargs="+", help="table outputs (default all)")
     p.add_argument("--dt", type=float, help="resample the profile every DT s (linear in v)")
     p.add_argument("--json", metavar="FILE", help="write sigma(t), a_w(t), a_v(t) as JSON")
@@ -35,10 +45,17 @@ def road_from_args(args):
     from solver import road as rd
 
     coherence = {
-        "isotropic": None, "independent": rd.Independent(), "identical": rd.Identical(),
+        "isotropic": None,
+        "independent": rd.Independent(),
+        "identical": rd.Identical(),
         "ammon-bormann": rd.AmmonBormann.for_class(args.road),
     }[args.coherence]
-    kw = dict(waviness=args.waviness, n_min=args.band[0], n_max=args.band[1], coherence=coherence)
+    kw = {
+        "waviness": args.waviness,
+        "n_min": args.band[0],
+        "n_max": args.band[1],
+        "coherence": coherence,
+    }
     if args.gd_n0 is not None:
         return rd.Road(args.gd_n0, **kw)
     return rd.Road.from_class(args.road, **kw)
@@ -87,9 +104,11 @@ def run(args) -> int:
         profile = resample(profile, args.dt)
     n = pem.spatial_grid(road, args.frequencies)
     res = pem.transient_psd(table, road, profile, n, args.method, outputs=args.outputs)
-    print(f"{len(profile.t_s)} states over {profile.t_s[-1] - profile.t_s[0]:.2f} s, "
-          f"v {profile.v_mps.min():.2f}-{profile.v_mps.max():.2f} m/s, method {args.method}, "
-          f"road G_d(n0) = {road.gd_n0_m3:.3g} m^3, {n.size} spatial frequencies")
+    print(
+        f"{len(profile.t_s)} states over {profile.t_s[-1] - profile.t_s[0]:.2f} s, "
+        f"v {profile.v_mps.min():.2f}-{profile.v_mps.max():.2f} m/s, method {args.method}, "
+        f"road G_d(n0) = {road.gd_n0_m3:.3g} m^3, {n.size} spatial frequencies"
+    )
     units = {o["name"]: o.get("unit", "") for o in table.outputs}
     print(f"{'response':30s} {'max RMS':>12s} {'at t (s)':>9s}  unit")
     for i, k in enumerate(res.names):
@@ -102,7 +121,9 @@ def run(args) -> int:
         print(f"{seat + ' a_v':30s} {av.max():12.4g} {res.t_s[int(np.argmax(av))]:9.2f}  m/s^2")
     if args.json:
         doc = {
-            "method": args.method, "t_s": res.t_s.tolist(), "v_mps": res.v_mps.tolist(),
+            "method": args.method,
+            "t_s": res.t_s.tolist(),
+            "v_mps": res.v_mps.tolist(),
             "sigma": {k: res.sigma[:, i].tolist() for i, k in enumerate(res.names)},
             "units": {k: units.get(k, "") for k in res.names},
             "a_w_mps2": {k: res.a_w[:, i].tolist() for i, k in enumerate(res.weighted_names)},
@@ -112,8 +133,15 @@ def run(args) -> int:
             json.dump(doc, fh)
         print(f"wrote {args.json}")
     if args.arrays:
-        np.savez_compressed(args.arrays, t_s=res.t_s, v_mps=res.v_mps, n_cycles_per_m=n,
-                            names=np.array(res.names), psd=res.psd,
-                            weighted_names=np.array(res.weighted_names), weighted_psd=res.weighted_psd)
+        np.savez_compressed(
+            args.arrays,
+            t_s=res.t_s,
+            v_mps=res.v_mps,
+            n_cycles_per_m=n,
+            names=np.array(res.names),
+            psd=res.psd,
+            weighted_names=np.array(res.weighted_names),
+            weighted_psd=res.weighted_psd,
+        )
         print(f"wrote {args.arrays}")
     return 0
