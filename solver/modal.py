@@ -193,7 +193,7 @@ def build_table(model: LinearModel, band_hz: tuple[float, float] | None = (0.1, 
         raise ValueError(f"no mode in band_hz={band_hz}; natural frequencies (Hz) are "
                          f"{sorted(set(np.round(fn, 4)))}")
 
-    M, C, K = model.dense()
+    K = model.dense()[2]
     Fk, Fc = model.input_matrices()
     out = model.output_matrices()
     P = (out.Cz, out.Cv, out.Ca)
@@ -238,7 +238,7 @@ def build_table(model: LinearModel, band_hz: tuple[float, float] | None = (0.1, 
                    "modal_damping_ratio": None if modal_damping_ratio is None
                    else np.asarray(modal_damping_ratio, dtype=float).tolist()},
         "modes_total": n_total,
-        "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "software_version": solver.__version__,
     }
     return PoleResidueTable(model.input_names, model.input_positions_m,

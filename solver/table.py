@@ -30,8 +30,6 @@ import json
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
-
 import numpy as np
 
 FORMAT = "ride-comfort-table"
@@ -477,6 +475,8 @@ def load(path: str | Path) -> PoleResidueTable | TabulatedTable:
     """Read a table written by ``save``; ValueError with the reason if the file is unusable."""
     path = Path(path)
     raw = path.read_bytes()
+    if not zipfile.is_zipfile(io.BytesIO(raw)):
+        raise ValueError(f"{path}: not an npz archive (truncated or corrupt?)")
     try:
         with np.load(io.BytesIO(raw), allow_pickle=False) as npz:
             data = {k: npz[k] for k in npz.files}
