@@ -165,3 +165,71 @@ def write_figures(v: Verification, out_dir) -> list:
     fig.savefig(paths[-1], dpi=110)
     plt.close(fig)
     return paths
+
+
+def qs_departure(out_dir=None, n_frequencies: int = 256, road_class: str = "B") -> dict:
+    """Where the quasi-stationary form departs from the exact (evolutionary) one.
+
+    7-DOF car: start-up 0 → 30 m/s at 2 m/s² (the paper's run), a hard braking stop
+    30 → 0 m/s at −8 m/s², and a gentle 0.5 m/s² acceleration for contrast. Returns, per
+    case and response, the maximum relative difference |σ_QS − σ_exact| / σ_exact over
+    t ≥ 1 s while moving, and writes a figure when ``out_dir`` is given.
+    """
+    from . import pem
+    from .modal import build_table
+    from .models import load_model
+    from .profile import SpeedProfile
+    from .road import Road
+
+    table = build_table(load_model("full_car_7dof"))
+    road = Road.from_class(road_class)
+    n = pem.spatial_grid(road, n_frequencies)
+    t = np.linspace(0.0, 15.0, 301)
+    brake_v = np.maximum(30.0 - 8.0 * t, 0.0)
+    cases = {
+        "start-up 2 m/s^2": SpeedProfile(t, 2.0 * t),
+        "braking -8 m/s^2": SpeedProfile(t, brake_v),
+        "gentle 0.5 m/s^2": SpeedProfile(t, 10.0 + 0.5 * t),
+    }
+    names = ("body_cg.z", "suspension_deflection.LF", "relative_wheel_load.LF", "driver_seat.z")
+    out, curves = {}, {}
+    for label, prof in cases.items():
+        res = {m: pem.transient_psd(table, road, prof, n, m, outputs=names) for m in pem.METHODS}
+        exact = np.column_stack([res["evolutionary"].sigma[:, :3], res["evolutionary"].a_w[:, 0]])
+        qs = np.column_stack([res["quasi-stationary"].sigma[:, :3], res["quasi-stationary"].a_w[:, 0]])
+        moving = (prof.t_s >= 1.0) & (prof.v_mps > 0.5)
+        rel = np.abs(qs - exact) / np.maximum(exact, 1e-300)
+        out[label] = {k: float(rel[moving, i].max()) for i, k in enumerate(names)}
+        curves[label] = (prof, qs, exact)
+    if out_dir is not None:
+        _departure_figure(curves, names, out_dir)
+    return out
+
+
+def _departure_figure(curves, names, out_dir):
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, len(curves), figsize=(14, 7), sharex=True)
+    for c, (label, (prof, qs, exact)) in enumerate(curves.items()):
+        for i, k in enumerate(names):
+            axes[0, c].plot(prof.t_s, exact[:, i] / exact[:, i].max(), f"C{i}", label=k)
+            axes[0, c].plot(prof.t_s, qs[:, i] / exact[:, i].max(), f"C{i}--")
+            rel = (qs[:, i] - exact[:, i]) / np.maximum(exact[:, i], 1e-300)
+            axes[1, c].plot(prof.t_s, 100 * np.where(prof.v_mps > 0.5, rel, np.nan), f"C{i}")
+        axes[0, c].set_title(f"{label} (solid exact, dashed QS)", fontsize=10)
+        axes[1, c].set_xlabel("t (s)")
+        axes[1, c].grid(alpha=0.3)
+    axes[0, 0].set_ylabel("RMS / max exact RMS")
+    axes[1, 0].set_ylabel("(QS − exact) / exact, %")
+    axes[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    path = Path(out_dir) / "qs_departure.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

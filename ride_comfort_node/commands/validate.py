@@ -7,7 +7,7 @@ import json
 
 def register(sub) -> None:
     p = sub.add_parser("validate", help="PEM vs Monte Carlo verification (the paper's Section 5)")
-    p.add_argument("case", choices=["paper-7dof"])
+    p.add_argument("case", choices=["paper-7dof", "qs-departure"])
     p.add_argument("--samples", type=int, default=5000, help="Monte Carlo realisations N")
     p.add_argument("--road", default="A", help="ISO 8608 class (default A, as the paper)")
     p.add_argument("--frequencies", type=int, default=256, help="spatial grid size")
@@ -21,6 +21,16 @@ def register(sub) -> None:
 def run(args) -> int:
     from solver import paper
 
+    if args.case == "qs-departure":
+        res = paper.qs_departure(args.out)
+        print("max |sigma_QS - sigma_exact| / sigma_exact over t >= 1 s while moving (road B)")
+        for case, errs in res.items():
+            print(f"  {case:18s} " + "  ".join(f"{k} {e:6.1%}" for k, e in errs.items()))
+        print(f"wrote {args.out}/qs_departure.png")
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump(res, fh, indent=2)
+        return 0
     v = paper.run(args.samples, args.road, args.frequencies, args.dt, args.seed)
     s = v.summary()
     lo, hi = v.window_s
