@@ -31,13 +31,9 @@ import scipy.sparse as sp
 from . import elements as el
 from .constraints import Constraint, Reduction, build_transformation, rbe2_rows, rbe3_rows
 
-__all__ = ["SUPPORTED_CARDS", "FEModel", "read_model", "assemble", "dof_index"]
+__all__ = ["SUPPORTED_CARDS", "FEModel", "assemble", "dof_index", "read_model"]
 
-SUPPORTED_CARDS = frozenset("""
-GRID CORD1R CORD2R CORD1C CORD2C CORD1S CORD2S CONM2 CELAS1 CELAS2 PELAS CDAMP1 CDAMP2 PDAMP
-CBUSH PBUSH CBAR PBAR PBARL CBEAM PBEAM PBEAML CQUAD4 CTRIA3 PSHELL CHEXA CPENTA CTETRA PSOLID
-MAT1 RBE2 RBE3 SPC SPC1 SPCADD PARAM EIGRL EIGR ENDDATA
-""".split())
+SUPPORTED_CARDS = frozenset(["GRID", "CORD1R", "CORD2R", "CORD1C", "CORD2C", "CORD1S", "CORD2S", "CONM2", "CELAS1", "CELAS2", "PELAS", "CDAMP1", "CDAMP2", "PDAMP", "CBUSH", "PBUSH", "CBAR", "PBAR", "PBARL", "CBEAM", "PBEAM", "PBEAML", "CQUAD4", "CTRIA3", "PSHELL", "CHEXA", "CPENTA", "CTETRA", "PSOLID", "MAT1", "RBE2", "RBE3", "SPC", "SPC1", "SPCADD", "PARAM", "EIGRL", "EIGR", "ENDDATA"])
 
 _RECT = ("CORD1R", "CORD2R")
 
@@ -251,7 +247,7 @@ def assemble(source, prescribed=(), mass: str | None = None, spc_id: int | None 
             raise ValueError(f"CBUSH {e.eid}: property {p.pid} is {p.type}, only PBUSH")
         k6 = np.array([float(x or 0.0) for x in (list(p.Ki) + [0] * 6)[:6]])
         b6 = np.array([float(x or 0.0) for x in (list(p.Bi) + [0] * 6)[:6]])
-        ga, gb = e.ga, e.gb
+        ga, gb = e.nodes[0], e.nodes[1]
         ia = index[ga]
         xa = xyz[ia]
         xb = xyz[index[gb]] if gb not in (None, 0) else None
@@ -311,7 +307,7 @@ def assemble(source, prescribed=(), mass: str | None = None, spc_id: int | None 
             p = e.pid_ref
             if getattr(e, "pa", 0) or getattr(e, "pb", 0):
                 raise ValueError(f"{e.type} {e.eid}: pin flags PA/PB are not supported")
-            ia, ib = index[e.ga], index[e.gb]
+            ia, ib = index[e.nodes[0]], index[e.nodes[1]]
             offt = getattr(e, "offt", "GGG") or "GGG"
             if e.type == "CBEAM" and getattr(e, "bit", None) is not None:
                 raise ValueError(f"CBEAM {e.eid}: BIT is not supported, use an orientation "

@@ -68,6 +68,19 @@ def factorize(A: sp.spmatrix, method: str = "auto"):
     return lu.solve, "splu"
 
 
+def _dense_modes(K, M, sigma):
+    """All finite eigenpairs of a small pencil with M possibly singular (massless DOFs):
+    eigenvalues μ of L⁻¹ M L⁻ᵀ, K − σM = LLᵀ, give λ = σ + 1/μ (μ → 0: infinite modes)."""
+    import scipy.linalg as sla
+
+    L = np.linalg.cholesky(K - sigma * M)
+    C = sla.solve_triangular(L, sla.solve_triangular(L, M, lower=True).T, lower=True)
+    mu, y = np.linalg.eigh(0.5 * (C + C.T))
+    keep = mu > 1e-12 * max(mu.max(), 1e-300)
+    v = sla.solve_triangular(L.T, y[:, keep], lower=False)
+    return sigma + 1.0 / mu[keep], v
+
+
 def solve_modes(K, M, fmax_hz: float = 30.0, shift_hz: float | None = None,
                 method: str = "auto", n_start: int = 20, max_modes: int | None = None,
                 progress: bool = False, tol: float = 0.0) -> Modes:
@@ -113,10 +126,7 @@ def solve_modes(K, M, fmax_hz: float = 30.0, shift_hz: float | None = None,
     while True:
         requests += 1
         if n <= 200:
-            # tiny model: dense solution is exact and cheap
-            import scipy.linalg as sla
-
-            w, v = sla.eigh(K.toarray(), M.toarray())
+            w, v = _dense_modes(K.toarray(), M.toarray(), sigma)
         else:
             w, v = spla.eigsh(K, k=k, M=M, sigma=sigma, which="LM", OPinv=op, tol=tol)
         order = np.argsort(w)

@@ -18,12 +18,12 @@ import numpy as np
 __all__ = [
     "beam_matrices",
     "beam_section",
-    "rigid_offset",
-    "skew",
     "bush_matrix",
     "conm2_matrix",
-    "solid_matrices",
+    "rigid_offset",
     "shell_matrices",
+    "skew",
+    "solid_matrices",
 ]
 
 
@@ -137,7 +137,7 @@ def beam_matrices(xa, xb, v, A, I1, I2, J, E, G, rho, nsm=0.0, k1=None, k2=None,
     """
     xa, xb, v = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (xa, xb, v))
     e = xa.shape[0]
-    bc = lambda a: np.broadcast_to(np.asarray(a, dtype=float), (e,)).copy()  # noqa: E731
+    bc = lambda a: np.broadcast_to(np.asarray(a, dtype=float), (e,)).copy()
     A, I1, I2, J, E, G, rho, nsm = map(bc, (A, I1, I2, J, E, G, rho, nsm))
     dx = xb - xa
     L = np.linalg.norm(dx, axis=1)
@@ -379,7 +379,7 @@ def shell_matrices(kind, X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent
     node positions (m); t thickness (m), E (Pa), nu, rho (kg/m³), nsm (kg/m²), offset
     (m, ZOFFS) arrays (e,). Transverse shear factor 5/6. Returns K, M (e, 6nn, 6nn).
     """
-    from pyfe3d import DOF, INT, DOUBLE
+    from pyfe3d import DOF, DOUBLE, INT
     from pyfe3d.shellprop_utils import isotropic_plate
 
     X = np.asarray(X, dtype=float)
@@ -387,13 +387,15 @@ def shell_matrices(kind, X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent
     if kind == "quad":
         return mitc4_matrices(X, t, E, nu, rho, nsm, offset, mass)
     if kind == "tria":
-        from pyfe3d import Tria3DSG as Elem, Tria3DSGData as Data, Tria3DSGProbe as Probe
+        from pyfe3d import Tria3DSG as Elem
+        from pyfe3d import Tria3DSGData as Data
+        from pyfe3d import Tria3DSGProbe as Probe
     else:
         raise ValueError(f"unknown shell kind {kind!r}")
     if mass not in ("consistent", "lumped"):
         raise ValueError(f"mass must be 'consistent' or 'lumped', got {mass!r}")
     mtype = 0 if mass == "consistent" else 1
-    bc = lambda a: np.broadcast_to(np.asarray(a, float), (e,))  # noqa: E731
+    bc = lambda a: np.broadcast_to(np.asarray(a, float), (e,))
     t, E, nu, rho, nsm, offset = map(bc, (t, E, nu, rho, nsm, offset))
     data, probe = Data(), Probe()
     nk, nm = data.KC0_SPARSE_SIZE, data.M_SPARSE_SIZE
@@ -469,7 +471,7 @@ def mitc4_matrices(X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent",
     """
     X = np.asarray(X, dtype=float)
     e = X.shape[0]
-    bc = lambda a: np.broadcast_to(np.asarray(a, float), (e,))  # noqa: E731
+    bc = lambda a: np.broadcast_to(np.asarray(a, float), (e,))
     t, E, nu, rho, nsm, offset = map(bc, (t, E, nu, rho, nsm, offset))
     R, xl = _shell_frame(X)
     G = E / (2 * (1 + nu))

@@ -33,12 +33,14 @@ from pathlib import Path
 import numpy as np
 
 __all__ = [
+    "VehicleDeck",
+    "VehicleSpec",
+    "classify_vehicle_modes",
+    "density_for_dof",
+    "estimate_dof",
+    "generate_vehicle",
     "seven_dof_deck",
     "write_seven_dof",
-    "VehicleSpec",
-    "VehicleDeck",
-    "generate_vehicle",
-    "estimate_dof",
 ]
 
 CORNERS = ("LF", "RF", "LR", "RR")
@@ -283,3 +285,609 @@ def write_seven_dof(directory: str | Path, model_toml: str | Path | None = None)
     p_bdf.write_text(bdf)
     p_side.write_text(side)
     return p_bdf, p_side
+
+
+# ----------------------------------------------------------------------------- flexible car
+
+@dataclass
+class VehicleSpec:
+    """Design data of the flexible full vehicle (SI units; x forward from the rear end).
+
+    The body is a box-like body-in-white ``length_m`` x ``width_m`` between the floor at
+    ``z_floor_m`` and the roof at ``z_roof_m``. Panels are axis-aligned rectangles meshed on
+    one structured lattice, so neighbouring panels and beams share grids at every density.
+    ``thickness_m`` and ``nsm_kg_m2`` are per panel group; ``sections_m`` are PBEAML BOX
+    dimensions (W, H, t1, t2) and ``beam_nsm_kg_m`` non-structural mass per metre (closures,
+    glass, wiring, hung on the frame lines). ``masses`` are discrete trim items
+    ``(name, x, y, z, kg)`` placed on lattice key points (frame junctions).
+    The suspension springs are sized from the static corner loads so that the ride
+    frequencies on the tyres are ``ride_hz`` (front, rear).
+    """
+
+    length_m: float = 4.5
+    width_m: float = 1.8
+    z_floor_m: float = 0.30
+    z_sill_m: float = 0.50
+    z_belt_m: float = 0.85
+    z_rail_m: float = 1.35
+    z_roof_m: float = 1.45
+    x_rear_axle_m: float = 0.90
+    x_front_axle_m: float = 3.60
+    half_track_m: float = 0.75
+    x_c_m: float = 1.10          # C pillar / rear seat bulkhead (rear end of the roof)
+    x_b_m: float = 2.00          # B pillar (front edge of a 0.15 m strip)
+    x_a_m: float = 3.25          # A pillar / firewall (front end of the roof)
+    pillar_width_m: float = 0.15
+    thickness_m: dict = field(default_factory=lambda: {
+        "floor": 1.0e-3, "roof": 0.8e-3, "side": 1.0e-3, "pillar": 1.5e-3, "bulkhead": 1.0e-3})
+    # bead/rib-stiffened sheet as an equivalent isotropic plate: bending stiffness x factor,
+    # membrane stiffness and mass per area kept (t_eq = t sqrt(f), E_eq = E / sqrt(f),
+    # rho_eq = rho / sqrt(f)); keeps the flat panels' own modes above the ride band
+    bending_factor: dict = field(default_factory=lambda: {
+        "floor": 16.0, "roof": 16.0, "side": 16.0, "pillar": 1.0, "bulkhead": 16.0})
+    nsm_kg_m2: dict = field(default_factory=lambda: {
+        "floor": 8.0, "roof": 2.0, "side": 0.0, "pillar": 0.0, "bulkhead": 3.0})
+    sections_m: dict = field(default_factory=lambda: {
+        "sill": (0.12, 0.15, 2.0e-3, 2.0e-3),
+        "sill_top": (0.05, 0.05, 1.2e-3, 1.2e-3),
+        "rail": (0.08, 0.10, 2.0e-3, 2.0e-3),
+        "tunnel": (0.15, 0.12, 1.2e-3, 1.2e-3),
+        "cross": (0.06, 0.08, 1.5e-3, 1.5e-3),
+        "pillar": (0.08, 0.10, 1.5e-3, 1.5e-3),
+        "roof_rail": (0.08, 0.08, 1.5e-3, 1.5e-3),
+        "roof_bow": (0.05, 0.06, 1.2e-3, 1.2e-3),
+        "belt": (0.06, 0.08, 1.5e-3, 1.5e-3),
+    })
+    beam_nsm_kg_m: dict = field(default_factory=lambda: {
+        "sill": 10.0, "rail": 5.0, "tunnel": 15.0, "cross": 2.0, "pillar": 6.0,
+        "roof_rail": 5.0, "belt": 4.0})
+    masses: tuple = (
+        ("fuel_tank", 1.10, 0.0, 0.30, 45.0),
+        ("front_end_battery_radiator", 4.50, 0.0, 0.30, 40.0),
+        ("instrument_panel_hvac", 3.25, 0.0, 0.85, 35.0),
+        ("rear_bumper_spare_wheel", 0.0, 0.0, 0.30, 30.0),
+    )
+    e_pa: float = 2.1e11
+    nu: float = 0.3
+    rho_kg_m3: float = 7850.0
+    # powertrain (CONM2 at its CG, rigid RBE2 to three CBUSH mounts on the rails/firewall)
+    powertrain_kg: float = 200.0
+    powertrain_cg_m: tuple = (3.65, 0.0, 0.70)
+    powertrain_inertia_kg_m2: tuple = (12.0, 18.0, 15.0)      # Ixx, Iyy, Izz about the CG
+    mounts_m: tuple = ((3.80, 0.75, 0.30), (3.80, -0.75, 0.30), (3.25, 0.0, 0.30))
+    mount_k_n_m: tuple = (1.5e5, 1.5e5, 2.5e5)                # per mount, x y z
+    mount_c_ns_m: tuple = (400.0, 400.0, 700.0)
+    # corners
+    unsprung_kg: tuple = (40.0, 45.0)                         # per wheel, front and rear
+    ride_hz: tuple = (1.15, 1.30)                              # front, rear ride frequency
+    suspension_zeta: float = 0.30
+    suspension_k_xy_n_m: tuple = (5.0e5, 1.0e6)
+    suspension_k_rot_n_m_rad: float = 1.0e5
+    wheel_inertia_kg_m2: float = 1.0
+    tyre_k_n_m: tuple = (1.5e5, 1.2e5, 2.0e5)                 # x, y, z per tyre
+    # seats: (name, x, y); frame on an RBE2 spider to four floor points +-0.2 m around it
+    seats: tuple = (("driver_seat", 2.50, 0.40), ("passenger_seat", 1.60, -0.40))
+    seat_frame_kg: float = 10.0
+    occupant_kg: float = 65.0
+    occupant_inertia_kg_m2: float = 3.0
+    seat_height_m: float = 0.30                                # cushion above the floor
+    seat_hz: tuple = (5.0, 5.0, 4.0)                           # cushion x, y, z on rigid floor
+    seat_zeta: float = 0.25
+    seat_rot_hz: float = 6.0
+
+    def key_x(self) -> list[float]:
+        pw = self.pillar_width_m
+        ks = [0.0, self.length_m, self.x_rear_axle_m, self.x_front_axle_m, self.x_c_m,
+              self.x_c_m + pw, self.x_b_m, self.x_b_m + pw, self.x_a_m - pw, self.x_a_m]
+        ks += [m[0] for m in self.mounts_m] + [m[1] for m in self.masses]
+        for _, x, _ in self.seats:
+            ks += [x - 0.2, x, x + 0.2]
+        return ks
+
+    def key_y(self) -> list[float]:
+        w = self.width_m / 2
+        ks = [-w, w, 0.0, self.half_track_m, -self.half_track_m]
+        ks += [m[1] for m in self.mounts_m] + [m[2] for m in self.masses]
+        for _, _, y in self.seats:
+            ks += [y - 0.2, y, y + 0.2]
+        return ks
+
+    def key_z(self) -> list[float]:
+        return [self.z_floor_m, self.z_sill_m, self.z_belt_m, self.z_rail_m, self.z_roof_m]
+
+    def panels(self) -> list[tuple[str, float, tuple, tuple, str]]:
+        """Panel rectangles ``(normal axis, coordinate, (a0, a1), (b0, b1), group)``.
+
+        For a z-normal panel (a, b) = (x, y); y-normal (x, z); x-normal (y, z). Rectangles
+        of one plane do not overlap, so the shell area is the sum of their areas.
+        """
+        L, w, pw = self.length_m, self.width_m / 2, self.pillar_width_m
+        z0, zs, zb, zr, z1 = self.key_z()
+        xc, xb, xa = self.x_c_m, self.x_b_m, self.x_a_m
+        out = [("z", z0, (0.0, L), (-w, w), "floor"),
+               ("z", z1, (xc, xa), (-w, w), "roof")]
+        for y in (-w, w):
+            out += [("y", y, (0.0, xc), (z0, zb), "side"),          # rear quarter
+                    ("y", y, (xa, L), (z0, zb), "side"),            # front apron / fender
+                    ("y", y, (xc, xa), (z0, zs), "side"),           # sill (below the doors)
+                    ("y", y, (xc, xc + pw), (zs, zr), "pillar"),
+                    ("y", y, (xb, xb + pw), (zs, zr), "pillar"),
+                    ("y", y, (xa - pw, xa), (zs, zr), "pillar"),
+                    ("y", y, (xc, xa), (zr, z1), "pillar")]
+        for x in (0.0, xc, xa, L):
+            out.append(("x", x, (-w, w), (z0, zb), "bulkhead"))
+        return out
+
+    def beams(self) -> list[tuple[str, tuple, tuple, str]]:
+        """Beam lines ``(axis, start point, length, section)`` along lattice lines."""
+        L, w = self.length_m, self.width_m / 2
+        z0, zs, zb, zr, z1 = self.key_z()
+        xc, xb, xa = self.x_c_m, self.x_b_m, self.x_a_m
+        out = []
+        for y in (-w, w):
+            out += [("x", (0.0, y, z0), L, "sill"),
+                    ("x", (xc, y, zs), xa - xc, "sill_top"),
+                    ("x", (0.0, y, zb), xc, "belt"),
+                    ("x", (xa, y, zb), L - xa, "belt"),
+                    ("x", (xc, y, z1), xa - xc, "roof_rail")]
+            for x in (xc, xb, xa):
+                out.append(("z", (x, y, z0), z1 - z0, "pillar"))
+        for y in (-self.half_track_m, self.half_track_m):
+            out.append(("x", (0.0, y, z0), L, "rail"))
+        out.append(("x", (xc, 0.0, z0), xa - xc, "tunnel"))
+        xs = {0.0, L, self.x_rear_axle_m, self.x_front_axle_m, xc, xa}
+        for _, x, _ in self.seats:
+            xs |= {x - 0.2, x + 0.2}
+        for x in sorted(xs):
+            out.append(("y", (x, -w, z0), 2 * w, "cross"))
+        bows = {xc, xb, xa} | {x for _, x, _ in self.seats}
+        for x in sorted(bows):
+            out.append(("y", (x, -w, z1), 2 * w, "roof_bow"))
+        for x in (0.0, xc, xa, L):                        # bulkhead top edges (cowl at xa)
+            out.append(("y", (x, -w, zb), 2 * w, "cross"))
+        return out
+
+    def structural_mass_kg(self) -> float:
+        """Mass of shells and beams (material plus non-structural), from the design rectangles."""
+        m = 0.0
+        for _, _, (a0, a1), (b0, b1), g in self.panels():
+            m += (a1 - a0) * (b1 - b0) * (self.rho_kg_m3 * self.thickness_m[g] +
+                                           self.nsm_kg_m2.get(g, 0.0))
+        for _, _, length, sec in self.beams():
+            m += length * (self.rho_kg_m3 * _box_area(self.sections_m[sec]) +
+                           self.beam_nsm_kg_m.get(sec, 0.0))
+        return m
+
+    def intended_mass_kg(self) -> float:
+        """Total mass by design: structure + trim + powertrain + seats + unsprung, kg."""
+        return (self.structural_mass_kg() + sum(m[4] for m in self.masses) +
+                self.powertrain_kg + len(self.seats) * (self.seat_frame_kg + self.occupant_kg) +
+                2 * sum(self.unsprung_kg))
+
+
+def _box_area(dim) -> float:
+    w, h, t1, t2 = dim
+    return w * h - (w - 2 * t2) * (h - 2 * t1)
+
+
+def _axis(keys: list[float], h: float) -> np.ndarray:
+    """Sorted lattice coordinates holding every key, intervals split into pieces <= h."""
+    k = np.unique(np.round(np.asarray(keys, dtype=float), 9))
+    pieces = [k[:1]]
+    for a, b in zip(k[:-1], k[1:]):
+        n = max(1, int(math.ceil((b - a) / h - 1e-9)))
+        pieces.append(a + (b - a) * np.arange(1, n + 1) / n)
+    out = np.concatenate(pieces)
+    out[np.searchsorted(out, k)] = k     # keys exact despite rounding of the subdivision
+    return out
+
+
+def _index(axis: np.ndarray, value: float, what: str) -> int:
+    i = int(np.argmin(np.abs(axis - value)))
+    if abs(axis[i] - value) > 1e-9:
+        raise ValueError(f"{what} = {value} is not a lattice key")
+    return i
+
+
+@dataclass
+class VehicleDeck:
+    """A generated vehicle: BDF text, sidecar TOML text and bookkeeping."""
+
+    bdf: str
+    sidecar: str
+    n_grids: int
+    n_elements: int
+    mass_kg: float                      # intended total mass (design), kg
+    params: dict                        # derived design values (spring rates, ...)
+
+    @property
+    def n_dof(self) -> int:
+        """Unconstrained DOF count, 6 per grid (before SPCs and rigid-element elimination)."""
+        return 6 * self.n_grids
+
+    def write(self, path: str | Path) -> tuple[Path, Path]:
+        """Write ``path`` (the BDF) and the sidecar beside it (same stem, ``.toml``)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(self.bdf.replace('bdf = "vehicle.bdf"', f'bdf = "{path.name}"'))
+        side = path.with_suffix(".toml")
+        side.write_text(self.sidecar.replace('bdf = "vehicle.bdf"', f'bdf = "{path.name}"'))
+        return path, side
+
+
+def _free(fmt: str, rows) -> str:
+    """Free-field lines from a printf format and row tuples (one card per row)."""
+    return "\n".join(fmt % tuple(r) for r in rows)
+
+
+def generate_vehicle(density: float = 5.0, spec: VehicleSpec | None = None) -> VehicleDeck:
+    """Generate the flexible full-vehicle model.
+
+    Args:
+        density: mesh density, elements per metre (element size <= 1/density m); 1..100.
+            About 5 gives a few thousand DOF, about 48 some 300k DOF.
+        spec: design data (defaults: a 4.5 m x 1.8 m x 1.45 m saloon of about 1.5 t).
+
+    Returns a :class:`VehicleDeck`; call ``.write(path)`` to store it.
+
+    Grid numbering: body lattice grids 1..n; the other grids (wheels, road, powertrain,
+    seats) from ``base = 10**ceil(log10(n + 1))`` on. Road grids
+    ``base + 31..34`` [LF, RF, LR, RR] are the tyre springs' grounded ends.
+    """
+    if not (isinstance(density, (int, float)) and 1.0 <= density <= 100.0):
+        raise ValueError(f"density: must be a number in [1, 100] elements per metre, "
+                         f"got {density!r}")
+    s = spec if spec is not None else VehicleSpec()
+    h = 1.0 / float(density)
+    X, Y, Z = _axis(s.key_x(), h), _axis(s.key_y(), h), _axis(s.key_z(), h)
+    nx, ny, nz = len(X), len(Y), len(Z)
+    nid = lambda ix, iy, iz: 1 + ix + nx * (iy + ny * iz)
+    groups = ["floor", "roof", "side", "pillar", "bulkhead"]
+    pid_of = {g: 1 + k for k, g in enumerate(groups)}
+    axes = {"x": X, "y": Y, "z": Z}
+
+    # shells: one cell mask per plane, cells tagged with their property id
+    planes: dict[tuple[str, int], np.ndarray] = {}
+    for normal, c, (a0, a1), (b0, b1), g in s.panels():
+        ta, tb = {"z": ("x", "y"), "y": ("x", "z"), "x": ("y", "z")}[normal]
+        A, B = axes[ta], axes[tb]
+        ic = _index(axes[normal], c, normal)
+        key = (normal, ic)
+        if key not in planes:
+            planes[key] = np.zeros((len(A) - 1, len(B) - 1), dtype=np.int16)
+        ia0, ia1 = _index(A, a0, ta), _index(A, a1, ta)
+        ib0, ib1 = _index(B, b0, tb), _index(B, b1, tb)
+        planes[key][ia0:ia1, ib0:ib1] = pid_of[g]
+    quads, qpid = [], []
+    for (normal, ic), mask in planes.items():
+        ia, ib = np.nonzero(mask)
+        corners = [(ia, ib), (ia + 1, ib), (ia + 1, ib + 1), (ia, ib + 1)]
+        if normal == "z":
+            ids = [nid(a, b, ic) for a, b in corners]
+        elif normal == "y":
+            ids = [nid(a, ic, b) for a, b in corners]
+        else:
+            ids = [nid(ic, a, b) for a, b in corners]
+        quads.append(np.stack(ids, axis=1))
+        qpid.append(mask[ia, ib])
+    quads_a = np.concatenate(quads)
+    qpid_a = np.concatenate(qpid).astype(np.int64)
+
+    # beams along lattice lines (deduplicated segments)
+    sec_names = list(s.sections_m)
+    bpid_of = {n: 11 + k for k, n in enumerate(sec_names)}
+    seg: dict[tuple[int, int], tuple[int, tuple]] = {}
+    vec = {"x": (0.0, 0.0, 1.0), "y": (0.0, 0.0, 1.0), "z": (1.0, 0.0, 0.0)}
+    for ax, p0, length, sec in s.beams():
+        i0 = [_index(X, p0[0], "x"), _index(Y, p0[1], "y"), _index(Z, p0[2], "z")]
+        k = "xyz".index(ax)
+        i1 = _index(axes[ax], p0[k] + length, ax)
+        for i in range(i0[k], i1):
+            a, b = list(i0), list(i0)
+            a[k], b[k] = i, i + 1
+            seg[(nid(*a), nid(*b))] = (bpid_of[sec], vec[ax])
+    beams_a = np.array([(ga, gb, pid, *v) for (ga, gb), (pid, v) in seg.items()])
+
+    used = np.unique(np.concatenate([quads_a.ravel(), beams_a[:, :2].astype(np.int64).ravel()]))
+    iz, rem = np.divmod(used - 1, nx * ny)
+    iy, ix = np.divmod(rem, nx)
+    # compact numbering 1..n of the lattice grids actually used
+    quads_a = np.searchsorted(used, quads_a) + 1
+    beams_a[:, :2] = np.searchsorted(used, beams_a[:, :2].astype(np.int64)) + 1
+    base = 10 ** int(math.ceil(math.log10(len(used) + 1)))
+
+    def lattice_node(p, what):
+        g = nid(_index(X, p[0], what + ".x"), _index(Y, p[1], what + ".y"),
+                _index(Z, p[2], what + ".z"))
+        i = int(np.searchsorted(used, g))
+        if i >= len(used) or used[i] != g:
+            raise ValueError(f"{what} at {p} is not on the body mesh")
+        return i + 1
+    extra_grids: list[tuple[int, float, float, float]] = []
+    conm2: list[tuple] = []     # (eid, grid, m, i11, i22, i33)
+    bulk_misc: list[str] = []
+    eid = [len(quads_a) + len(beams_a) + 1]
+
+    def next_eid():
+        eid[0] += 1
+        return eid[0] - 1
+
+    # discrete trim items on frame junctions
+    for name, x, y, z, m in s.masses:
+        conm2.append((next_eid(), lattice_node((x, y, z), name), m, 0.0, 0.0, 0.0))
+
+    # sprung-mass corner loads: moments of everything carried by the suspension
+    m_struct = s.structural_mass_kg()
+    x_struct = _structural_x_moment(s) / m_struct
+    m_sprung = (m_struct + sum(m[4] for m in s.masses) + s.powertrain_kg +
+                len(s.seats) * (s.seat_frame_kg + s.occupant_kg))
+    x_moment = (m_struct * x_struct + sum(m[1] * m[4] for m in s.masses) +
+                s.powertrain_kg * s.powertrain_cg_m[0] +
+                sum(x * (s.seat_frame_kg + s.occupant_kg) for _, x, _ in s.seats))
+    x_cg = x_moment / m_sprung
+    xr, xf = s.x_rear_axle_m, s.x_front_axle_m
+    front_share = (x_cg - xr) / (xf - xr)
+    corner_mass = (m_sprung * front_share / 2, m_sprung * (1 - front_share) / 2)
+    kt = s.tyre_k_n_m[2]
+    k_s, c_s = [], []
+    for mc, f in zip(corner_mass, s.ride_hz):
+        k_ride = mc * (2 * math.pi * f) ** 2
+        if not k_ride < kt:
+            raise ValueError(f"ride_hz: {f} Hz needs a ride rate above the tyre rate")
+        ks = k_ride * kt / (kt - k_ride)
+        k_s.append(ks)
+        c_s.append(2 * s.suspension_zeta * math.sqrt(ks * mc))
+
+    # corners: body point (rail x axle) -- CBUSH -- wheel -- CELAS2 x3 -- road grid
+    props = [
+        "$ Materials and properties (MAT1 1 steel; 2.. stiffened-panel equivalents)",
+        _card("MAT1", 1, s.e_pa, None, s.nu, s.rho_kg_m3),
+    ]
+    for g in groups:
+        f = math.sqrt(float(s.bending_factor.get(g, 1.0)))
+        mid = 1 if f == 1.0 else 1 + pid_of[g]
+        if mid != 1:
+            props.append(_card("MAT1", mid, s.e_pa / f, None, s.nu, s.rho_kg_m3 / f))
+        props.append(_card("PSHELL", pid_of[g], mid, s.thickness_m[g] * f, mid, None, mid,
+                           None, float(s.nsm_kg_m2.get(g, 0.0))))
+    for n in sec_names:
+        props.append(_card("PBEAML", bpid_of[n], 1, None, "BOX", None, None, None, None,
+                           *map(float, s.sections_m[n]), float(s.beam_nsm_kg_m.get(n, 0.0))))
+    corner_xy = [(xf, s.half_track_m), (xf, -s.half_track_m), (xr, s.half_track_m),
+                 (xr, -s.half_track_m)]
+    z0 = s.z_floor_m
+    roads = []
+    for k, (x, y) in enumerate(corner_xy):
+        axle = 0 if k < 2 else 1
+        body = lattice_node((x, y, z0), f"suspension {CORNERS[k]}")
+        wheel, road = base + 21 + k, base + 31 + k
+        roads.append(road)
+        extra_grids += [(wheel, x, y, z0), (road, x, y, 0.0)]
+        pid = 101 + axle
+        conm2.append((next_eid(), wheel, s.unsprung_kg[axle], s.wheel_inertia_kg_m2,
+                      s.wheel_inertia_kg_m2, s.wheel_inertia_kg_m2))
+        bulk_misc.append(_card("CBUSH", next_eid(), pid, body, wheel, None, None, None, 0))
+        for comp in (1, 2, 3):
+            bulk_misc.append(_card("CELAS2", next_eid(), float(s.tyre_k_n_m[comp - 1]),
+                                   wheel, comp, road, comp))
+    kr = s.suspension_k_rot_n_m_rad
+    for axle in (0, 1):
+        props.append(_card("PBUSH", 101 + axle, "K", *map(float, s.suspension_k_xy_n_m),
+                           k_s[axle], kr, kr, kr, None, "B", 0.0, 0.0, c_s[axle]))
+
+    # powertrain: CONM2 at its CG, RBE2 to three mount grids, CBUSH mounts to the body
+    pt = base + 1
+    extra_grids.append((pt, *s.powertrain_cg_m))
+    conm2.append((next_eid(), pt, s.powertrain_kg, *s.powertrain_inertia_kg_m2))
+    mount_nodes = []
+    props.append(_card("PBUSH", 103, "K", *map(float, s.mount_k_n_m), 0.0, 0.0, 0.0, None,
+                       "B", *map(float, s.mount_c_ns_m)))
+    for k, p in enumerate(s.mounts_m):
+        body = lattice_node(p, f"powertrain mount {k}")
+        g = base + 2 + k
+        extra_grids.append((g, *p))
+        mount_nodes.append(g)
+        bulk_misc.append(_card("CBUSH", next_eid(), 103, g, body, None, None, None, 0))
+    bulk_misc.append(_card("RBE2", next_eid(), pt, 123456, *mount_nodes))
+
+    # seats: frame grid on an RBE2 spider to four floor points, occupant on a CBUSH cushion
+    outputs = []
+    for k, (name, x, y) in enumerate(s.seats):
+        frame, occ = base + 41 + 2 * k, base + 42 + 2 * k
+        zs = z0 + s.seat_height_m
+        extra_grids += [(frame, x, y, zs), (occ, x, y, zs)]
+        feet = [lattice_node((x + dx, y + dy, z0), f"{name} rail")
+                for dx in (-0.2, 0.2) for dy in (-0.2, 0.2)]
+        bulk_misc.append(_card("RBE2", next_eid(), frame, 123456, *feet))
+        conm2.append((next_eid(), frame, s.seat_frame_kg, 0.0, 0.0, 0.0))
+        io = s.occupant_inertia_kg_m2
+        conm2.append((next_eid(), occ, s.occupant_kg, io, io, io))
+        kk = [s.occupant_kg * (2 * math.pi * f) ** 2 for f in s.seat_hz]
+        kr_seat = io * (2 * math.pi * s.seat_rot_hz) ** 2
+        bb = [2 * s.seat_zeta * math.sqrt(ki * s.occupant_kg) for ki in kk]
+        props.append(_card("PBUSH", 111 + k, "K", *kk, kr_seat, kr_seat, kr_seat, None,
+                           "B", *bb))
+        bulk_misc.append(_card("CBUSH", next_eid(), 111 + k, frame, occ, None, None, None, 0))
+        wz, wxy = "Wk", "Wd"
+        for axis, comp, wgt in (("z", 3, wz), ("x", 1, wxy), ("y", 2, wxy)):
+            outputs.append({"name": f"{name}.{axis}", "grid": occ, "component": comp,
+                            "quantity": "acceleration", "location": name, "axis": axis,
+                            "weighting": wgt})
+        outputs.append({"name": f"{name}_floor.z", "grid": frame, "component": 3,
+                        "quantity": "acceleration", "location": f"{name}_floor", "axis": "z",
+                        "weighting": "Wk"})
+
+    # ---- text
+    chunks = []
+    chunks.append("$ Lattice grids (body-in-white)")
+    chunks.append(_free("GRID,%d,,%#.8g,%#.8g,%#.8g",
+                        zip(range(1, len(used) + 1), X[ix], Y[iy], Z[iz])))
+    chunks.append("$ Wheel, road, powertrain and seat grids")
+    chunks.append(_free("GRID,%d,,%#.8g,%#.8g,%#.8g", extra_grids))
+    chunks.append("$ Body panels")
+    q_eids = np.arange(1, len(quads_a) + 1)
+    chunks.append(_free("CQUAD4,%d,%d,%d,%d,%d,%d",
+                        np.column_stack([q_eids, qpid_a, quads_a])))
+    chunks.append("$ Frame: rails, sills, pillars, cross members (PBEAML BOX)")
+    b_eids = np.arange(len(quads_a) + 1, len(quads_a) + len(beams_a) + 1)
+    chunks.append(_free("CBEAM,%d,%d,%d,%d,%.1f,%.1f,%.1f",
+                        [(e, int(r[2]), int(r[0]), int(r[1]), r[3], r[4], r[5])
+                         for e, r in zip(b_eids, beams_a)]))
+    chunks.append("$ Masses: trim items, unsprung, powertrain, seats")
+    chunks.append("\n".join(_card("CONM2", e, g, 0, float(m), None, None, None, None,
+                                  float(i1), 0.0, float(i2), 0.0, 0.0, float(i3))
+                            for e, g, m, i1, i2, i3 in conm2))
+    chunks.append("$ Suspension, tyres, powertrain mounts, seats")
+    chunks += bulk_misc
+    chunks += props
+    chunks.append("$ Road grids held (the road input is the prescribed motion of component 3)")
+    chunks.append(_card("SPC1", 1, 123456, *roads))
+    n_el = len(quads_a) + len(beams_a) + len(conm2) + len(bulk_misc)
+    title = (f"Flexible full vehicle, density {density:g} elements/m, generated by "
+             f"solver.fe.generator.generate_vehicle\nSI units; x forward from the rear end, "
+             f"y left, z up; design mass {s.intended_mass_kg():.1f} kg")
+    bdf = _deck(title, 1, chunks)
+    contacts = [{"name": n, "grid": r, "component": 3, "position_m": xy}
+                for n, r, xy in zip(CORNERS, roads, corner_xy)]
+    params = {"density_per_m": float(density), "suspension_k_N_per_m": k_s,
+              "suspension_c_Ns_per_m": c_s, "sprung_mass_kg": m_sprung, "x_cg_m": x_cg,
+              "structural_mass_kg": m_struct, "lattice": [nx, ny, nz], "grid_base": base,
+              "wheel_grids": [base + 21 + k for k in range(4)], "powertrain_grid": pt,
+              "occupant_grids": [base + 42 + 2 * k for k in range(len(s.seats))],
+              "seat_frame_grids": [base + 41 + 2 * k for k in range(len(s.seats))]}
+    side = _sidecar("vehicle.bdf", contacts, outputs,
+                    extra=f"density_per_m = {float(density)}\n"
+                          f"design_mass_kg = {s.intended_mass_kg():.6f}\n"
+                          f"# grids below grid_base are the body lattice\n"
+                          f"grid_base = {base}")
+    n_grids = len(used) + len(extra_grids)
+    return VehicleDeck(bdf, side, n_grids, n_el, s.intended_mass_kg(), params)
+
+
+def _structural_x_moment(s: VehicleSpec) -> float:
+    """First moment about x = 0 of the shell and beam mass, kg m (from the design data)."""
+    mx = 0.0
+    for normal, c, (a0, a1), (b0, b1), g in s.panels():
+        mpa = s.rho_kg_m3 * s.thickness_m[g] + s.nsm_kg_m2.get(g, 0.0)
+        area = (a1 - a0) * (b1 - b0)
+        xc = c if normal == "x" else 0.5 * (a0 + a1)
+        mx += mpa * area * xc
+    for ax, p0, length, sec in s.beams():
+        mpl = s.rho_kg_m3 * _box_area(s.sections_m[sec]) + s.beam_nsm_kg_m.get(sec, 0.0)
+        xc = p0[0] + (0.5 * length if ax == "x" else 0.0)
+        mx += mpl * length * xc
+    return mx
+
+
+def estimate_dof(density: float, spec: VehicleSpec | None = None) -> int:
+    """DOF count (6 per grid) of :func:`generate_vehicle` at ``density``, by generating it."""
+    return generate_vehicle(density, spec).n_dof
+
+
+def density_for_dof(target_dof: int, spec: VehicleSpec | None = None) -> float:
+    """Smallest density (elements/m, 0.01 resolution) whose model has >= ``target_dof`` DOF.
+
+    ValueError if ``target_dof`` is outside what densities 1..100 give.
+    """
+    lo, hi = 1.0, 100.0
+    if not estimate_dof(lo, spec) <= target_dof <= estimate_dof(hi, spec):
+        raise ValueError(f"target_dof: must be within the range of densities 1..100 "
+                         f"({estimate_dof(lo, spec)}..{estimate_dof(hi, spec)}), got {target_dof}")
+    while hi - lo > 0.01:
+        mid = 0.5 * (lo + hi)
+        if estimate_dof(mid, spec) >= target_dof:
+            hi = mid
+        else:
+            lo = mid
+    return round(hi, 2)
+
+
+def classify_vehicle_modes(fe, freq_hz: np.ndarray, phi: np.ndarray, params: dict,
+                           spec: VehicleSpec | None = None) -> list[dict]:
+    """Label the modes of a :func:`generate_vehicle` model (a design check, not a solver).
+
+    Args:
+        fe: assembled model (``grid_ids``, ``xyz``, ``red.T_f`` mapping free to full DOFs).
+        freq_hz, phi: natural frequencies (m,) and mode shapes (n_free, m).
+        params: ``VehicleDeck.params`` (grid groups).
+
+    Each mode's translational kinetic energy is split between the body, powertrain,
+    occupants and wheels (CONM2 masses; body mass spread evenly over its grids). A body mode
+    is rigid when a plane ``z = c0 + c1 x + c2 y`` fits its vertical motion on the frame lines
+    (sills and rails at floor level) to 90 %; otherwise its residual is correlated with a
+    twist ``(x - x_m) y`` (torsion) and a parabola ``(x - x_m)^2`` (vertical bending), and the
+    residual must be a sizeable share of the whole body's motion (else "local": panels).
+    Returns dicts ``{"mode", "freq_hz", "label", "shares", "score"}``; labels: bounce, pitch,
+    roll, body_horizontal, seat, powertrain, wheel_hop, torsion, bending, local, mixed.
+    """
+    s = spec if spec is not None else VehicleSpec()
+    base = params["grid_base"]
+    U = fe.red.T_f @ phi
+    gid, xyz = np.asarray(fe.grid_ids), np.asarray(fe.xyz)
+    pos = {g: i for i, g in enumerate(gid)}
+    body = np.nonzero(gid < base)[0]
+    z0 = s.z_floor_m
+    on_frame = (np.abs(xyz[body, 2] - z0) < 1e-6) & (
+        np.isclose(np.abs(xyz[body, 1]), s.width_m / 2) |
+        np.isclose(np.abs(xyz[body, 1]), s.half_track_m))
+    frame = body[on_frame]
+    xf, yf = xyz[frame, 0], xyz[frame, 1]
+    xm = 0.5 * s.length_m
+    A = np.column_stack([np.ones_like(xf), xf - xm, yf])
+
+    def detrend(v):
+        return v - A @ np.linalg.lstsq(A, v, rcond=None)[0]
+
+    t_tors, t_bend = detrend((xf - xm) * yf), detrend((xf - xm) ** 2)
+    m_body = s.structural_mass_kg() + sum(m[4] for m in s.masses) + \
+        len(s.seats) * s.seat_frame_kg
+    groups = {
+        "powertrain": ([pos[params["powertrain_grid"]]], [s.powertrain_kg]),
+        "seat": ([pos[g] for g in params["occupant_grids"]],
+                 [s.occupant_kg] * len(params["occupant_grids"])),
+        "wheel_hop": ([pos[g] for g in params["wheel_grids"]],
+                      [s.unsprung_kg[0]] * 2 + [s.unsprung_kg[1]] * 2),
+    }
+    out = []
+    for k, f in enumerate(np.asarray(freq_hz, dtype=float)):
+        u = U[:, k].reshape(-1, 6)[:, :3]
+        e = {name: float(np.sum(np.asarray(m)[:, None] * u[idx] ** 2))
+             for name, (idx, m) in groups.items()}
+        e["body"] = m_body / len(body) * float(np.sum(u[body] ** 2))
+        tot = sum(e.values())
+        shares = {n: v / tot for n, v in e.items()}
+        w = u[frame, 2]
+        coef = np.linalg.lstsq(A, w, rcond=None)[0]
+        r = w - A @ coef
+        rig = float(np.linalg.norm(A @ coef) / (np.linalg.norm(w) + 1e-300))
+        ct = float(abs(r @ t_tors) / (np.linalg.norm(r) * np.linalg.norm(t_tors) + 1e-300))
+        cb = float(abs(r @ t_bend) / (np.linalg.norm(r) * np.linalg.norm(t_bend) + 1e-300))
+        # residual frame motion (rms) relative to the whole body's motion (rms)
+        glob = float(np.sqrt(np.mean(r ** 2)) / (np.sqrt(np.mean(u[body] ** 2)) + 1e-300))
+        z_share = float(np.sum(u[body, 2] ** 2) / (np.sum(u[body] ** 2) + 1e-300))
+        top = max(shares, key=shares.get)
+        label = "mixed"
+        if shares[top] > 0.5 and top != "body":
+            label = top
+            if top == "seat":
+                occ = groups["seat"][0]
+                if np.sum(u[occ, 2] ** 2) < 0.5 * np.sum(u[occ] ** 2):
+                    label = "seat_horizontal"
+        elif top == "body" and shares["body"] > 0.5:
+            if rig > 0.9:
+                if z_share < 0.5:
+                    label = "body_horizontal"
+                else:
+                    amp = [abs(coef[0]), abs(coef[1]) * 0.5 * (s.x_front_axle_m -
+                                                               s.x_rear_axle_m),
+                           abs(coef[2]) * s.half_track_m]
+                    label = ("bounce", "pitch", "roll")[int(np.argmax(amp))]
+            elif glob > 0.3 and ct > 0.8:
+                label = "torsion"
+            elif glob > 0.3 and cb > 0.6:
+                label = "bending"
+            else:
+                label = "local"
+        out.append({"mode": k + 1, "freq_hz": float(f), "label": label, "shares": shares,
+                    "score": {"rigid": rig, "torsion": ct, "bending": cb, "global": glob}})
+    return out

@@ -1,0 +1,282 @@
+"""Modes of an FE model -> reduced :class:`solver.models.LinearModel` in modal coordinates.
+
+With mass-normalised real modes Φ (free DOFs z = Φ q)::
+
+    q'' + (Φᵀ B Φ + 2ζΩ) q' + Ω² q = Φᵀ g_p (k_t u_p + c_t u_p')
+
+M = I, K = Ω² = diag(ω²), C = Φᵀ B Φ (discrete dampers: non-proportional, allowed) plus an
+optional modal damping ratio ζ. Road inputs are the grounded ends of the tyre springs,
+declared either as a road grid component (a grid SPC'd in the BDF, or free, kept as a
+prescribed input: ``K_fp u_p`` loads the structure) or as grounded scalar elements
+(CELAS/CDAMP with one grid). Outputs are grid components.
+
+Declaration (TOML sidecar ``MODEL.fe.toml`` next to ``MODEL.bdf``, or a dict)::
+
+    format = "ride-comfort-fe"
+    version = 1
+    name = "my_car"                     # optional, default the BDF stem
+    modal_damping_ratio = 0.0           # optional, fraction of critical, every mode
+
+    [[contacts]]                        # in input order, normally LF, RF, LR, RR
+    name = "LF"
+    road_grid = 9001                    # grounded end of the tyre spring ...
+    component = 3                       # ... its vertical component (default 3)
+    # or: grounded_elements = [101, 102]  (CELAS/CDAMP ids with one grid)
+    # optional x_m, y_m (vehicle frame); default the grid's basic x, y
+
+    [[outputs]]
+    name = "driver_seat.z"
+    quantity = "acceleration"           # displacement | velocity | acceleration |
+                                        # relative_displacement | force | relative_force
+    grid = 5001
+    component = 3                       # 1..6 in the grid's CD system
+    # relative_displacement: grid2, component2 (y = u(grid) - u(grid2));
+    # force / relative_force: contact = "LF"
+    location = "driver_seat"
+    axis = "z"                          # default from the component (1 x, 2 y, 3 z)
+    weighting = "Wk"                    # optional
+    factor = 1.0                        # optional
+
+The vehicle frame is taken to be the BDF basic system (x forward, y left, z up).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..models import DEFAULT_UNITS, G_STANDARD, QUANTITIES, Contact, LinearModel, Response
+from .assemble import FEModel, assemble
+from .eigen import Modes, solve_modes
+
+__all__ = [
+    "effective_masses",
+    "file_sha256",
+    "load_declaration",
+    "prescribed_dofs",
+    "reduced_model",
+    "sidecar_path",
+    "table_from_bdf",
+]
+
+_AXES = {1: "x", 2: "y", 3: "z", 4: "x", 5: "y", 6: "z"}
+
+
+def file_sha256(path) -> str:
+    """sha256 (hex) of a file's bytes."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def sidecar_path(bdf_path) -> Path:
+    """The declaration next to a BDF: ``STEM.fe.toml`` (preferred) or ``STEM.toml``."""
+    p = Path(bdf_path)
+    for cand in (p.with_suffix(".fe.toml"), p.with_suffix(".toml")):
+        if cand.is_file():
+            return cand
+    raise FileNotFoundError(f"no declaration {p.with_suffix('.fe.toml').name} (or "
+                            f"{p.with_suffix('.toml').name}) next to {p}")
+
+
+def load_declaration(source) -> dict:
+    """Read and check a declaration (path to TOML, or dict); returns a dict."""
+    if isinstance(source, (str, os.PathLike)):
+        path = Path(source)
+        if not path.is_file():
+            raise FileNotFoundError(f"declaration {str(path)!r} not found")
+        try:
+            doc = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise ValueError(f"{path}: invalid TOML: {exc}") from None
+    else:
+        doc = dict(source)
+    if doc.get("format", "ride-comfort-fe") != "ride-comfort-fe":
+        raise ValueError(f"declaration format must be 'ride-comfort-fe', got {doc.get('format')!r}")
+    if doc.get("version", 1) != 1:
+        raise ValueError(f"declaration version {doc.get('version')!r} unsupported (known: 1)")
+    contacts = doc.get("contacts", [])
+    if not contacts:
+        raise ValueError("declaration: at least one [[contacts]] entry is needed")
+    for k, c in enumerate(contacts):
+        if "name" not in c:
+            raise ValueError(f"contacts[{k}]: missing 'name'")
+        if ("road_grid" in c) == ("grounded_elements" in c):
+            raise ValueError(f"contacts[{k}] ({c['name']}): give exactly one of 'road_grid' "
+                             "or 'grounded_elements'")
+    for k, o in enumerate(doc.get("outputs", [])):
+        for key in ("name", "quantity"):
+            if key not in o:
+                raise ValueError(f"outputs[{k}]: missing {key!r}")
+        if o["quantity"] not in QUANTITIES:
+            raise ValueError(f"outputs[{k}].quantity: {o['quantity']!r} not in {QUANTITIES}")
+    z = float(doc.get("modal_damping_ratio", 0.0))
+    if not 0 <= z < 1:
+        raise ValueError(f"modal_damping_ratio must be in [0, 1), got {z}")
+    return doc
+
+
+def prescribed_dofs(decl: dict) -> list[tuple[int, int]]:
+    """(grid, component) road-grid inputs of a declaration, in contact order."""
+    return [(int(c["road_grid"]), int(c.get("component", 3)))
+            for c in decl["contacts"] if "road_grid" in c]
+
+
+def _contact_vectors(fe: FEModel, decl: dict):
+    """Per contact: (g (nf,) contact displacement = g @ z, k_t N/m, c_t N·s/m, (x, y) m)."""
+    out = []
+    pres = list(fe.red.prescribed)
+    for c in decl["contacts"]:
+        name = c["name"]
+        if "road_grid" in c:
+            d = fe.dof(int(c["road_grid"]), int(c.get("component", 3)))
+            p = pres.index(d)
+            kt = float(fe.K_all[d, d])
+            ct = float(fe.B_all[d, d])
+            if not kt > 0:
+                raise ValueError(f"contact {name}: road grid {c['road_grid']} has no stiffness "
+                                 "to the structure")
+            g = -np.asarray(fe.K_fp[:, p].toarray()).ravel() / kt
+            gc = -np.asarray(fe.B_fp[:, p].toarray()).ravel()
+            if np.abs(gc - ct * g).max() > 1e-6 * max(ct, 1e-12) * max(np.abs(g).max(), 1):
+                raise ValueError(f"contact {name}: the tyre damping does not act on the same "
+                                 "DOFs as the tyre stiffness; not representable as k_t, c_t")
+            if fe.M_fp[:, p].nnz and np.abs(fe.M_fp[:, p].toarray()).max() > 0:
+                raise ValueError(f"contact {name}: mass coupled to road grid "
+                                 f"{c['road_grid']} (use lumped mass or a massless road grid)")
+            gi = int(c["road_grid"])
+        else:
+            eids = [int(e) for e in c["grounded_elements"]]
+            missing = [e for e in eids if e not in fe.grounded]
+            if missing:
+                raise ValueError(f"contact {name}: elements {missing} are not grounded scalar "
+                                 "springs/dampers")
+            dofs = {fe.grounded[e][0] for e in eids}
+            if len(dofs) != 1:
+                raise ValueError(f"contact {name}: grounded elements act on different DOFs")
+            d = dofs.pop()
+            kt = sum(fe.grounded[e][1] for e in eids)
+            ct = sum(fe.grounded[e][2] for e in eids)
+            g = np.asarray(fe.red.T_f[d].toarray()).ravel()
+            gi = int(fe.grid_ids[d // 6])
+        xy = fe.xyz[np.searchsorted(fe.grid_ids, gi), :2]
+        pos = (float(c.get("x_m", xy[0])), float(c.get("y_m", xy[1])))
+        out.append((g, kt, ct, pos))
+    return out
+
+
+def _static_loads(fe: FEModel, contacts) -> list[float]:
+    """Static tyre loads (N, compression positive) under gravity along basic −z."""
+    r = np.zeros(fe.K_all.shape[0])
+    for i in range(fe.grid_ids.size):
+        r[6 * i:6 * i + 3] = fe.beta[i][:, 2]
+    f = -G_STANDARD * (fe.red.T_f.T @ (fe.M_all @ r))
+    try:
+        z = spla.spsolve(sp.csc_matrix(fe.K), f)
+    except Exception:
+        return [0.0] * len(contacts)
+    if not np.all(np.isfinite(z)):
+        return [0.0] * len(contacts)
+    return [float(-kt * (g @ z)) for g, kt, _, _ in contacts]
+
+
+def rigid_vectors(fe: FEModel, ref_point=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """(nf, 6) rigid-body motions (unit translations x, y, z and rotations about basic axes
+    through ``ref_point``, m) over the free DOFs."""
+    nd = fe.K_all.shape[0]
+    R = np.zeros((nd, 6))
+    from .elements import rigid_offset
+
+    for i in range(fe.grid_ids.size):
+        blk = np.zeros((6, 6))
+        blk[:3, :3] = fe.beta[i]
+        blk[3:, 3:] = fe.beta[i]
+        R[6 * i:6 * i + 6] = blk @ rigid_offset(fe.xyz[i] - np.asarray(ref_point))
+    return R[fe.red.free]
+
+
+def effective_masses(fe: FEModel, modes: Modes, ref_point=(0.0, 0.0, 0.0)):
+    """Modal effective masses (m, 6) (kg for T1–T3, kg·m² for R1–R3) and the rigid-body
+    mass matrix diagonal (6,), for mass-normalised modes (like Nastran's MEFFMASS)."""
+    R = rigid_vectors(fe, ref_point)
+    L = modes.phi.T @ (fe.M @ R)
+    total = np.einsum("ij,ij->j", R, fe.M @ R)
+    return L**2, total
+
+
+def reduced_model(fe: FEModel, modes: Modes, decl: dict, name: str | None = None,
+                  modal_damping_ratio: float | None = None, params: dict | None = None
+                  ) -> LinearModel:
+    """Reduced LinearModel in modal coordinates (see module docstring)."""
+    decl = load_declaration(decl)
+    phi, w2 = modes.phi, np.clip(modes.eigenvalues, 0.0, None)
+    m = phi.shape[1]
+    zeta = float(decl.get("modal_damping_ratio", 0.0) if modal_damping_ratio is None
+                 else modal_damping_ratio)
+    C = phi.T @ (fe.B @ phi)
+    C = 0.5 * (C + C.T) + np.diag(2 * zeta * np.sqrt(w2))
+    dofs = [f"mode_{k + 1}" for k in range(m)]
+    cv = _contact_vectors(fe, decl)
+    loads = _static_loads(fe, cv)
+    contacts = [Contact(c["name"], pos, kt, ct, load, phi.T @ g)
+                for c, (g, kt, ct, pos), load in zip(decl["contacts"], cv, loads)]
+    responses = []
+    for k, o in enumerate(decl.get("outputs", [])):
+        q = o["quantity"]
+        coef = None
+        if q not in ("force", "relative_force"):
+            comp = int(o.get("component", 3))
+            d = fe.dof(int(o["grid"]), comp)
+            if fe.red.T_p[d].nnz:
+                raise ValueError(f"outputs[{k}] ({o['name']}): grid {o['grid']} moves with a "
+                                 "road input; not a structural output")
+            row = np.asarray(fe.red.T_f[d].toarray()).ravel()
+            if q == "relative_displacement":
+                d2 = fe.dof(int(o["grid2"]), int(o.get("component2", comp)))
+                row = row - np.asarray(fe.red.T_f[d2].toarray()).ravel()
+            coef = phi.T @ row
+            axis = o.get("axis", _AXES[comp])
+        else:
+            axis = o.get("axis", "z")
+        responses.append(Response(o["name"], q, o.get("unit", DEFAULT_UNITS[q]),
+                                  o.get("location", o["name"]), axis, o.get("weighting"),
+                                  float(o.get("factor", 1.0)), coef, o.get("contact")))
+    p = {"kind": "fe_modal", "n_modes": int(m), "modes_hz": [float(x) for x in modes.freq_hz],
+         "modal_damping_ratio": zeta, "fe_info": fe.info, "eigen": modes.info}
+    p.update(params or {})
+    return LinearModel(np.eye(m), C, np.diag(w2), dofs, contacts, responses,
+                       name or decl.get("name", "fe_model"), p)
+
+
+def model_from_bdf(path, decl=None, fmax_hz: float = 30.0, mass: str | None = None,
+                   spc_id: int | None = None, method: str = "auto",
+                   modal_damping_ratio: float | None = None, progress: bool = False):
+    """BDF -> (LinearModel in modal coordinates, FEModel, Modes). ``decl`` defaults to the
+    sidecar next to the BDF (see :func:`sidecar_path`)."""
+    path = Path(path)
+    decl = load_declaration(sidecar_path(path) if decl is None else decl)
+    fe = assemble(path, prescribed=prescribed_dofs(decl), mass=mass, spc_id=spc_id)
+    modes = solve_modes(fe.K, fe.M, fmax_hz=fmax_hz, method=method, progress=progress)
+    model = reduced_model(fe, modes, decl, name=decl.get("name", path.stem),
+                          modal_damping_ratio=modal_damping_ratio,
+                          params={"source_bdf": path.name, "bdf_sha256": file_sha256(path),
+                                  "fmax_hz": float(fmax_hz)})
+    return model, fe, modes
+
+
+def table_from_bdf(path, decl=None, fmax_hz: float = 30.0, band_hz=(0.1, 15.0),
+                   residual: bool = True, mass: str | None = None, spc_id: int | None = None,
+                   method: str = "auto", modal_damping_ratio: float | None = None,
+                   progress: bool = False):
+    """BDF (+ declaration) -> :class:`solver.table.PoleResidueTable` (the lumped models'
+    table format): modes up to ``fmax_hz`` (Hz), reduced modal model, complex modes kept
+    in ``band_hz`` (Hz) by :func:`solver.modal.build_table`, residual correction optional."""
+    from ..modal import build_table
+
+    model, _, _ = model_from_bdf(path, decl, fmax_hz, mass, spc_id, method,
+                                 modal_damping_ratio, progress)
+    return build_table(model, band_hz=band_hz, residual=residual)
