@@ -88,6 +88,19 @@ def resample(profile, dt_s: float):
     return SpeedProfile(t, np.interp(t, profile.t_s, profile.v_mps), a)
 
 
+def profile_from_log(path):
+    """The speed series of a drive log as a profile (batch use: bad samples are errors)."""
+    from ride_comfort_node.drivelog import read_drive_log
+    from solver.profile import SpeedProfile
+
+    log = read_drive_log(path)
+    try:
+        return SpeedProfile(log.speed.t_s - log.speed.t_s[0], log.speed.values)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}; `ride-comfort replay` applies the node's input "
+                         "policy (rejects or repairs such samples) instead") from None
+
+
 def run(args) -> int:
     from solver import pem
     from solver.profile import load_profile_csv
@@ -97,8 +110,6 @@ def run(args) -> int:
     if args.profile:
         profile = load_profile_csv(args.profile)
     else:
-        from ride_comfort_node.drivelog import profile_from_log
-
         profile = profile_from_log(args.drive_log)
     if args.dt:
         profile = resample(profile, args.dt)
