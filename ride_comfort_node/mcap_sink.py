@@ -17,7 +17,8 @@ Topics written by ``write_metrics`` (``seat`` = an estimator seat, e.g. ``driver
 - ``/ride_comfort/<seat>/a_w/total`` std_msgs/Float64 — point vibration total value a_v, m/s^2
 - ``/ride_comfort/<seat>/comfort`` std_msgs/String — ISO 2631-1 Annex C comfort reaction
 - ``/ride_comfort/<seat>/psd`` std_msgs/Float64MultiArray — weighted spatial PSD of that seat's
-  outputs, (m/s^2)^2/(cycles/m); layout dims ``("output", n_out)``, ``("n", N)``
+  x, y, z outputs (NaN rows for an axis the seat lacks), (m/s^2)^2/(cycles/m); layout dims
+  ``("axis", 3)``, ``("n", N)`` as the node publishes it; written every ``psd_period_s``
 - ``/ride_comfort/input/speed`` (m/s) and ``/ride_comfort/input/accel`` (m/s^2), std_msgs/Float64:
   the values the estimator used for the state.
 
@@ -108,8 +109,14 @@ class PsdLayout:
 
     @classmethod
     def from_seat_rows(cls, n_cycles_per_m, output_names, seat_rows: dict[str, dict[str, int]]):
-        """Layout from ``params.Engine.seat_rows`` (seat -> axis -> row); other rows -> "all"."""
-        groups: dict[str, tuple[int, ...]] = {s: tuple(r.values()) for s, r in seat_rows.items() if r}
+        """Layout from ``params.Engine.seat_rows`` (seat -> axis -> row); other rows -> "all".
+
+        A seat's block has the rows x, y, z in that order (as the node publishes it); an axis
+        the seat lacks is row -1, written as NaN.
+        """
+        groups: dict[str, tuple[int, ...]] = {
+            s: tuple(r.get(ax, -1) for ax in AXES) for s, r in seat_rows.items() if r
+        }
         used = {i for rows in groups.values() for i in rows}
         rest = tuple(i for i in range(len(output_names)) if i not in used)
         if rest:
@@ -133,7 +140,8 @@ class PsdLayout:
 
     def to_json(self) -> dict[str, str]:
         topics = {
-            (psd_topic(g) if g != "all" else f"{METRIC_PREFIX}/psd"): [self.output_names[i] for i in rows]
+            (psd_topic(g) if g != "all" else f"{METRIC_PREFIX}/psd"):
+                [self.output_names[i] if i >= 0 else "" for i in rows]
             for g, rows in self.groups.items()
         }
         return {
@@ -196,6 +204,8 @@ class McapSink:
     chunk_size : bytes of uncompressed messages per chunk (> 0).
     flush_interval_s : close the open chunk when it is older than this (wall clock, s, > 0),
         bounding what a crash can lose.
+    psd_period_s : data time between PSD messages, s (0 = every state, None = no PSD); the
+        node publishes the PSD at ``psd_rate_hz`` (default 1 Hz), so replay passes 1/rate.
     """
 
     def __init__(
@@ -208,6 +218,7 @@ class McapSink:
         chunk_size: int = 512 * 1024,
         flush_interval_s: float = 1.0,
         qos_yaml: str = DEFAULT_QOS_YAML,
+        psd_period_s: float | None = 0.0,
     ):
         from mcap.writer import CompressionType, Writer
 
@@ -216,6 +227,8 @@ class McapSink:
             raise ValueError(f"compression={compression!r}: allowed 'zstd', 'lz4', 'none'")
         if not chunk_size > 0:
             raise ValueError(f"chunk_size={chunk_size}: must be > 0 bytes")
+        if psd_period_s is not None and not psd_period_s >= 0:
+            raise ValueError(f"psd_period_s={psd_period_s}: must be >= 0 s or None")
         if not flush_interval_s > 0:
             raise ValueError(f"flush_interval_s={flush_interval_s}: must be > 0 s")
         from solver import __version__
@@ -237,6 +250,9 @@ class McapSink:
         self._labels: dict[str, str] = {}
         self._layout = psd_layout
         self._layout_written = False
+        self._psd_prefix: dict[str, bytes] | None = None
+        self._psd_period = psd_period_s
+        self._next_psd_t = -np.inf
         self.messages_written = 0
 
         md = {"software_version": __version__}
@@ -323,7 +339,8 @@ class McapSink:
                 msg = self._ts.types["std_msgs/msg/String"](data=label)
                 self._add(self._channel_id(comfort_topic(seat), "std_msgs/msg/String"), t,
                           bytes(self._ts.serialize_cdr(msg, "std_msgs/msg/String")))
-        if metrics.psd is not None:
+        if metrics.psd is not None and self._psd_period is not None and metrics.t_s >= self._next_psd_t:
+            self._next_psd_t = metrics.t_s + self._psd_period
             self._write_psd(np.asarray(metrics.psd, dtype=np.float64), metrics, t)
         self._maybe_flush()
 
@@ -341,24 +358,34 @@ class McapSink:
                                      {"all": tuple(range(psd.shape[0]))})
         if not self._layout_written:
             self._write_layout(self._layout)
+        n = psd.shape[1]
+        if self._psd_prefix is None:
+            self._psd_prefix = {g: self._array_prefix(len(rows), n) for g, rows in self._layout.groups.items()}
+        for group, rows in self._layout.groups.items():
+            block = np.ascontiguousarray(psd[list(rows)], dtype="<f8")
+            if min(rows) < 0:
+                block[np.asarray(rows) < 0] = np.nan
+            topic = psd_topic(group) if group != "all" else f"{METRIC_PREFIX}/psd"
+            self._add(self._channel_id(topic, "std_msgs/msg/Float64MultiArray"), t,
+                      self._psd_prefix[group] + block.tobytes())
+
+    def _array_prefix(self, n_rows: int, n: int) -> bytes:
+        """CDR bytes of a (n_rows, n) Float64MultiArray up to its data, from rosbags.
+
+        The layout and the sequence length are fixed for the run, so a message is this prefix
+        followed by the n_rows*n little-endian float64 values (rosbags is the reference).
+        """
         ts = self._ts
         Arr = ts.types["std_msgs/msg/Float64MultiArray"]
         Lay = ts.types["std_msgs/msg/MultiArrayLayout"]
         Dim = ts.types["std_msgs/msg/MultiArrayDimension"]
-        n = psd.shape[1]
-        for group, rows in self._layout.groups.items():
-            block = psd[list(rows)]
-            msg = Arr(
-                layout=Lay(
-                    dim=[Dim(label="output", size=len(rows), stride=len(rows) * n),
-                         Dim(label="n", size=n, stride=n)],
-                    data_offset=0,
-                ),
-                data=np.ascontiguousarray(block).ravel(),
-            )
-            topic = psd_topic(group) if group != "all" else f"{METRIC_PREFIX}/psd"
-            self._add(self._channel_id(topic, "std_msgs/msg/Float64MultiArray"), t,
-                      bytes(ts.serialize_cdr(msg, "std_msgs/msg/Float64MultiArray")))
+        msg = Arr(
+            layout=Lay(dim=[Dim(label="axis", size=n_rows, stride=n_rows * n),
+                            Dim(label="n", size=n, stride=n)], data_offset=0),
+            data=np.zeros(n_rows * n),
+        )
+        full = bytes(ts.serialize_cdr(msg, "std_msgs/msg/Float64MultiArray"))
+        return full[: len(full) - 8 * n_rows * n]
 
     def flush(self) -> None:
         """Close the open chunk and hand it to the OS (does not fsync)."""

@@ -45,7 +45,7 @@ class ReplayResult:
     a_v: dict[str, np.ndarray]
     summary: dict[str, SeatSummary]
     stats: dict = field(default_factory=dict)  # pipeline counts (received, processed, dropped)
-    elapsed_s: float = math.nan  # wall time of the replay loop
+    elapsed_s: float = math.nan  # wall time of the replay loop and sink finalisation
     duration_s: float = math.nan  # span of the log's input stamps
 
     @property
@@ -161,7 +161,9 @@ def replay(
         from .mcap_sink import McapSink, PsdLayout
 
         layout = PsdLayout.from_seat_rows(est.n_cycles_per_m, est.output_names, engine.seat_rows)
-        mcap = McapSink(out_mcap, run_metadata(params, engine, log), psd_layout=layout)
+        period = 1.0 / p.psd_rate_hz if p.psd_rate_hz > 0 else None
+        mcap = McapSink(out_mcap, run_metadata(params, engine, log), psd_layout=layout,
+                        psd_period_s=period)
     rr_sink = rerun_sink
     if rr_sink is None and rrd is not None:
         from .rerun_sink import RerunSink
@@ -192,16 +194,23 @@ def replay(
         from tqdm import tqdm
 
         bar = tqdm(total=order.size, unit="msg", desc=Path(log_path).name, mininterval=0.2)
-    t_start = time.perf_counter()
+    clock = time.perf_counter
+    t_pipe = t_mcap = t_rr = 0.0
+    t_start = clock()
     step = 0
     for j in it:
         k, i = kind[j], idx[j]
         ser = sp if k == 0 else ac
         now = lt[j] * 1e-9
         t = ser.t_s[i] if use_stamp else now
+        c0 = clock()
         if mcap is not None:
             mcap.write_input(ser.topic, ser.msgtype, int(lt[j]), ser.data[i])
+        c1 = clock()
         m = pipe.on_speed(t, ser.values[i], now) if k == 0 else pipe.on_accel(t, ser.values[i], now)
+        c2 = clock()
+        t_pipe += c2 - c1
+        t_mcap += c1 - c0
         if m is not None:
             ts.append(m.t_s)
             vs.append(m.v_mps)
@@ -213,8 +222,11 @@ def replay(
                 av.setdefault(seat, []).append(m.a_v[seat])
             if mcap is not None:
                 mcap.write_metrics(m, stamp_ns=int(lt[j]))
+            c3 = clock()
             if rr_sink is not None:
                 rr_sink.log_metrics(m, n_grid)
+            t_mcap += c3 - c2
+            t_rr += clock() - c3
         step += 1
         if bar is not None and step % 256 == 0:
             bar.update(256)
@@ -222,10 +234,15 @@ def replay(
     if bar is not None:
         bar.update(step % 256)
         bar.close()
+    c0 = clock()
     if mcap is not None:
         mcap.close()
+    c1 = clock()
     if rr_sink is not None and rerun_sink is None:
         rr_sink.close()
+    t_mcap += c1 - c0
+    t_rr += clock() - c1
+    elapsed += clock() - c0
 
     t_arr = np.asarray(ts)
     a_w = {s: {ax: np.asarray(x) for ax, x in d.items()} for s, d in aw.items()}
@@ -237,6 +254,7 @@ def replay(
         "processed": st.processed,
         "dropped": dict(st.dropped),
         "policy": dict(getattr(pipe.policy, "counters", {})),
+        "time_s": {"pipeline": t_pipe, "mcap": t_mcap, "rerun": t_rr},
     }
     return ReplayResult(
         log=log, t_s=t_arr, v_mps=np.asarray(vs), a_mps2=np.asarray(as_), a_w=a_w, a_v=a_v,
@@ -257,6 +275,9 @@ def format_summary(res: ReplayResult) -> str:
         lines.append(f"warning: {p}")
     dropped = res.stats.get("dropped", {})
     policy = {k: v for k, v in res.stats.get("policy", {}).items() if v}
+    tm = res.stats.get("time_s", {})
+    if tm:
+        lines.append("time in " + ", ".join(f"{k} {v:.3f} s" for k, v in tm.items()))
     if dropped or policy:
         lines.append(f"dropped states {dropped or '{}'}; input policy {policy or '{}'}")
     lines.append(f"{'seat':<16} {'axis':>4} {'max a_w':>9} {'VDV':>9}   (m/s^2, m/s^1.75)")

@@ -78,7 +78,7 @@ class RerunSink:
         recording_id: str | None = None,
         spectrogram_window_s: float = 20.0,
         spectrogram_columns: int = 100,
-        psd_refresh_s: float = 0.5,
+        psd_refresh_s: float = 1.0,
         max_bins: int = 128,
         max_batch: int = 256,
         flush_interval_s: float = 0.1,
@@ -154,6 +154,10 @@ class RerunSink:
             self._logn32 = self._logn.astype(np.float32)
             for s in seats:
                 self._spec[s] = deque(maxlen=self._ncol)
+                for ax in self.seat_rows.get(s, {}):
+                    self.rec.log(f"/ride_comfort/{s}/psd/{ax}",
+                                 rr.BarChart.from_fields(abscissa=self._logn32, widths=self._widths),
+                                 static=True)
         self._started = True
 
     def _spec_row(self, seat: str) -> int | None:
@@ -211,9 +215,9 @@ class RerunSink:
         self.rec.set_time("stamp", timestamp=t)
         for s, rows in self.seat_rows.items():
             for ax, row in rows.items():
+                # abscissa and widths were logged once, static: only values per refresh
                 self.rec.log(f"/ride_comfort/{s}/psd/{ax}",
-                             rr.BarChart(psd[row, self._bins].astype(np.float32),
-                                         abscissa=self._logn32, widths=self._widths))
+                             rr.BarChart.from_fields(values=psd[row, self._bins].astype(np.float32)))
         for s, cols in self._spec.items():
             img = np.full((self._bins.size, self._ncol), np.nan, dtype=np.float32)
             if cols:
