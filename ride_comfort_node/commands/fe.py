@@ -1,0 +1,83 @@
+"""``ride-comfort fe``: finite element models (Nastran BDF) -> modes, reduced FRF table.
+
+    ride-comfort fe modes MODEL.bdf [--fmax 15] [--json]
+    ride-comfort fe table MODEL.bdf -o TABLE.npz [--decl MODEL.fe.toml] [--fmax 30]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("fe", help="Nastran BDF models: modes and reduced FRF tables")
+    sub = p.add_subparsers(dest="fe_command", required=True)
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("bdf", help="Nastran bulk data file")
+    common.add_argument("--mass", choices=("consistent", "lumped"), default=None,
+                        help="mass formulation (default: PARAM COUPMASS, else consistent)")
+    common.add_argument("--spc-id", type=int, default=None, help="SPC set id")
+    common.add_argument("--method", choices=("auto", "cholmod", "splu"), default="auto",
+                        help="sparse factorisation of K - sigma M")
+    m = sub.add_parser("modes", parents=[common],
+                       help="natural frequencies and modal effective masses (like SOL 103)")
+    m.add_argument("--fmax", type=float, default=15.0, help="cut-off frequency, Hz")
+    m.add_argument("--decl", default=None,
+                   help="declaration TOML; its road grids are then prescribed (tyres grounded)")
+    m.add_argument("--json", action="store_true", help="print JSON")
+    m.set_defaults(func=run)
+    t = sub.add_parser("table", parents=[common], help="build the reduced modal FRF table")
+    t.add_argument("-o", "--output", required=True, help="table file to write (.npz)")
+    t.add_argument("--decl", default=None,
+                   help="declaration TOML (default: MODEL.fe.toml next to the BDF)")
+    t.add_argument("--fmax", type=float, default=30.0, help="eigen cut-off, Hz")
+    t.add_argument("--band", type=float, nargs=2, default=(0.1, 15.0), metavar=("LO", "HI"),
+                   help="band of kept modes, Hz")
+    t.add_argument("--zeta", type=float, default=None, help="added modal damping ratio")
+    t.add_argument("--no-residual", action="store_true", help="no static residual correction")
+    t.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from solver.fe import reduce as rd
+    from solver.fe.assemble import assemble
+    from solver.fe.eigen import solve_modes
+
+    if args.fe_command == "modes":
+        prescribed = []
+        if args.decl:
+            prescribed = rd.prescribed_dofs(rd.load_declaration(args.decl))
+        fe = assemble(args.bdf, prescribed=prescribed, mass=args.mass, spc_id=args.spc_id)
+        modes = solve_modes(fe.K, fe.M, fmax_hz=args.fmax, method=args.method,
+                            progress=sys.stderr.isatty())
+        meff, total = rd.effective_masses(fe, modes)
+        if args.json:
+            print(json.dumps({
+                "model": args.bdf, "info": fe.info, "eigen": modes.info,
+                "rigid_body_mass": total.tolist(),
+                "modes": [{"mode": i + 1, "freq_hz": float(f),
+                           "effective_mass": dict(zip(("T1", "T2", "T3", "R1", "R2", "R3"),
+                                                      map(float, meff[i])))}
+                          for i, f in enumerate(modes.freq_hz)]}, indent=1))
+            return 0
+        info = fe.info
+        print(f"{args.bdf}: {info['n_grids']} grids, {info['n_dof_free']} free DOFs "
+              f"({info['n_dependent']} dependent, {info['n_spc']} SPC, "
+              f"{info['n_autospc']} AUTOSPC), mass {info['mass']}")
+        print(f"eigen: {modes.info['method']}, factor {modes.info['t_factor_s']:.2f} s, "
+              f"Lanczos {modes.info['t_eigsh_s']:.2f} s")
+        frac = meff / total.clip(1e-300)
+        print("mode   freq (Hz)   effective mass fraction T1 T2 T3 R1 R2 R3 (origin)")
+        for i, f in enumerate(modes.freq_hz):
+            print(f"{i + 1:4d} {f:11.4f}   " + " ".join(f"{x:6.3f}" for x in frac[i]))
+        print("sum              " + " ".join(f"{x:6.3f}" for x in frac.sum(axis=0)))
+        return 0
+    table = rd.table_from_bdf(args.bdf, decl=args.decl, fmax_hz=args.fmax,
+                              band_hz=tuple(args.band), residual=not args.no_residual,
+                              mass=args.mass, spc_id=args.spc_id, method=args.method,
+                              modal_damping_ratio=args.zeta, progress=sys.stderr.isatty())
+    table.save(args.output)
+    print(f"wrote {args.output}: {len(table.poles)} poles, {len(table.outputs)} outputs")
+    return 0
