@@ -156,7 +156,8 @@ class RerunSink:
                 self._spec[s] = deque(maxlen=self._ncol)
                 for ax in self.seat_rows.get(s, {}):
                     self.rec.log(f"/ride_comfort/{s}/psd/{ax}",
-                                 rr.BarChart.from_fields(abscissa=self._logn32, widths=self._widths),
+                                 rr.BarChart(np.zeros(self._bins.size, np.float32),
+                                             abscissa=self._logn32, widths=self._widths),
                                  static=True)
         self._started = True
 

@@ -1,0 +1,107 @@
+"""Drive-log reading: bundled logs, topic detection, malformed and truncated logs."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+
+from ride_comfort_node.drivelog import DriveLogError, read_drive_log, speed_from_msg, accel_from_msg
+
+BAGS = Path(__file__).resolve().parents[1] / "bags"
+LOGS = {
+    "paper_accel_0_30.mcap": ("/carla/ego_vehicle/speedometer", "/carla/ego_vehicle/imu"),
+    "hard_braking_autoware.mcap": ("/localization/kinematic_state", "/localization/acceleration"),
+    "urban_stop_and_go": ("/vehicle/twist", "/imu/data"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(LOGS))
+def test_bundled_logs_detected_and_equal_to_rosbags(name):
+    log = read_drive_log(BAGS / name)
+    assert (log.speed.topic, log.accel.topic) == LOGS[name]
+    assert not log.report.problems
+    # independent reader: rosbags AnyReader, counts and values
+    with AnyReader([BAGS / name]) as r:
+        conns = {c.topic: c for c in r.connections}
+        assert log.speed.t_s.size == conns[log.speed.topic].msgcount
+        assert log.accel.t_s.size == conns[log.accel.topic].msgcount
+        ref = [speed_from_msg(r.deserialize(raw, c.msgtype), c.msgtype)
+               for c, _, raw in r.messages(connections=[conns[log.speed.topic]])]
+    np.testing.assert_array_equal(log.speed.values, ref)
+
+
+def test_extraction_matches_node_registry():
+    """The node's rclpy-side extractors give the same values on rosbags messages."""
+    from ride_comfort_node.inputs import accel_input, speed_input
+
+    for name in LOGS:
+        with AnyReader([BAGS / name]) as r:
+            for c in r.connections:
+                for _, _, raw in list(r.messages(connections=[c]))[:20]:
+                    msg = r.deserialize(raw, c.msgtype)
+                    if "imu" in c.topic or "accel" in c.topic:
+                        assert accel_input(c.msgtype).extract(msg)[1] == accel_from_msg(msg, c.msgtype)
+                    else:
+                        assert speed_input(c.msgtype).extract(msg)[1] == speed_from_msg(msg, c.msgtype)
+
+
+def test_paper_log_profile():
+    """0 -> 30 m/s at 2 m/s^2 over 15 s: speed slope and mean IMU x acceleration, gravity on z."""
+    log = read_drive_log(BAGS / "paper_accel_0_30.mcap")
+    t = log.speed.t_s - log.speed.t_s[0]
+    slope = np.polyfit(t, log.speed.values, 1)[0]
+    assert abs(slope - 2.0) < 0.01
+    assert abs(log.accel.values.mean() - 2.0) < 0.01  # noise 0.03 m/s^2, 1501 samples
+    assert 14.9 < t[-1] <= 15.1
+
+
+def test_truncated_log_reads_prefix(tmp_path):
+    src = (BAGS / "urban_stop_and_go" / "urban_stop_and_go.mcap").read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(src[: len(src) // 2])
+    log = read_drive_log(cut)
+    full = read_drive_log(BAGS / "urban_stop_and_go")
+    assert log.report.truncated and log.report.problems
+    assert 0 < log.speed.t_s.size < full.speed.t_s.size
+    np.testing.assert_array_equal(log.speed.values, full.speed.values[: log.speed.t_s.size])
+
+
+def test_missing_and_unsupported_topics(tmp_path):
+    with pytest.raises(DriveLogError, match="not in the log; topics: .*/carla/ego_vehicle/imu"):
+        read_drive_log(BAGS / "paper_accel_0_30.mcap", speed_topic="/nope")
+    with pytest.raises(DriveLogError, match="has type 'sensor_msgs/msg/Imu'"):
+        read_drive_log(BAGS / "paper_accel_0_30.mcap", speed_topic="/carla/ego_vehicle/imu")
+    with pytest.raises(FileNotFoundError):
+        read_drive_log(tmp_path / "absent.mcap")
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"not an mcap file at all")
+    with pytest.raises(DriveLogError, match="unreadable"):
+        read_drive_log(junk)
+
+
+def test_unknown_schema_only(tmp_path):
+    """A log whose only topic has an unknown type: clear message listing it."""
+    from mcap.writer import Writer
+
+    p = tmp_path / "custom.mcap"
+    with open(p, "wb") as f:
+        w = Writer(f)
+        w.start(profile="ros2")
+        sid = w.register_schema("my_pkg/msg/Wheel", "ros2msg", b"float64 rpm")
+        cid = w.register_channel("/wheel", "cdr", sid)
+        w.add_message(cid, 1, b"\x00\x01\x00\x00" + b"\x00" * 8, 1)
+        w.finish()
+    with pytest.raises(DriveLogError, match=r"no speed topic found.*/wheel \[my_pkg/msg/Wheel\]"):
+        read_drive_log(p)
+
+
+def test_make_bags_deterministic(tmp_path):
+    import subprocess
+    import sys
+
+    script = Path(__file__).resolve().parents[1] / "scripts" / "make_bags.py"
+    subprocess.run([sys.executable, str(script), str(tmp_path)], check=True, capture_output=True)
+    for name in ("paper_accel_0_30.mcap", "hard_braking_autoware.mcap"):
+        assert (tmp_path / name).read_bytes() == (BAGS / name).read_bytes()
+        assert (tmp_path / name).stat().st_size < 2e6
