@@ -30,6 +30,7 @@ import json
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
+
 import numpy as np
 
 FORMAT = "ride-comfort-table"
@@ -59,7 +60,7 @@ def _check_outputs(outputs: list[dict]) -> list[dict]:
     clean = []
     for k, o in enumerate(outputs):
         if not isinstance(o, dict):
-            raise ValueError(f"outputs[{k}] must be a dict, got {type(o).__name__}")
+            raise ValueError(f"outputs[{k}] must be a dict, got {type(o).__name__}")  # noqa: TRY004
         missing = [key for key in OUTPUT_KEYS if key not in o]
         if missing:
             raise ValueError(f"outputs[{k}] ({o.get('name')!r}): missing keys {missing}")
@@ -232,37 +233,39 @@ class PoleResidueTable(_TableBase):
         Cost: one real (2F x m) @ (m x n_out n_in) product with m = r + 3.
         """
         f = np.asarray(f_hz, dtype=float).reshape(-1)
+        nf = f.size
         w = 2 * np.pi * f
-        npair, nreal = self._np, self._real_poles.size
+        p, nreal = self._np, self._real_poles.size
         m = self._W.shape[0]
-        phi = np.empty((2, f.size, m))
+        phi = np.empty((2, nf, m))  # [real rows; imaginary rows] of the basis
+        wc = w[:, None]
         # pair k: q = 1/((|lam|^2 - w^2) - 2 i Re(lam) w) = (a + i b)/(a^2 + b^2)
-        a = self._wn2 - (w * w)[:, None]
-        b = (2 * w)[:, None] * self._sigma
-        den = 1.0 / (a * a + b * b)
-        qr = a * den
-        qi = b * den
-        phi[0, :, :npair] = -w[:, None] * qi            # Re(i w q)
-        phi[1, :, :npair] = w[:, None] * qr             # Im(i w q)
-        phi[0, :, npair:2 * npair] = qr
-        phi[1, :, npair:2 * npair] = qi
+        a = np.subtract(self._wn2, wc * wc)
+        b = np.multiply(wc, 2 * self._sigma)
+        den = a * a
+        den += b * b
+        np.reciprocal(den, out=den)
+        qr = np.multiply(a, den, out=phi[0, :, p:2 * p])
+        qi = np.multiply(b, den, out=phi[1, :, p:2 * p])
+        np.multiply(qi, -wc, out=phi[0, :, :p])      # Re(i w q)
+        np.multiply(qr, wc, out=phi[1, :, :p])       # Im(i w q)
         if nreal:
             # 1/(i w - lam) = (-lam - i w)/(lam^2 + w^2)
             lam = self._real_poles
-            d = 1.0 / (lam * lam + (w * w)[:, None])
-            phi[0, :, 2 * npair:2 * npair + nreal] = -lam * d
-            phi[1, :, 2 * npair:2 * npair + nreal] = -w[:, None] * d
+            d = 1.0 / (lam * lam + wc * wc)
+            np.multiply(d, -lam, out=phi[0, :, 2 * p:2 * p + nreal])
+            np.multiply(d, -wc, out=phi[1, :, 2 * p:2 * p + nreal])
         phi[0, :, m - 3] = 1.0
         phi[1, :, m - 3] = 0.0
         phi[0, :, m - 2] = 0.0
         phi[1, :, m - 2] = w
         phi[0, :, m - 1] = -w * w
         phi[1, :, m - 1] = 0.0
-        y = phi.reshape(2 * f.size, m) @ self._W
-        H = np.empty((f.size, self.n_out * self.n_in), dtype=complex)
-        H.real = y[:f.size]
-        H.imag = y[f.size:]
-        return H.reshape(f.size, self.n_out, self.n_in)
+        y = phi.reshape(2 * nf, m) @ self._W
+        H = np.empty((nf, y.shape[1]), dtype=complex)
+        H.real = y[:nf]
+        H.imag = y[nf:]
+        return H.reshape(nf, self.n_out, self.n_in)
 
     def modal_parameters(self) -> tuple[np.ndarray, np.ndarray]:
         """(natural frequency Hz, damping ratio) of the poles with Im >= 0, ascending."""
@@ -532,3 +535,32 @@ def load(path: str | Path) -> PoleResidueTable | TabulatedTable:
                               fit_tol=float(header.get("fit_tol", 1e-6)))
     except ValueError as exc:
         raise ValueError(f"{path}: inconsistent table: {exc}") from None
+
+
+def _bench(n_modes: int = 60, n_out: int = 6, n_f: int = 512, repeat: int = 7) -> float:
+    """Best time (s) of one ``frf`` call on a synthetic table: ``n_modes`` poles
+    (conjugate pairs), ``n_out`` outputs x 4 inputs, ``n_f`` frequencies. Thread CPU time."""
+    import time
+    import timeit
+
+    rng = np.random.default_rng(0)
+    half = n_modes // 2
+    fn = np.geomspace(0.5, 15.0, half)
+    lam = 2 * np.pi * fn * (-0.05 + 1j * np.sqrt(1 - 0.05**2))
+    R = rng.standard_normal((half, n_out, 4)) + 1j * rng.standard_normal((half, n_out, 4))
+    outputs = [{"name": f"o{i}", "quantity": "acceleration", "unit": "m/s^2", "location": "x",
+                "axis": "z", "weighting": None, "factor": 1.0} for i in range(n_out)]
+    t = PoleResidueTable(["LF", "RF", "LR", "RR"], np.zeros((4, 2)), outputs, {},
+                         poles=np.concatenate([lam, lam.conj()]),
+                         residues=np.concatenate([R, R.conj()]),
+                         direct=rng.standard_normal((3, n_out, 4)))
+    f = np.geomspace(0.05, 85.0, n_f)
+    number = 500
+    times = timeit.repeat(lambda: t.frf(f), number=number, repeat=repeat, timer=time.thread_time)
+    return min(times) / number
+
+
+if __name__ == "__main__":  # pragma: no cover - benchmark
+    for n_out in (6, 15):
+        us = _bench(n_out=n_out) * 1e6
+        print(f"frf: 60 poles, {n_out} outputs x 4 inputs, 512 frequencies: {us:.1f} us/call")
