@@ -319,27 +319,27 @@ class VehicleSpec:
     x_a_m: float = 3.25          # A pillar / firewall (front end of the roof)
     pillar_width_m: float = 0.15
     thickness_m: dict = field(default_factory=lambda: {
-        "floor": 1.0e-3, "roof": 0.8e-3, "side": 1.0e-3, "pillar": 1.5e-3, "bulkhead": 1.0e-3})
+        "floor": 0.7e-3, "roof": 0.8e-3, "side": 0.7e-3, "pillar": 1.0e-3, "bulkhead": 0.7e-3})
     # bead/rib-stiffened sheet as an equivalent isotropic plate: bending stiffness x factor,
     # membrane stiffness and mass per area kept (t_eq = t sqrt(f), E_eq = E / sqrt(f),
     # rho_eq = rho / sqrt(f)); keeps the flat panels' own modes above the ride band
     bending_factor: dict = field(default_factory=lambda: {
-        "floor": 16.0, "roof": 16.0, "side": 16.0, "pillar": 1.0, "bulkhead": 16.0})
+        "floor": 16.0, "roof": 16.0, "side": 6.0, "pillar": 1.0, "bulkhead": 16.0})
     nsm_kg_m2: dict = field(default_factory=lambda: {
-        "floor": 8.0, "roof": 2.0, "side": 0.0, "pillar": 0.0, "bulkhead": 3.0})
+        "floor": 12.0, "roof": 2.0, "side": 0.0, "pillar": 0.0, "bulkhead": 3.0})
     sections_m: dict = field(default_factory=lambda: {
-        "sill": (0.12, 0.15, 2.0e-3, 2.0e-3),
+        "sill": (0.08, 0.10, 1.2e-3, 1.2e-3),
         "sill_top": (0.05, 0.05, 1.2e-3, 1.2e-3),
-        "rail": (0.08, 0.10, 2.0e-3, 2.0e-3),
-        "tunnel": (0.15, 0.12, 1.2e-3, 1.2e-3),
-        "cross": (0.06, 0.08, 1.5e-3, 1.5e-3),
-        "pillar": (0.08, 0.10, 1.5e-3, 1.5e-3),
+        "rail": (0.05, 0.06, 1.2e-3, 1.2e-3),
+        "tunnel": (0.10, 0.08, 1.0e-3, 1.0e-3),
+        "cross": (0.08, 0.10, 1.5e-3, 1.5e-3),
+        "pillar": (0.05, 0.06, 1.0e-3, 1.0e-3),
         "roof_rail": (0.08, 0.08, 1.5e-3, 1.5e-3),
         "roof_bow": (0.05, 0.06, 1.2e-3, 1.2e-3),
-        "belt": (0.06, 0.08, 1.5e-3, 1.5e-3),
+        "belt": (0.04, 0.05, 1.0e-3, 1.0e-3),
     })
     beam_nsm_kg_m: dict = field(default_factory=lambda: {
-        "sill": 10.0, "rail": 5.0, "tunnel": 15.0, "cross": 2.0, "pillar": 6.0,
+        "sill": 15.0, "rail": 10.0, "tunnel": 15.0, "cross": 3.0, "pillar": 6.0,
         "roof_rail": 5.0, "belt": 4.0})
     masses: tuple = (
         ("fuel_tank", 1.10, 0.0, 0.30, 45.0),
@@ -362,7 +362,7 @@ class VehicleSpec:
     ride_hz: tuple = (1.15, 1.30)                              # front, rear ride frequency
     suspension_zeta: float = 0.30
     suspension_k_xy_n_m: tuple = (5.0e5, 1.0e6)
-    suspension_k_rot_n_m_rad: float = 1.0e5
+    suspension_k_rot_n_m_rad: float = 1.0e6
     wheel_inertia_kg_m2: float = 1.0
     tyre_k_n_m: tuple = (1.5e5, 1.2e5, 2.0e5)                 # x, y, z per tyre
     # seats: (name, x, y); frame on an RBE2 spider to four floor points +-0.2 m around it
@@ -818,7 +818,8 @@ def classify_vehicle_modes(fe, freq_hz: np.ndarray, phi: np.ndarray, params: dic
     twist ``(x - x_m) y`` (torsion) and a parabola ``(x - x_m)^2`` (vertical bending), and the
     residual must be a sizeable share of the whole body's motion (else "local": panels).
     Returns dicts ``{"mode", "freq_hz", "label", "shares", "score"}``; labels: bounce, pitch,
-    roll, body_horizontal, seat, powertrain, wheel_hop, torsion, bending, local, mixed.
+    roll, body_horizontal, seat, seat_horizontal, powertrain, wheel_hop, wheel_horizontal,
+    torsion, bending, local, mixed.
     """
     s = spec if spec is not None else VehicleSpec()
     base = params["grid_base"]
@@ -867,14 +868,14 @@ def classify_vehicle_modes(fe, freq_hz: np.ndarray, phi: np.ndarray, params: dic
         z_share = float(np.sum(u[body, 2] ** 2) / (np.sum(u[body] ** 2) + 1e-300))
         top = max(shares, key=shares.get)
         label = "mixed"
+        frame_ratio = float(np.sqrt(np.mean(w ** 2)) / (np.sqrt(np.mean(u[body] ** 2)) + 1e-300))
         if shares[top] > 0.5 and top != "body":
             label = top
-            if top == "seat":
-                occ = groups["seat"][0]
-                if np.sum(u[occ, 2] ** 2) < 0.5 * np.sum(u[occ] ** 2):
-                    label = "seat_horizontal"
+            idx = groups[top][0]
+            if top != "powertrain" and np.sum(u[idx, 2] ** 2) < 0.5 * np.sum(u[idx] ** 2):
+                label = {"seat": "seat_horizontal", "wheel_hop": "wheel_horizontal"}[top]
         elif top == "body" and shares["body"] > 0.5:
-            if rig > 0.9:
+            if rig > 0.9 and (frame_ratio > 0.5 or z_share < 0.5):
                 if z_share < 0.5:
                     label = "body_horizontal"
                 else:
