@@ -31,6 +31,7 @@ class Verification:
     max_error: dict  # method -> (O,) max over the window of |σ − σ_MC| / σ_MC
     mc_max_rel_error: np.ndarray  # (O,) max over the window of the MC relative standard error
     max_z: dict  # method -> (O,) max over the window of |σ − σ_MC| / (MC standard error)
+    mean_dev: dict  # method -> (O,) mean over the window of (σ − σ_MC) / σ_MC (bias)
     seconds: dict  # method -> run time, s
     window_s: tuple[float, float]
     psd: dict = field(default_factory=dict)  # method -> (T, O, N)
@@ -47,6 +48,7 @@ class Verification:
                 k: {
                     **{f"max_error_{m}": float(self.max_error[m][i]) for m in self.max_error},
                     **{f"max_z_{m}": float(self.max_z[m][i]) for m in self.max_z},
+                    **{f"mean_dev_{m}": float(self.mean_dev[m][i]) for m in self.mean_dev},
                     "mc_max_rel_std_error": float(self.mc_max_rel_error[i]),
                 }
                 for i, k in enumerate(self.names)
@@ -106,6 +108,7 @@ def run(
         m: np.max(np.abs(sigma[m][win] - mc.sigma[win]) / (mc.sigma[win] * mc.rel_error[win]), axis=0)
         for m in pem.METHODS
     }
+    mean_dev = {m: np.mean((sigma[m][win] - mc.sigma[win]) / mc.sigma[win], axis=0) for m in pem.METHODS}
     settings = {
         "model": model.name, "model_sha256": model.hash(), "road_class": road_class,
         "coherence": type(road.coherence).__name__, "band_cycles_per_m": [road.n_min, road.n_max],
@@ -114,7 +117,7 @@ def run(
         "evolutionary_max_substep_s": max_substep_s,
     }
     return Verification(names, profile.t_s, sigma, mc.rel_error, max_error,
-                        np.max(mc.rel_error[win], axis=0), max_z, seconds, window_s, psd, n, settings)
+                        np.max(mc.rel_error[win], axis=0), max_z, mean_dev, seconds, window_s, psd, n, settings)
 
 
 def write_figures(v: Verification, out_dir) -> list:

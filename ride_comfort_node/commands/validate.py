@@ -37,11 +37,14 @@ def run(args) -> int:
     print(f"7-DOF car, class {args.road}, 0 -> 30 m/s at 2 m/s^2, N = {args.samples}; "
           f"max relative RMS error over t in [{lo:g}, {hi:g}] s vs Monte Carlo")
     print("(z = the same deviation in units of the Monte Carlo standard error at that time)")
-    print(f"{'response':28s} {'quasi-stat.':>11s} {'z':>5s} {'evolution.':>11s} {'z':>5s} {'MC s.e.':>8s}")
+    print("(bias = mean signed deviation over the window)")
+    print(f"{'response':28s} {'quasi-stat.':>11s} {'z':>5s} {'bias':>6s} {'evolution.':>11s} {'z':>5s}"
+          f" {'bias':>6s} {'MC s.e.':>8s}")
     for name, r in s["responses"].items():
         print(f"{name:28s} {r['max_error_quasi-stationary']:11.2%} {r['max_z_quasi-stationary']:5.1f}"
+              f" {r['mean_dev_quasi-stationary']:6.2%}"
               f" {r['max_error_evolutionary']:11.2%} {r['max_z_evolutionary']:5.1f}"
-              f" {r['mc_max_rel_std_error']:8.2%}")
+              f" {r['mean_dev_evolutionary']:6.2%} {r['mc_max_rel_std_error']:8.2%}")
     mc = v.seconds["monte-carlo"]
     for m in ("quasi-stationary", "evolutionary"):
         print(f"{m:17s} {v.seconds[m]:9.4f} s   ratio to Monte Carlo {v.seconds[m] / mc:.2e}"
