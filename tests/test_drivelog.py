@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
-from ride_comfort_node.drivelog import DriveLogError, read_drive_log, speed_from_msg, accel_from_msg
+from ride_comfort_node.drivelog import DriveLogError, accel_from_msg, read_drive_log, speed_from_msg
 
 BAGS = Path(__file__).resolve().parents[1] / "bags"
 LOGS = {

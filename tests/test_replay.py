@@ -1,0 +1,73 @@
+"""Replay of the bundled drive logs through the node pipeline; CLI; malformed logs."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ride_comfort_node.replay import replay
+
+BAGS = Path(__file__).resolve().parents[1] / "bags"
+
+
+@pytest.fixture(scope="module")
+def engine():
+    from ride_comfort_node.params import NodeParams, build_estimator
+
+    return build_estimator(NodeParams())
+
+
+@pytest.mark.parametrize("name", ["paper_accel_0_30.mcap", "hard_braking_autoware.mcap",
+                                  "urban_stop_and_go"])
+def test_replay_bundled(name, engine):
+    res = replay(BAGS / name, engine=engine)
+    n_speed = res.log.speed.t_s.size
+    dropped = sum(res.stats["dropped"].values())
+    rejected = sum(v for k, v in res.stats["policy"].items() if not k.endswith("repaired"))
+    # trigger "speed": one state per accepted speed sample
+    assert res.t_s.size == n_speed - dropped - rejected > 0.9 * n_speed
+    assert np.all(np.diff(res.t_s) > 0)
+    for seat, s in res.summary.items():
+        av = res.a_v[seat]
+        assert s.max_a_v == av.max()
+        # Gaussian-expected VDV, independent trapezoid of 3 sigma^4
+        z = res.a_w[seat]["z"]
+        ref = (np.sum(0.5 * (3 * z[1:] ** 4 + 3 * z[:-1] ** 4) * np.diff(res.t_s))) ** 0.25
+        assert s.vdv["z"] == pytest.approx(ref, rel=1e-12)
+
+
+def test_paper_run_speeds_follow_log(engine):
+    res = replay(BAGS / "paper_accel_0_30.mcap", engine=engine)
+    # the state speeds track the speedometer (fused with the IMU) to within its noise
+    ref = np.interp(res.t_s, res.log.speed.t_s, res.log.speed.values)
+    assert np.max(np.abs(res.v_mps - ref)) < 0.1
+    # a_w grows with speed on a fixed road: last state above the first moving one
+    assert res.a_v["driver_seat"][-1] > res.a_v["driver_seat"][5]
+
+
+def test_cli_replay_json_and_report(tmp_path, capsys):
+    from ride_comfort_node.cli import main
+
+    out = tmp_path / "out.mcap"
+    rc = main(["replay", str(BAGS / "hard_braking_autoware.mcap"), "--out-mcap", str(out),
+               "--json", "--no-progress"])
+    assert rc == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["speed_topic"] == "/localization/kinematic_state"
+    assert set(data["seats"]) == {"driver_seat", "passenger_seat"}
+    assert main(["report", str(out), "-o", str(tmp_path / "rep")]) == 0
+    for f in ("a_w.png", "psd_surface.png"):
+        assert (tmp_path / "rep" / f).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_cli_malformed(tmp_path, capsys):
+    from ride_comfort_node.cli import main
+
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 50)
+    assert main(["replay", str(bad), "--no-progress"]) == 2
+    assert "is unreadable" in capsys.readouterr().err
+    assert main(["replay", str(BAGS / "paper_accel_0_30.mcap"), "--speed-topic", "/x",
+                 "--no-progress"]) == 2
+    assert "--speed-topic '/x' is not in the log" in capsys.readouterr().err

@@ -1,0 +1,92 @@
+"""Rerun sink: save an .rrd, read it back with rerun.chunk.RrdReader, check entities and values."""
+
+from types import SimpleNamespace as NS
+
+import numpy as np
+import pyarrow as pa
+import pytest
+
+from ride_comfort_node.rerun_sink import RerunSink
+
+SEAT_ROWS = {"driver_seat": {"x": 0, "y": 1, "z": 2}, "rear_seat": {"z": 3}}
+
+
+def _metrics(k, n):
+    t = 50.0 + 0.05 * k
+    psd = np.outer(np.arange(1, 5), np.exp(-n)) * (1 + k)
+    return NS(t_s=t, v_mps=0.5 * k, a_mps2=None if k < 10 else 2.0,
+              a_w={"driver_seat": {"x": 0.01 * k, "y": 0.02 * k, "z": 0.03 * k},
+                   "rear_seat": {"z": 0.04 * k}},
+              a_v={"driver_seat": 0.05 * k, "rear_seat": 0.06 * k},
+              label={"driver_seat": "not uncomfortable" if k < 30 else "a little uncomfortable",
+                     "rear_seat": "not uncomfortable"},
+              psd=psd)
+
+
+def _scalars(chunks, entity):
+    t, v = [], []
+    for c in chunks:
+        if c.entity_path != entity or c.is_static:
+            continue
+        rb = c.to_record_batch()
+        t += [x.value for x in rb.column("time")]  # duration in ns
+        v += [x[0] for x in rb.column("Scalars:scalars").to_pylist()]
+    o = np.argsort(t)
+    return np.asarray(t)[o] * 1e-9, np.asarray(v)[o]
+
+
+@pytest.fixture(scope="module")
+def rrd(tmp_path_factory):
+    import rerun.chunk as rc
+
+    path = tmp_path_factory.mktemp("rr") / "run.rrd"
+    n = np.geomspace(0.011, 2.83, 64)
+    with RerunSink("save", path, seat_rows=SEAT_ROWS, max_batch=7, psd_refresh_s=0.5) as s:
+        for k in range(60):
+            s.log_metrics(_metrics(k, n), n)
+    reader = rc.RrdReader(path)
+    return reader, reader.stream().to_chunks()
+
+
+def test_entities_and_scalar_values(rrd):
+    reader, chunks = rrd
+    assert len(reader.blueprints()) == 1
+    paths = {c.entity_path for c in chunks}
+    for e in ("/vehicle/speed", "/vehicle/accel", "/ride_comfort/driver_seat/a_w/z",
+              "/ride_comfort/rear_seat/a_w/total", "/ride_comfort/driver_seat/comfort",
+              "/ride_comfort/driver_seat/psd/z", "/ride_comfort/driver_seat/psd/spectrogram"):
+        assert e in paths, e
+    k = np.arange(60)
+    t, v = _scalars(chunks, "/ride_comfort/driver_seat/a_w/z")
+    np.testing.assert_allclose(t, 0.05 * k, atol=1e-9)
+    np.testing.assert_array_equal(v, 0.03 * k)
+    t, v = _scalars(chunks, "/vehicle/accel")  # only states with an acceleration
+    np.testing.assert_allclose(t, 0.05 * k[10:], atol=1e-9)
+    t, v = _scalars(chunks, "/ride_comfort/rear_seat/a_w/total")
+    np.testing.assert_array_equal(v, 0.06 * k)
+
+
+def test_labels_are_change_events(rrd):
+    _, chunks = rrd
+    texts = []
+    for c in chunks:
+        if c.entity_path == "/ride_comfort/driver_seat/comfort":
+            texts += pa.array(c.to_record_batch().column("TextLog:text")).to_pylist()
+    assert [x[0] for x in texts] == ["not uncomfortable", "a little uncomfortable"]
+
+
+def test_spectrogram_and_bars(rrd):
+    _, chunks = rrd
+    n_spec = sum(c.num_rows for c in chunks
+                 if c.entity_path == "/ride_comfort/driver_seat/psd/spectrogram")
+    # 60 states over 2.95 s, refreshed every 0.5 s of data time -> 6 images
+    assert n_spec == 6
+    bars = [c for c in chunks if c.entity_path == "/ride_comfort/rear_seat/psd/z" and not c.is_static]
+    assert sum(c.num_rows for c in bars) == 6
+
+
+def test_bad_mode():
+    with pytest.raises(ValueError, match="mode="):
+        RerunSink("file", "x.rrd")
+    with pytest.raises(ValueError, match="needs path"):
+        RerunSink("save")
