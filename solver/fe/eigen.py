@@ -56,7 +56,9 @@ def factorize(A: sp.spmatrix, method: str = "auto"):
             chol = SparseCholesky(sp.csc_matrix(sp.tril(A)))
             b = np.random.default_rng(0).standard_normal(A.shape[0])
             x = chol.solve_A(b)
-            res = np.linalg.norm(A @ x - b) / np.linalg.norm(b)
+            # normwise backward error (independent of the conditioning of A)
+            anorm = abs(A).sum(axis=1).max()
+            res = np.abs(A @ x - b).max() / (anorm * np.abs(x).max() + np.abs(b).max())
             if not np.isfinite(res) or res > 1e-6:
                 raise np.linalg.LinAlgError(f"factorisation residual {res:.1e}")
             return chol.solve_A, "cholmod"
