@@ -24,6 +24,13 @@ order ``s`` above the displacement level. The single ``s^3 Ca G_res Fc`` term (a
 driven through a tyre damper) does not fit the quadratic direct part and is dropped.
 Because the residual grows like ``w^2`` for accelerations, it helps below the first
 truncated mode and hurts far above it; :func:`reduction_error` measures both.
+
+Measured (``python -m solver.modal``, peak-normalised max error over 0.1-100 Hz): the
+0.1-15 Hz band keeps every mode of both built-in models (7-DOF: 1.13-1.62 Hz body,
+10.6-11.4 Hz wheel hops), error <= 1e-11 with or without residual. A 0.1-5 Hz band drops
+the wheel hops, which dominate deflections and wheel loads: errors ~100 % (accelerations
+4-5x the peak without residual, 25-30x with it, at 100 Hz). Truncation is only sound for
+modes well above the evaluated frequencies (f = v n reaches 85 Hz at 30 m/s, 2.83 cycles/m).
 """
 
 from __future__ import annotations

@@ -311,6 +311,12 @@ class TabulatedTable(_TableBase):
     ValueError (include 0 Hz in the grid for use from standstill). ``fit_rms_error`` is the
     relative RMS misfit on the grid, ``holdout_error`` the relative RMS error at the midpoints
     of a fit made on every other grid point (an estimate of the interpolation error).
+
+    Measured (tests/test_table.py): quarter car with damping ratio ~0.05 (half-power
+    bandwidth 0.13 Hz) tabulated every 0.25 Hz over 0-30 Hz: max error between grid points
+    1e-13 of the peak (linear interpolation of real/imaginary parts: 54 %); 7-DOF car on the
+    same grid: 3e-8 (linear: 12 %), fit time ~2 s. These data are exactly rational; for
+    measured or noisy FRFs check ``fit_rms_error`` and ``holdout_error``.
     """
 
     f_hz: np.ndarray = None  # type: ignore[assignment]

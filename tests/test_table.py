@@ -159,3 +159,14 @@ def test_tabulated_interpolation_near_resonance():
     assert t.holdout_error() < 1e-6
     with pytest.raises(ValueError, match="within the tabulated grid"):
         t.frf(np.array([31.0]))
+
+
+def test_overdamped_real_poles_exact():
+    """A very stiff damper gives real (overdamped) poles; the table stays exact."""
+    m = load_model("quarter_car")
+    m = dataclasses.replace(m, C=15 * m.dense()[1])
+    got = modes(m)
+    assert sum(d["real_pole"] for d in got) == 2
+    t = build_table(m, band_hz=None, residual=False)
+    f = np.geomspace(0.01, 100, 200)
+    assert rel_err(t.frf(f), m.direct_frf(f)) < 1e-9
