@@ -324,7 +324,8 @@ class LinearModel:
         return dataclasses.replace(self, responses=[by_name[n] for n in names])
 
     def hash(self) -> str:
-        """sha256 (hex) of the canonical matrices, DOF/contact/response definitions, params."""
+        """sha256 (hex) of the canonical matrices, DOF/contact/response definitions and params
+        (the name of the file the model was read from is left out)."""
         h = hashlib.sha256()
         M, C, K = self.dense()
         Fk, Fc = self.input_matrices()
@@ -338,7 +339,7 @@ class LinearModel:
             "contacts": [[c.name, list(map(float, c.position_m)), float(c.static_load_N)]
                          for c in self.contacts],
             "responses": [r.metadata() for r in self.responses],
-            "params": self.params,
+            "params": {k: v for k, v in self.params.items() if k != "source_file"},
         }
         h.update(json.dumps(meta, sort_keys=True, default=str).encode())
         return h.hexdigest()

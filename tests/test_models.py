@@ -81,7 +81,7 @@ def test_hash_is_stable_and_sensitive(tmp_path):
     p = tmp_path / "q.toml"
     p.write_text(text)
     h0 = load_model(p).hash()
-    assert load_model(p).hash() == h0
+    assert load_model(p).hash() == h0 == load_model("quarter_car").hash()  # file name left out
     p.write_text(text.replace("22000.0", "22001.0"))
     assert load_model(p).hash() != h0
 
