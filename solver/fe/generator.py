@@ -110,26 +110,26 @@ def _toml_str(s: str) -> str:
 
 
 def _sidecar(model: str, contacts: list[dict], outputs: list[dict], extra: str = "") -> str:
-    """TOML sidecar text: ``[contacts.NAME]`` and ``[outputs."NAME"]`` tables."""
+    """Declaration TOML text (``solver.fe.reduce`` format ``ride-comfort-fe``, version 1)."""
     lines = [
-        "# Road inputs and outputs of the FE model " + _toml_str(model) + ".",
-        "# contacts: the road grid (grounded end of the tyre spring) and its component;",
+        "# Road inputs and outputs of the FE model " + _toml_str(model) + " (solver.fe.reduce).",
+        "# contacts: the road grid (grounded end of the tyre springs) and its component;",
         "# outputs: grid, component (1-3 translations, 4-6 rotations) and ISO 2631 metadata.",
-        'format = "ride-comfort-fe-io"',
+        'format = "ride-comfort-fe"',
         "version = 1",
-        f"bdf = {_toml_str(model)}",
+        f"name = {_toml_str(Path(model).stem)}",
     ]
     if extra:
         lines.append(extra)
     for c in contacts:
-        lines += ["", f"[contacts.{c['name']}]"]
-        for key in ("grid", "component", "position_m"):
-            v = c[key]
-            lines.append(f"{key} = {list(map(float, v)) if key == 'position_m' else v}")
+        x, y = map(float, c["position_m"])
+        lines += ["", "[[contacts]]", f"name = {_toml_str(c['name'])}",
+                  f"road_grid = {c['grid']}", f"component = {c['component']}",
+                  f"x_m = {x}", f"y_m = {y}"]
     for o in outputs:
-        lines += ["", f"[outputs.{_toml_str(o['name'])}]"]
+        lines += ["", "[[outputs]]"]
         for key, v in o.items():
-            if key == "name" or v is None:
+            if v is None:
                 continue
             lines.append(f"{key} = {_toml_str(v) if isinstance(v, str) else v}")
     return "\n".join(lines) + "\n"
@@ -266,7 +266,7 @@ def _param_signed(p: dict, key: str) -> float:
 
 
 def write_seven_dof(directory: str | Path, model_toml: str | Path | None = None) -> tuple[Path, Path]:
-    """Write ``7dof.bdf`` and ``7dof.toml`` into ``directory`` from a lumped 7-DOF model file.
+    """Write ``7dof.bdf`` and ``7dof.fe.toml`` into ``directory`` from a lumped 7-DOF model file.
 
     ``model_toml`` defaults to the bundled ``solver/data/full_car_7dof.toml``.
     Returns the two paths.
@@ -281,7 +281,7 @@ def write_seven_dof(directory: str | Path, model_toml: str | Path | None = None)
     bdf, side = seven_dof_deck(doc["parameters"], doc.get("seats", []))
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    p_bdf, p_side = directory / "7dof.bdf", directory / "7dof.toml"
+    p_bdf, p_side = directory / "7dof.bdf", directory / "7dof.fe.toml"
     p_bdf.write_text(bdf)
     p_side.write_text(side)
     return p_bdf, p_side
@@ -476,9 +476,10 @@ def _axis(keys: list[float], h: float) -> np.ndarray:
     pieces = [k[:1]]
     for a, b in zip(k[:-1], k[1:]):
         n = max(1, int(math.ceil((b - a) / h - 1e-9)))
-        pieces.append(a + (b - a) * np.arange(1, n + 1) / n)
+        pieces.append(np.append(a + (b - a) * np.arange(1, n) / n, b))   # keys exact
     out = np.concatenate(pieces)
-    out[np.searchsorted(out, k)] = k     # keys exact despite rounding of the subdivision
+    if np.any(np.diff(out) <= 0):
+        raise ValueError("lattice coordinates are not increasing (keys too close)")
     return out
 
 
@@ -506,12 +507,12 @@ class VehicleDeck:
         return 6 * self.n_grids
 
     def write(self, path: str | Path) -> tuple[Path, Path]:
-        """Write ``path`` (the BDF) and the sidecar beside it (same stem, ``.toml``)."""
+        """Write ``path`` (the BDF) and the declaration beside it (same stem, ``.fe.toml``)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(self.bdf.replace('bdf = "vehicle.bdf"', f'bdf = "{path.name}"'))
-        side = path.with_suffix(".toml")
-        side.write_text(self.sidecar.replace('bdf = "vehicle.bdf"', f'bdf = "{path.name}"'))
+        path.write_text(self.bdf)
+        side = path.with_suffix(".fe.toml")
+        side.write_text(self.sidecar.replace('name = "vehicle"', f'name = "{path.stem}"', 1))
         return path, side
 
 
