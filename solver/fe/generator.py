@@ -421,7 +421,7 @@ class VehicleSpec:
     def beams(self) -> list[tuple[str, tuple, tuple, str]]:
         """Beam lines ``(axis, start point, length, section)`` along lattice lines."""
         L, w = self.length_m, self.width_m / 2
-        z0, zs, zb, zr, z1 = self.key_z()
+        z0, zs, zb, _, z1 = self.key_z()
         xc, xb, xa = self.x_c_m, self.x_b_m, self.x_a_m
         out = []
         for y in (-w, w):
