@@ -1,0 +1,138 @@
+"""ride-comfort bench: the suite runs (a tiny --quick subset) and its JSON/Markdown have the
+documented structure. Nothing here asserts anything about speed."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from ride_comfort_node import bench
+from ride_comfort_node.cli import main
+
+SUBSET = ("gemm", "estimator/quasi-stationary/7dof/N256", "estimator/evolutionary/7dof/N256",
+          "frf/60-mode/F512/1-thread", "build/lumped", "batch")
+
+
+@pytest.fixture(scope="module")
+def quick_result():
+    cfg = bench.BenchConfig(quick=True, only=SUBSET, states=20, mc_samples=20)
+    return bench.run_suite(cfg, log=lambda s: None)
+
+
+def test_suite_runs_and_records_each_selected_case(quick_result):
+    names = [e["case"] for e in quick_result["cases"]]
+    for want in ("estimator/quasi-stationary/7dof/N256", "estimator/evolutionary/7dof/N256",
+                 "frf/60-mode/F512/1-thread", "build/lumped/quarter_car",
+                 "build/lumped/full_car_7dof", "batch/monte-carlo", "batch/quasi-stationary",
+                 "batch/evolutionary"):
+        assert want in names
+    # the selection is honoured: nothing outside it ran
+    assert not any(n.startswith(("replay", "latency", "build/fe", "estimator/quasi-stationary/7dof/N512"))
+                   for n in names)
+    for e in quick_result["cases"]:
+        assert e["status"] == "ok", e
+        assert e["group"] == e["case"].split("/")[0]
+
+
+def test_timed_cases_have_median_p99_and_same_run_ratio(quick_result):
+    by = {e["case"]: e for e in quick_result["cases"]}
+    for name in ("estimator/quasi-stationary/7dof/N256", "estimator/evolutionary/7dof/N256",
+                 "frf/60-mode/F512/1-thread"):
+        e = by[name]
+        assert e["repeats"] >= 7
+        assert 0 < e["min_s"] <= e["median_s"] <= e["p99_s"]
+        assert e["floor_s"] > 0
+        assert e["ratio_to_baseline"] == pytest.approx(e["median_s"] / e["floor_s"])
+    for m in ("quasi-stationary", "evolutionary"):
+        e = by[f"batch/{m}"]
+        assert e["baseline"] == "batch/monte-carlo"
+        assert e["ratio_to_baseline"] == pytest.approx(
+            e["median_s"] / by["batch/monte-carlo"]["median_s"])
+        assert isinstance(e["meets_target"], bool)
+    assert by["batch/monte-carlo"]["params"]["mc_samples"] == 20
+
+
+def test_machine_info_fields(quick_result):
+    m = quick_result["machine"]
+    for key in ("date_utc", "cores", "cpu_model", "numpy", "blas", "env", "git_commit",
+                "loadavg_start", "loadavg_end"):
+        assert key in m
+    assert m["numpy"] == np.__version__
+    assert "OPENBLAS_CORETYPE" in m["env"]
+    assert m["cores"] >= 1
+
+
+def test_json_round_trip_and_markdown_table(quick_result, tmp_path):
+    p = tmp_path / "b.json"
+    bench.write_json(quick_result, p)
+    back = json.loads(p.read_text())
+    assert back["format"] == "ride-comfort-bench" and back["version"] == 1
+    assert [e["case"] for e in back["cases"]] == [e["case"] for e in quick_result["cases"]]
+    md = bench.to_markdown(back)
+    rows = [ln for ln in md.splitlines() if ln.startswith("| `")]
+    assert len(rows) == len(back["cases"])
+    assert all(ln.count("|") == 7 for ln in rows)  # six columns, no stray pipes from notes
+    assert "Reproduce: `ride-comfort bench --quick" in md
+    assert back["machine"]["date_utc"] in md
+
+
+def test_markdown_shows_unavailable_cases_with_reason():
+    res = {"quick": True, "command": "ride-comfort bench --quick", "elapsed_s": 1.0,
+           "machine": bench.machine_info() | {"loadavg_end": [0.0, 0.0, 0.0]},
+           "cases": [bench.unavailable("latency", "ride_comfort_node.latency not importable")]}
+    md = bench.to_markdown(res)
+    row = next(ln for ln in md.splitlines() if ln.startswith("| `latency`"))
+    assert "not available" in row and "not importable" in row
+
+
+def test_work_count_follows_the_table_and_weighting_shapes():
+    """Independent count: r = table poles + the poles of each distinct ISO weighting,
+    K = outputs x 2 pseudo-excitations, N = grid size."""
+    from solver.estimator import Estimator, EstimatorConfig
+    from solver.road import Road
+    from solver.weighting import weighting
+
+    table = bench.seven_dof_table()
+    est = Estimator(table, Road.from_class("A"), EstimatorConfig(n_frequencies=64))
+    metas = {o["name"]: o for o in table.outputs}
+    distinct = {metas[k]["weighting"] for k in est.output_names}
+    r = table.n_poles + sum(len(weighting(w).poles_residues()[0]) for w in distinct)
+    k = 2 * len(est.output_names)
+    w = bench.estimator_work(est._engine, "quasi-stationary", 1)
+    assert (w["N"], w["r"], w["K"]) == (64, r, k)
+    assert w["complex_macs"] == 64 * r * k + 3 * 64 * k
+    assert w["divide"] == 64 * r and w["expm1"] == 0
+    we = bench.estimator_work(est._engine, "evolutionary", 3)
+    assert we["expm1"] == 3 * 64 * r and we["exp"] == 3 * 64 + 64
+
+
+def test_synthetic_table_is_a_valid_stable_60_mode_table():
+    t = bench.synthetic_table(60)
+    assert t.n_poles == 120 and np.all(t.poles.real < 0)
+    assert [o["location"] for o in t.outputs].count("driver_seat") == 3
+    # its FRF equals the pole-residue sum written out directly
+    f = np.array([0.3, 2.0, 11.0])
+    s = 2j * np.pi * f
+    direct = np.einsum("fr,roi->foi", 1.0 / (s[:, None] - t.poles[None, :]), t.residues)
+    np.testing.assert_allclose(t.frf(f), direct, rtol=1e-10, atol=1e-12 * np.abs(direct).max())
+    w = bench.frf_work(t, 512)
+    assert (w["m"], w["OI"]) == (120 + 3, 6 * 4)
+
+
+def test_bad_only_is_rejected():
+    with pytest.raises(ValueError, match="only"):
+        bench.BenchConfig(only=("nonsense",))
+    with pytest.raises(ValueError, match="states"):
+        bench.BenchConfig(states=0)
+
+
+def test_cli_writes_json_and_markdown(tmp_path, capsys):
+    js, md = tmp_path / "o.json", tmp_path / "o.md"
+    rc = main(["bench", "--quick", "--only", "build/lumped/quarter_car", "--json", str(js),
+               "--markdown", str(md)])
+    assert rc == 0
+    doc = json.loads(js.read_text())
+    assert [e["case"] for e in doc["cases"]] == ["build/lumped/quarter_car"]
+    assert md.read_text() == capsys.readouterr().out.rstrip("\n") + "\n"
