@@ -17,10 +17,11 @@ from .pem import (
     SpatialPEM,
     advance_between,
     apply_weightings,
-    rms,
+    seat_groups,
     seat_totals,
     spatial_grid,
     table_response,
+    trapezoid_weights,
 )
 
 
@@ -92,7 +93,10 @@ class Estimator:
         x = road.pseudo_excitations(self.n_cycles_per_m, table.wheelbase_m, table.track_m)
         self._engine = SpatialPEM(hw, self.n_cycles_per_m, x)
         self.output_names = tuple(names)
-        self.seats = tuple(seat_totals(np.zeros(len(names)), self._metas))
+        self._groups = seat_groups(self._metas)
+        self._q = trapezoid_weights(self.n_cycles_per_m)
+        self._axes = [(m["location"], m["axis"]) for m in self._metas]
+        self.seats = tuple(self._groups)
         self.reset()
 
     def reset(self) -> None:
@@ -134,9 +138,9 @@ class Estimator:
     def _metrics(self, t, v, a, psd) -> Metrics:
         from .comfort import comfort_label
 
-        a_w_all = rms(psd, self.n_cycles_per_m)
+        a_w_all = np.sqrt(psd @ self._q)
         a_w: dict[str, dict[str, float]] = {}
-        for m, value in zip(self._metas, a_w_all):
-            a_w.setdefault(m["location"], {})[m["axis"]] = float(value)
-        a_v = {k: float(x) for k, x in seat_totals(a_w_all, self._metas).items()}
+        for (loc, axis), value in zip(self._axes, a_w_all.tolist()):
+            a_w.setdefault(loc, {})[axis] = value
+        a_v = {k: float(x) for k, x in seat_totals(a_w_all, self._metas, self._groups).items()}
         return Metrics(t, v, a, a_w, a_v, {k: comfort_label(x) for k, x in a_v.items()}, psd)

@@ -138,11 +138,15 @@ class SpatialPEM:
         self.n = np.asarray(n_cycles_per_m, dtype=float)
         n_out, n_j = len(h.names), x.shape[2]
         self.shape = (n_out, n_j)
-        # P[n, r, (o, j)] = Σ_i R[r, o, i] X[n, i, j]: contiguous for one batched matmul per state
-        p = np.einsum("roi,nij->nroj", h.residues, x)
-        self.p = np.ascontiguousarray(p.reshape(self.n.size, h.poles.size, n_out * n_j))
-        self.dx = np.einsum("koi,nij->knoj", h.direct, x).reshape(3, self.n.size, n_out * n_j)
+        # P[n, (o, j), r] = Σ_i R[r, o, i] X[n, i, j], laid out so that each state is one
+        # batched (O·J × r)·(r × 1) product per spatial frequency (the hot path)
+        p = np.einsum("roi,nij->nojr", h.residues, x)
+        self.p = np.ascontiguousarray(p.reshape(self.n.size, n_out * n_j, h.poles.size))
+        dx = np.einsum("koi,nij->knoj", h.direct, x).reshape(3, self.n.size, n_out * n_j)
+        # polynomial terms that are identically zero (most weighted outputs) are skipped
+        self.dx = [d if np.any(d) else None for d in dx]
         self.two_pi_n = 2.0 * np.pi * self.n
+        self._slowest = float(np.min(np.abs(h.poles.real))) if h.poles.size else np.inf
 
     def _psd(self, y: np.ndarray) -> np.ndarray:
         """(…, N, O·J) pseudo responses → (…, O, N) spatial PSD Σ_j |ỹ_j|²."""
@@ -150,8 +154,14 @@ class SpatialPEM:
         g = (y.real**2 + y.imag**2).sum(axis=-1)
         return np.moveaxis(g, -2, -1)
 
-    def _direct(self, s, s2) -> np.ndarray:
-        return self.dx[0] + s[..., None] * self.dx[1] + s2[..., None] * self.dx[2]
+    def _add_direct(self, y, s, s2, w=None):
+        """y + (D0 + D1·s + D2·s2)·X (·w), over the non-zero terms only."""
+        for d, factor in zip(self.dx, (None, s, s2)):
+            if d is None:
+                continue
+            term = d if factor is None else factor[..., None] * d
+            y = y + (term if w is None else term * w[..., None])
+        return y
 
     def stationary(self, v_mps) -> np.ndarray:
         """Quasi-stationary spatial PSD at speed(s) v: scalar → (O, N); (T,) → (T, O, N)."""
@@ -159,11 +169,11 @@ class SpatialPEM:
         s = 1j * np.multiply.outer(v, self.two_pi_n)  # (…, N)
         g = 1.0 / (s[..., None] - self.h.poles)  # (…, N, r)
         if v.ndim == 0:
-            y = np.matmul(g[:, None, :], self.p)[:, 0, :]
-        else:  # batch: one (T × r)·(r × O·J) product per spatial frequency
-            y = np.matmul(np.moveaxis(g, 0, 1), self.p)  # (N, T, O·J)
-            y = np.moveaxis(y, 0, 1)
-        return self._psd(y + self._direct(s, s * s))
+            y = np.matmul(self.p, g[:, :, None])[:, :, 0]
+        else:  # batch: one (O·J × r)·(r × T) product per spatial frequency
+            y = np.matmul(self.p, np.moveaxis(g, 0, 2))  # (N, O·J, T)
+            y = np.moveaxis(y, 2, 0)
+        return self._psd(self._add_direct(y, s, s * s))
 
     # --- evolutionary form -------------------------------------------------------------
     def equilibrium(self, v_mps: float = 0.0) -> np.ndarray:
@@ -174,23 +184,28 @@ class SpatialPEM:
     def advance(self, z: np.ndarray, s0_m: float, s1_m: float, h_s: float) -> np.ndarray:
         """Exact step of g' = λg + e^{i2πn s(t)} over h_s with s linear from s0_m to s1_m.
 
-        ∫₀ʰ e^{λ(h−τ)} w0 e^{iωτ} dτ = w0 e^{λh} h φ₁((iω − λ)h), φ₁(x) = (eˣ − 1)/x.
+        ∫₀ʰ e^{λ(h−τ)} w0 e^{iωτ} dτ = w0 (e^{iωh} − e^{λh}) / (iω − λ). |iω − λ| ≥ |Re λ|, so
+        the quotient loses at most ε/(|Re λ|h) digits; below 1e-6 the φ₁ form is used instead.
         """
-        lam_h = self.h.poles * h_s
+        e_lam = np.exp(self.h.poles * h_s)
+        iw = 1j * self.two_pi_n * ((s1_m - s0_m) / h_s)
         w0 = np.exp(1j * self.two_pi_n * s0_m)
-        x = (1j * self.two_pi_n * (s1_m - s0_m))[:, None] - lam_h[None, :]
-        small = np.abs(x) < 1e-8
-        phi1 = np.where(small, 1.0 + x / 2, np.expm1(x) / np.where(small, 1.0, x))
-        e = np.exp(lam_h)[None, :]
-        return e * z + (w0[:, None] * h_s) * e * phi1
+        if self._slowest * h_s > 1e-6:
+            e_iw = np.exp(iw * h_s)
+            forced = (e_iw[:, None] - e_lam) / (iw[:, None] - self.h.poles)
+        else:
+            x = (iw[:, None] - self.h.poles) * h_s
+            small = np.abs(x) < 1e-8
+            phi1 = np.where(small, 1.0 + x / 2, np.expm1(x) / np.where(small, 1.0, x))
+            forced = h_s * e_lam * phi1
+        return e_lam * z + w0[:, None] * forced
 
     def evolutionary_psd(self, z, s_m, v_mps, a_mps2) -> np.ndarray:
         """(O, N) PSD from mode states z (N, r) at distance s_m, speed v and acceleration a."""
         w = np.exp(1j * self.two_pi_n * s_m)
-        y = np.matmul(z[:, None, :], self.p)[:, 0, :]
+        y = np.matmul(self.p, z[:, :, None])[:, :, 0]
         iwn = 1j * self.two_pi_n * v_mps  # d/dt of the phase
-        y = y + self._direct(iwn, iwn * iwn + 1j * self.two_pi_n * a_mps2) * w[:, None]
-        return self._psd(y)
+        return self._psd(self._add_direct(y, iwn, iwn * iwn + 1j * self.two_pi_n * a_mps2, w))
 
 
 def substeps(t0, t1, v0, v1, max_step_s, a0=None, a1=None):
@@ -267,9 +282,18 @@ class TransientPSD:
     a_v: dict
 
 
+def trapezoid_weights(n_cycles_per_m: np.ndarray) -> np.ndarray:
+    """Weights q with ∫ G dn ≈ G·q (the trapezoidal rule on the grid), cycles/m."""
+    dn = np.diff(np.asarray(n_cycles_per_m, dtype=float))
+    q = np.zeros(dn.size + 1)
+    q[:-1] += dn / 2
+    q[1:] += dn / 2
+    return q
+
+
 def rms(psd: np.ndarray, n_cycles_per_m: np.ndarray) -> np.ndarray:
     """√∫ G(n) dn over the last axis (trapezoidal rule on the given grid)."""
-    return np.sqrt(np.trapezoid(psd, n_cycles_per_m, axis=-1))
+    return np.sqrt(psd @ trapezoid_weights(n_cycles_per_m))
 
 
 def spatial_grid(road, size: int = 256) -> np.ndarray:
@@ -328,13 +352,19 @@ def _weighting_name(meta: dict) -> str | None:
     return meta.get("weighting") if meta.get("quantity") == "acceleration" else None
 
 
-def seat_totals(a_w: np.ndarray, metas) -> dict:
-    """Point vibration total value per location, √Σ k²·a_w² over its axes (last axis of a_w = outputs)."""
+def seat_groups(metas) -> dict:
+    """Seat location → (output indices, multiplying factors k) of its x/y/z outputs."""
     groups: dict[str, list[int]] = {}
     for i, m in enumerate(metas):
         if m.get("axis") in ("x", "y", "z") and "seat" in str(m.get("location", "")):
             groups.setdefault(m["location"], []).append(i)
     return {
-        loc: np.sqrt(sum((float(metas[i].get("factor", 1.0)) * a_w[..., i]) ** 2 for i in idx))
+        loc: (np.array(idx), np.array([float(metas[i].get("factor", 1.0)) for i in idx]))
         for loc, idx in groups.items()
     }
+
+
+def seat_totals(a_w: np.ndarray, metas, groups=None) -> dict:
+    """Point vibration total value per seat, √Σ k²·a_w² over its axes (last axis of a_w = outputs)."""
+    groups = seat_groups(metas) if groups is None else groups
+    return {loc: np.sqrt(((k * a_w[..., idx]) ** 2).sum(axis=-1)) for loc, (idx, k) in groups.items()}
