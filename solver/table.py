@@ -570,3 +570,12 @@ if __name__ == "__main__":  # pragma: no cover - benchmark
     for n_out in (6, 15):
         us = _bench(n_out=n_out) * 1e6
         print(f"frf: 60 poles, {n_out} outputs x 4 inputs, 512 frequencies: {us:.1f} us/call")
+
+
+def default_table_path() -> Path:
+    """The bundled table of the flexible full-vehicle FE model (the node's default).
+
+    Built by ``ride-comfort fe table solver/data/fe/full_vehicle.bdf --zeta 0.02`` (2 % added
+    modal damping stands for the structural damping the BDF does not carry).
+    """
+    return Path(__file__).resolve().parent / "data" / "full_vehicle_table.npz"
