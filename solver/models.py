@@ -201,6 +201,10 @@ class LinearModel:
         if len(set(names)) != len(names):
             raise ValueError("response names must be unique")
         contact_names = [c.name for c in self.contacts]
+        if len(set(contact_names)) != len(contact_names):
+            raise ValueError("contact names must be unique")
+        for c in self.contacts:
+            c.vector(self.dof_names)  # validates the DOF reference
         for r in self.responses:
             if r.quantity not in QUANTITIES:
                 raise ValueError(f"response {r.name!r}: quantity {r.quantity!r} not in "
@@ -208,6 +212,8 @@ class LinearModel:
             if r.quantity in ("force", "relative_force") and r.contact not in contact_names:
                 raise ValueError(f"response {r.name!r}: contact {r.contact!r} not in "
                                  f"{contact_names}")
+            if r.quantity not in ("force", "relative_force"):
+                _dof_vector(r.coefficients, self.dof_names, f"response {r.name!r}")
 
     # -- basic properties -------------------------------------------------------------
     @property

@@ -106,3 +106,55 @@ def test_bad_model_files(tmp_path, edit, message):
 def test_unknown_model_name():
     with pytest.raises(FileNotFoundError, match="built-in"):
         load_model("no_such_car")
+
+
+MATRICES_TOML = """
+format = "ride-comfort-model"
+version = 1
+kind = "matrices"
+name = "qc_matrices"
+dofs = ["zs", "zu"]
+M = [[320.0, 0.0], [0.0, 40.0]]
+C = [[1500.0, -1500.0], [-1500.0, 1500.0]]
+K = [[22000.0, -22000.0], [-22000.0, 222000.0]]
+
+[[contacts]]
+name = "LF"
+x_m = 0.0
+y_m = 0.0
+dof = "zu"
+k_t_N_per_m = 200000.0
+c_t_Ns_per_m = 0.0
+static_load_N = 3530.394
+
+[[responses]]
+name = "body.z"
+quantity = "acceleration"
+location = "body"
+axis = "z"
+weighting = "Wk"
+coefficients = { zs = 1.0 }
+
+[[responses]]
+name = "relative_wheel_load"
+quantity = "relative_force"
+location = "LF"
+contact = "LF"
+"""
+
+
+def test_matrices_model_file_matches_builtin_quarter_car(tmp_path):
+    p = tmp_path / "qc.toml"
+    p.write_text(MATRICES_TOML)
+    m = load_model(p)
+    ref = load_model("quarter_car").select(["body.z", "relative_wheel_load"])
+    f = np.geomspace(0.1, 100, 50)
+    np.testing.assert_allclose(m.direct_frf(f), ref.direct_frf(f), rtol=1e-6)
+    assert m.responses[0].unit == "m/s^2" and m.responses[1].unit == "1"
+    p.write_text(MATRICES_TOML.replace("M = [[320.0, 0.0], [0.0, 40.0]]",
+                                       "M = [[320.0, 0.0], [0.0, -40.0]]"))
+    with pytest.raises(ValueError, match="M must be positive definite"):
+        load_model(p)
+    p.write_text(MATRICES_TOML.replace('dof = "zu"', 'dof = "zw"'))
+    with pytest.raises(ValueError, match="unknown DOF 'zw'"):
+        load_model(p)
