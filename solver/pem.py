@@ -139,12 +139,14 @@ class SpatialPEM:
         n_out, n_j = len(h.names), x.shape[2]
         self.shape = (n_out, n_j)
         # P[n, (o, j), r] = Σ_i R[r, o, i] X[n, i, j], laid out so that each state is one
-        # batched (O·J × r)·(r × 1) product per spatial frequency (the hot path)
-        p = np.einsum("roi,nij->nojr", h.residues, x)
-        self.p = np.ascontiguousarray(p.reshape(self.n.size, n_out * n_j, h.poles.size))
+        # batched (O·J × r')·(r' × 1) product per spatial frequency (the hot path). The
+        # non-zero polynomial terms D_k·X ride along as extra columns, multiplied by s^k.
+        p = np.einsum("roi,nij->nojr", h.residues, x).reshape(self.n.size, n_out * n_j, -1)
         dx = np.einsum("koi,nij->knoj", h.direct, x).reshape(3, self.n.size, n_out * n_j)
-        # polynomial terms that are identically zero (most weighted outputs) are skipped
-        self.dx = [d if np.any(d) else None for d in dx]
+        self.direct_powers = tuple(k for k in range(3) if np.any(dx[k]))
+        self.p = np.ascontiguousarray(
+            np.concatenate([p] + [dx[k][:, :, None] for k in self.direct_powers], axis=2)
+        )
         self.two_pi_n = 2.0 * np.pi * self.n
         self._slowest = float(np.min(np.abs(h.poles.real))) if h.poles.size else np.inf
 
@@ -154,26 +156,22 @@ class SpatialPEM:
         g = (y.real**2 + y.imag**2).sum(axis=-1)
         return np.moveaxis(g, -2, -1)
 
-    def _add_direct(self, y, s, s2, w=None):
-        """y + (D0 + D1·s + D2·s2)·X (·w), over the non-zero terms only."""
-        for d, factor in zip(self.dx, (None, s, s2)):
-            if d is None:
-                continue
-            term = d if factor is None else factor[..., None] * d
-            y = y + (term if w is None else term * w[..., None])
-        return y
+    def _columns(self, g, powers):
+        """Mode columns g (…, N, r) followed by the polynomial columns s^k of the kept terms."""
+        if not self.direct_powers:
+            return g
+        return np.concatenate([g] + [powers[k][..., None] for k in self.direct_powers], axis=-1)
 
     def stationary(self, v_mps) -> np.ndarray:
         """Quasi-stationary spatial PSD at speed(s) v: scalar → (O, N); (T,) → (T, O, N)."""
         v = np.asarray(v_mps, dtype=float)
         s = 1j * np.multiply.outer(v, self.two_pi_n)  # (…, N)
-        g = 1.0 / (s[..., None] - self.h.poles)  # (…, N, r)
+        g = self._columns(1.0 / (s[..., None] - self.h.poles), (np.ones_like(s), s, s * s))
         if v.ndim == 0:
             y = np.matmul(self.p, g[:, :, None])[:, :, 0]
-        else:  # batch: one (O·J × r)·(r × T) product per spatial frequency
-            y = np.matmul(self.p, np.moveaxis(g, 0, 2))  # (N, O·J, T)
-            y = np.moveaxis(y, 2, 0)
-        return self._psd(self._add_direct(y, s, s * s))
+        else:  # batch: one (O·J × r')·(r' × T) product per spatial frequency
+            y = np.moveaxis(np.matmul(self.p, np.moveaxis(g, 0, 2)), 2, 0)  # (T, N, O·J)
+        return self._psd(y)
 
     # --- evolutionary form -------------------------------------------------------------
     def equilibrium(self, v_mps: float = 0.0) -> np.ndarray:
@@ -201,11 +199,14 @@ class SpatialPEM:
         return e_lam * z + w0[:, None] * forced
 
     def evolutionary_psd(self, z, s_m, v_mps, a_mps2) -> np.ndarray:
-        """(O, N) PSD from mode states z (N, r) at distance s_m, speed v and acceleration a."""
+        """(O, N) PSD from mode states z (N, r) at distance s_m, speed v and acceleration a.
+
+        The polynomial terms act on u = X·w, u' = iΩv·u and u'' = (iΩa + (iΩv)²)·u, Ω = 2πn.
+        """
         w = np.exp(1j * self.two_pi_n * s_m)
-        y = np.matmul(self.p, z[:, :, None])[:, :, 0]
         iwn = 1j * self.two_pi_n * v_mps  # d/dt of the phase
-        return self._psd(self._add_direct(y, iwn, iwn * iwn + 1j * self.two_pi_n * a_mps2, w))
+        g = self._columns(z, (w, iwn * w, (iwn * iwn + 1j * self.two_pi_n * a_mps2) * w))
+        return self._psd(np.matmul(self.p, g[:, :, None])[:, :, 0])
 
 
 def substeps(t0, t1, v0, v1, max_step_s, a0=None, a1=None):
