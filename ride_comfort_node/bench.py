@@ -100,7 +100,7 @@ class BenchConfig:
 
     @property
     def densities(self) -> tuple[float, ...]:
-        return self.fe_densities or ((2.0,) if self.quick else (2.0, 4.0, 8.0))
+        return self.fe_densities or ((2.0,) if self.quick else (2.0, 8.0, 16.0))
 
     def wants(self, name: str) -> bool:
         """Whether the case ``name`` (e.g. "estimator/evolutionary/7dof/N256") is selected."""
@@ -392,9 +392,9 @@ def synthetic_table(n_modes: int = 60, seed: int = 0, like=None):
                             poles=poles, residues=residues, direct=direct)
 
 
-def full_vehicle_table():
-    """(table, label, note): a bundled full-vehicle table if the package ships one, else the
-    synthetic 60-mode table (a legitimate input for evaluation cost)."""
+def full_vehicle_table(density: float = 5.0):
+    """(table, label, note): the bundled full-vehicle table if the package ships one, else one
+    built now from the FE generator (``solver.fe``) at ``density`` elements/m, else None."""
     from solver import table as table_mod
 
     candidates = []
@@ -410,43 +410,56 @@ def full_vehicle_table():
     candidates += sorted(p for p in data.rglob("*.npz") if "7dof" not in p.name)
     for p in candidates:
         if p.is_file():
-            try:
-                t = table_mod.load(p)
-            except Exception as exc:  # noqa: BLE001
-                return (synthetic_table(), "synthetic-60-mode",
-                        f"bundled table {p.name} failed to load ({_err(exc)}); synthetic used")
+            t = table_mod.load(p)
             if hasattr(t, "poles"):
-                return t, f"full-vehicle:{p.name}", f"bundled table {p.relative_to(REPO)}"
-    return (synthetic_table(), "synthetic-60-mode",
-            ("no bundled full-vehicle table in solver/data: a random stable 60-mode "
-            "pole-residue table with six seat outputs stands in (evaluation cost only)"))
+                return t, "full-vehicle", f"bundled table {p.relative_to(REPO)}"
+    try:
+        from solver.fe.generator import generate_vehicle
+        from solver.fe.reduce import table_from_bdf
+    except ImportError as exc:
+        return None, "full-vehicle", f"no bundled table and no FE path ({exc})"
+    with tempfile.TemporaryDirectory(prefix="rc-bench-fv-") as tmp:
+        deck = generate_vehicle(density)
+        bdf, _ = deck.write(Path(tmp) / "vehicle.bdf")
+        t = table_from_bdf(bdf)
+    return t, "full-vehicle", (f"no bundled table: built now by solver.fe from "
+                               f"generate_vehicle(density={density:g}) ({deck.n_dof:,} DOF, "
+                               f"{len(t.modes)} modes kept, {t.n_out} outputs)")
 
 
 # ----------------------------------------------------------------------------- floors
 
-def estimator_work(engine, method: str, substeps: int) -> dict:
-    """Floating-point work of one ``Estimator.update`` from the engine's array shapes.
+def estimator_work(engine, method: str, substeps: int, h_s: float = 0.01) -> dict:
+    """Floating-point work of one ``Estimator.update``, from the engine's array shapes.
 
     N spatial frequencies, r poles (table + appended weighting poles), K = O·J pseudo
-    responses (O outputs x J = 2 pseudo-excitations). Counted: the core product
-    y[n, k] = Σ_r g[n, r]·P[n, r, k] (N·r·K complex MACs), the direct terms (3·N·K MACs),
-    Σ_j |y|² (3 flops per element); quasi-stationary: N·r complex divisions for g;
-    evolutionary, per sub-step: N·r expm1, N·r divisions, 3·N·r multiplies + N·r adds
-    (exact exponential step), N exps (phase), and N exps for the phase at the state.
+    responses (O outputs x J = 2 pseudo-excitations), T non-zero polynomial (direct) terms.
+    Counted: the core product y[n, k] = Σ_r P[n, k, r]·g[n, r] (N·r·K complex MACs), the
+    direct terms (T·N·K MACs), Σ_j |y|² (4 flops per element). Quasi-stationary: N·r complex
+    divisions for g = 1/(i2πvn − λ) plus the N·r subtractions. Evolutionary, per sub-step of
+    h_s: the exact step e^{λh} z + w0 (e^{iωh} − e^{λh})/(iω − λ): 2 subtractions, 1 division,
+    2 multiplies and 1 add per (n, r), r + 2N exps; (the φ₁/expm1 form instead when the
+    slowest pole's |Re λ|·h ≤ 1e-6); plus N exps for the phase at the state.
     """
-    n, r, k = engine.p.shape
-    macs = n * r * k + 3 * n * k
-    flops = FLOPS_CMAC * macs + 4 * n * k  # |y|^2 (3 flops) + the sum over j (1)
+    n = int(np.asarray(engine.n).size)
+    r = int(engine.h.poles.size)
+    k = int(np.prod(engine.shape))
+    dx = getattr(engine, "dx", None)
+    n_direct = sum(d is not None for d in dx) if isinstance(dx, list) else 3
+    macs = n * r * k + n_direct * n * k
+    flops = FLOPS_CMAC * macs + 4 * n * k
     exp = expm1 = div = 0
     if method == "quasi-stationary":
         div = n * r
+        flops += FLOPS_CADD * n * r
     else:
-        expm1 = substeps * n * r
         div = substeps * n * r
-        flops += substeps * (3 * FLOPS_CMUL + FLOPS_CADD) * n * r
-        exp = substeps * n + n
-    return {"N": n, "r": r, "K": k, "complex_macs": macs, "flops": flops, "exp": exp,
-            "expm1": expm1, "divide": div}
+        flops += substeps * (3 * FLOPS_CADD + 2 * FLOPS_CMUL) * n * r
+        exp = substeps * (r + 2 * n) + n
+        if getattr(engine, "_slowest", np.inf) * h_s <= 1e-6:
+            expm1, exp = substeps * n * r, substeps * (r + n) + n
+    return {"N": n, "r": r, "K": k, "direct_terms": n_direct, "complex_macs": macs,
+            "flops": flops, "exp": exp, "expm1": expm1, "divide": div}
 
 
 def floor_seconds(work: dict, gflops: float, elem_ns: dict) -> float:
@@ -506,9 +519,19 @@ def case_estimator(cfg: BenchConfig, ctx: dict) -> list[dict]:
     _ensure_rates(ctx)
     road = Road.from_class("A")
     tables = [("7dof", seven_dof_table(), "lumped 7-DOF table (solver.modal.build_table)")]
-    fv, label, note = full_vehicle_table()
-    tables.append(("full-vehicle" if label.startswith("full") else label, fv, note))
     out = []
+    if any(cfg.wants(f"estimator/{m}/full-vehicle") for m in ("quasi-stationary", "evolutionary")):
+        try:
+            fv, label, note = full_vehicle_table()
+        except Exception as exc:  # noqa: BLE001
+            fv, label, note = None, "full-vehicle", f"building it failed: {_err(exc)}"
+        if fv is None:
+            out.append(unavailable("estimator/full-vehicle", note))
+        else:
+            tables.append((label, fv, note))
+    tables.append(("synthetic-60-mode", synthetic_table(),
+                   ("random stable 60-mode pole-residue table, six seat outputs "
+                   "(evaluation cost only)")))
     dt = 0.01
     for method in ("quasi-stationary", "evolutionary"):
         for tname, table, tnote in tables:
@@ -523,8 +546,8 @@ def case_estimator(cfg: BenchConfig, ctx: dict) -> list[dict]:
                     samples = time_calls(_stepper(est, t, v, a), cfg.n_states, warmup=5)
                     eng = est._engine
                     nsub = max(1, int(np.ceil(dt / est.config.max_substep_s - 1e-9)))
-                    work = estimator_work(eng, method, nsub)
-                    n, r, k = eng.p.shape
+                    work = estimator_work(eng, method, nsub, dt / nsub)
+                    n, r, k = work["N"], work["r"], work["K"]
                     # the same-flop-count GEMM of this machine: (N x r) @ (r x K) complex
                     g = best_gemm_rate(n, r, k, complex)
                     floor = floor_seconds(work, g["gflops"], ctx["elem_ns"])
@@ -708,6 +731,10 @@ def case_latency(cfg: BenchConfig, ctx: dict) -> list[dict]:
             continue
         try:
             r = measure_latency(rate, cfg.latency_duration_s)
+            if r.received == 0:
+                out.append(unavailable(name, f"no metric received of {r.published} published "
+                                       f"({r.settings})", "error"))
+                continue
             out.append(entry(name, median_s=r.p50_s, p99_s=r.p99_s, repeats=r.received,
                              params={"rate_hz": rate, "duration_s": r.duration_s,
                                      **{k: str(v) for k, v in r.settings.items()}},
@@ -737,7 +764,8 @@ try:
     t0 = time.perf_counter()
     table = table_from_bdf(bdf)
     out["table_s"] = time.perf_counter() - t0
-    out["modes_kept"] = int(table.n_poles)
+    out["poles_kept"] = int(table.n_poles)
+    out["modes_kept"] = len(table.modes)
     out["outputs"] = int(table.n_out)
     out["modes_total"] = table.provenance.get("modes_total")
 except Exception as exc:
@@ -763,7 +791,8 @@ def case_build(cfg: BenchConfig, ctx: dict) -> list[dict]:
         samples = time_calls(lambda m=model: build_table(m), 5 if cfg.quick else 30, 1)
         t = build_table(model)
         e = entry(name, **stats(samples), params={"dof": model.ndof},
-                  metrics={"modes_kept": t.n_poles // 2, "outputs": t.n_out})
+                  metrics={"modes_kept": len(t.modes), "poles_kept": t.n_poles,
+                           "outputs": t.n_out})
         if mname == "full_car_7dof":
             base = e
         out.append(e)
@@ -897,9 +926,9 @@ def _note(e: dict) -> str:
         if "dof" in m:
             s = f"{m['dof']:,} DOF, generate {m['generate_s']:.1f} s"
             if "modes_kept" in m:
-                s += f", table {m['table_s']:.1f} s, {m['modes_kept'] // 2} modes kept"
+                s += f", table {m['table_s']:.1f} s, {m['modes_kept']} modes kept"
             return s + f", peak RSS {m['peak_rss_mb']:.0f} MB"
-        return f"{e['params']['dof']} DOF, {m['modes_kept']} modes, {m['outputs']} outputs"
+        return f"{e['params']['dof']} DOF, {m['modes_kept']} modes kept, {m['outputs']} outputs"
     return ""
 
 
