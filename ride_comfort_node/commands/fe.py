@@ -2,6 +2,7 @@
 
     ride-comfort fe modes MODEL.bdf [--fmax 15] [--json]
     ride-comfort fe table MODEL.bdf -o TABLE.npz [--decl MODEL.fe.toml] [--fmax 30]
+    ride-comfort fe import-op2 MODES.op2 --decl DECL.toml [--bdf MODEL.bdf] -o TABLE.npz
 """
 
 from __future__ import annotations
@@ -38,9 +39,35 @@ def register(subparsers) -> None:
     t.add_argument("--zeta", type=float, default=None, help="added modal damping ratio")
     t.add_argument("--no-residual", action="store_true", help="no static residual correction")
     t.set_defaults(func=run)
+    o = sub.add_parser("import-op2",
+                       help="table from Nastran SOL 103 modes (OP2) + declaration [+ BDF]")
+    o.add_argument("op2", help="OP2 with real eigenvectors and the LAMA eigenvalue table")
+    o.add_argument("--decl", required=True, help="declaration TOML (solver.fe.op2_import)")
+    o.add_argument("--bdf", default=None,
+                   help="the model's BDF: tyres, dampers, static loads from it")
+    o.add_argument("-o", "--output", required=True, help="table file to write (.npz)")
+    o.add_argument("--subcase", type=int, default=None, help="eigenvector subcase")
+    o.add_argument("--band", type=float, nargs=2, default=(0.1, 15.0), metavar=("LO", "HI"),
+                   help="band of kept modes, Hz")
+    o.add_argument("--zeta", type=float, default=None, help="added modal damping ratio")
+    o.add_argument("--no-residual", action="store_true", help="no static residual correction")
+    o.add_argument("--mass", choices=("consistent", "lumped"), default=None,
+                   help="mass formulation of the BDF (for the mass-orthogonality check)")
+    o.add_argument("--spc-id", type=int, default=None, help="SPC set id of the BDF")
+    o.set_defaults(func=run)
 
 
 def run(args) -> int:
+    if args.fe_command == "import-op2":
+        from solver.fe.op2_import import table_from_op2
+
+        table = table_from_op2(args.op2, args.decl, bdf=args.bdf, band_hz=tuple(args.band),
+                               residual=not args.no_residual, subcase=args.subcase,
+                               modal_damping_ratio=args.zeta, mass=args.mass,
+                               spc_id=args.spc_id)
+        table.save(args.output)
+        print(f"wrote {args.output}: {len(table.poles)} poles, {len(table.outputs)} outputs")
+        return 0
     from solver.fe import reduce as rd
     from solver.fe.assemble import assemble
     from solver.fe.eigen import solve_modes
