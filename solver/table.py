@@ -545,8 +545,8 @@ def load(path: str | Path) -> PoleResidueTable | TabulatedTable:
 
 def _bench(n_modes: int = 60, n_out: int = 6, n_f: int = 512, repeat: int = 7) -> float:
     """Best time (s) of one ``frf`` call on a synthetic table: ``n_modes`` poles
-    (conjugate pairs), ``n_out`` outputs x 4 inputs, ``n_f`` frequencies. Thread CPU time."""
-    import time
+    (conjugate pairs), ``n_out`` outputs x 4 inputs, ``n_f`` frequencies; best of ``repeat``
+    batches of wall-clock time (this machine's thread CPU clock over-reports)."""
     import timeit
 
     rng = np.random.default_rng(0)
@@ -562,7 +562,7 @@ def _bench(n_modes: int = 60, n_out: int = 6, n_f: int = 512, repeat: int = 7) -
                          direct=rng.standard_normal((3, n_out, 4)))
     f = np.geomspace(0.05, 85.0, n_f)
     number = 500
-    times = timeit.repeat(lambda: t.frf(f), number=number, repeat=repeat, timer=time.thread_time)
+    times = timeit.repeat(lambda: t.frf(f), number=number, repeat=repeat)
     return min(times) / number
 
 
