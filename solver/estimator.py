@@ -17,6 +17,7 @@ from .pem import (
     SpatialPEM,
     advance_between,
     apply_weightings,
+    road_inputs,
     seat_groups,
     seat_totals,
     spatial_grid,
@@ -90,7 +91,7 @@ class Estimator:
         self._metas = [meta[k] for k in names]
         hw = apply_weightings(h, [weighting(m["weighting"]) for m in self._metas])
         self.n_cycles_per_m = spatial_grid(road, int(config.n_frequencies))
-        x = road.pseudo_excitations(self.n_cycles_per_m, table.wheelbase_m, table.track_m)
+        x = road_inputs(road, self.n_cycles_per_m, table)
         self._engine = SpatialPEM(hw, self.n_cycles_per_m, x)
         self.output_names = tuple(names)
         self._groups = seat_groups(self._metas)

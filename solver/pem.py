@@ -283,6 +283,17 @@ class TransientPSD:
     a_v: dict
 
 
+def road_inputs(road, n_cycles_per_m: np.ndarray, table) -> np.ndarray:
+    """Pseudo-excitations (N, I, J) for the table's inputs: the four wheels [LF, RF, LR, RR]
+    (two tracks, J = 2), or one wheel on one track (J = 1, quarter car)."""
+    n_in = len(table.inputs)
+    if n_in == 4:
+        return road.pseudo_excitations(n_cycles_per_m, table.wheelbase_m, table.track_m)
+    if n_in == 1:
+        return np.sqrt(road.psd(n_cycles_per_m))[:, None, None].astype(complex)
+    raise ValueError(f"a table needs 4 road inputs [LF, RF, LR, RR] or 1, got {n_in}")
+
+
 def trapezoid_weights(n_cycles_per_m: np.ndarray) -> np.ndarray:
     """Weights q with ∫ G dn ≈ G·q (the trapezoidal rule on the grid), cycles/m."""
     dn = np.diff(np.asarray(n_cycles_per_m, dtype=float))
@@ -330,7 +341,7 @@ def transient_psd(
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     n = spatial_grid(road) if n_cycles_per_m is None else np.asarray(n_cycles_per_m, float)
-    x = road.pseudo_excitations(n, table.wheelbase_m, table.track_m)
+    x = road_inputs(road, n, table)
     h = table_response(table, outputs)
     meta = {o["name"]: o for o in table.outputs}
     psd = run_profile(SpatialPEM(h, n, x), profile, method, max_substep_s)

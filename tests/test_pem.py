@@ -189,3 +189,19 @@ def test_online_estimator_matches_batch(car, road):
             est.update(prof.t_s[-1], 1.0)
         with pytest.raises(ValueError, match=">= 0"):
             est.update(prof.t_s[-1] + 1, -1.0)
+
+
+def test_quarter_car_single_track_equals_direct_integration():
+    """One-input tables run on one track: σ² = ∫ |H(vn)|² G_d(n) dn at constant speed."""
+    model = load_model("quarter_car")
+    table = build_table(model, band_hz=None)
+    road = Road.from_class("C")
+    v = 12.0
+    name = model.responses[0].name
+    ref = quad(lambda u: abs(model.select([name]).direct_frf(np.array([v * np.exp(u)]))[0, 0, 0])
+               ** 2 * road.psd(np.exp(u)) * np.exp(u), np.log(road.n_min), np.log(road.n_max),
+               limit=400, epsrel=1e-10, points=np.log([1.27 / v, 11.7 / v]))[0]
+    n = np.geomspace(road.n_min, road.n_max, 4096)
+    prof = SpeedProfile(np.array([0.0, 1.0]), np.array([v, v]))
+    res = pem.transient_psd(table, road, prof, n, outputs=[name])
+    np.testing.assert_allclose(res.sigma[0, 0], np.sqrt(ref), rtol=2e-5)
