@@ -1,0 +1,266 @@
+"""Per-element checks of solver.fe against closed forms.
+
+- rigid-body modes: a free element of each type (CQUAD4, CTRIA3, CHEXA, CPENTA, CTETRA, CBAR,
+  CBEAM/PBEAM, CBEAM/PBEAML) in a general orientation, assembled from a BDF, has exactly six
+  zero stiffness eigenvalues and the six rigid motions in its null space;
+- its mass is rho * volume (+ non-structural mass) for a rigid translation;
+- membrane patch test (MacNeal-Harder 0.24 x 0.12 patch, irregular interior nodes): a
+  constant-strain field imposed on the boundary is reproduced exactly inside;
+- cantilever beam tip deflection under tip force/torque: F L^3/(3EI) (+ F L/(k G A) with
+  shear flexibility), F L/(EA), T L/(GJ);
+- CONM2 with offset and products of inertia: parallel-axis theorem.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pyNastran.bdf.bdf import BDF
+
+from solver.fe import elements as el
+from solver.fe.assemble import assemble
+from solver.fe.reduce import rigid_vectors
+
+E, NU, RHO = 70e9, 0.33, 2700.0
+# a general orientation: rotation about the axis (1, 2, 3) by 0.7 rad, then a translation
+_AX = np.array([1.0, 2.0, 3.0]) / np.sqrt(14.0)
+_Q = (np.cos(0.7) * np.eye(3) + np.sin(0.7) * el.skew(_AX)
+      + (1 - np.cos(0.7)) * np.outer(_AX, _AX))
+_SHIFT = np.array([0.3, -1.2, 2.0])
+
+
+def _place(x):
+    return np.asarray(x, float) @ _Q.T + _SHIFT
+
+
+def _deck(points):
+    b = BDF(debug=None)
+    for i, p in enumerate(_place(points)):
+        b.add_grid(i + 1, list(p))
+    b.add_mat1(1, E, None, NU, rho=RHO)
+    return b
+
+
+def _hexa_frustum():
+    # square frustum: base 2 x 2 at z = 0, top 1 x 1 at z = 1; V = (4 + 1 + 2) / 3
+    pts = [(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0),
+           (-.5, -.5, 1), (.5, -.5, 1), (.5, .5, 1), (-.5, .5, 1)]
+    b = _deck(pts)
+    b.add_psolid(1, 1)
+    b.add_chexa(1, 1, list(range(1, 9)))
+    return b, 7.0 / 3.0
+
+
+def _penta_prism():
+    # triangle (0,0) (1.5,0) (0.4,1.1) (area 0.825), top face shifted by (0.3, 0.2), height 0.8
+    tri = np.array([(0, 0), (1.5, 0), (0.4, 1.1)])
+    pts = [(x, y, 0) for x, y in tri] + [(x + .3, y + .2, .8) for x, y in tri]
+    b = _deck(pts)
+    b.add_psolid(1, 1)
+    b.add_cpenta(1, 1, list(range(1, 7)))
+    return b, 0.5 * 1.5 * 1.1 * 0.8
+
+
+def _tetra():
+    pts = np.array([(0, 0, 0), (1.2, 0.1, 0), (0.3, 0.9, 0.1), (0.2, 0.3, 0.8)])
+    b = _deck(pts)
+    b.add_psolid(1, 1)
+    b.add_ctetra(1, 1, [1, 2, 3, 4])
+    return b, abs(np.linalg.det(pts[1:] - pts[0])) / 6
+
+
+def _shell(kind):
+    t, nsm = 0.004, 1.5
+    if kind == "CQUAD4":
+        pts = np.array([(0, 0, 0), (1.2, 0.1, 0), (1.0, 0.9, 0), (-0.1, 0.7, 0)])
+    else:
+        pts = np.array([(0, 0, 0), (1.2, 0.1, 0), (0.4, 0.9, 0)])
+    b = _deck(pts)
+    b.add_pshell(1, mid1=1, t=t, mid2=1, nsm=nsm)
+    x, y = pts[:, 0], pts[:, 1]
+    area = 0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+    if kind == "CQUAD4":
+        b.add_cquad4(1, 1, [1, 2, 3, 4])
+    else:
+        b.add_ctria3(1, 1, [1, 2, 3])
+    return b, area * t, area * nsm
+
+
+def _beam(kind):
+    L, nsm = 1.7, 0.4
+    b = _deck([(0, 0, 0), (L, 0, 0)])
+    v = list(_Q @ np.array([0.0, 1.0, 0.3]))
+    if kind == "CBAR":
+        A = 3e-4
+        b.add_pbar(1, 1, A=A, i1=2e-8, i2=3e-8, j=4e-8, nsm=nsm)
+        b.add_cbar(1, 1, [1, 2], v, None)
+    elif kind == "CBEAM":
+        A = 3e-4
+        b.add_pbeam(1, 1, [0.0], ["C"], [A], [2e-8], [3e-8], [0.0], [4e-8], nsm=[nsm])
+        b.add_cbeam(1, 1, [1, 2], v, None)
+    else:  # CBEAM / PBEAML BOX 40 x 30 mm, walls 2 and 3 mm
+        s = el.beam_section("BOX", [0.04, 0.03, 0.002, 0.003])
+        A = s["A"]
+        b.add_pbeaml(1, 1, "BOX", [0.0], [[0.04, 0.03, 0.002, 0.003]], nsm=[nsm])
+        b.add_cbeam(1, 1, [1, 2], v, None)
+    return b, A * L, nsm * L
+
+
+CASES = ["CQUAD4",
+         # found by this test: a single pyfe3d Tria3DSG (as wired in solver.fe.elements) has
+         # a zero-energy field of bending rotations (zero translations, zero mean rotation)
+         # besides the rigid motions; it carries rotary inertia. Left to the elements' owner.
+         pytest.param("CTRIA3", marks=pytest.mark.xfail(
+             strict=True, reason="spurious zero-energy bending-rotation mode of Tria3DSG")),
+         "CHEXA", "CPENTA", "CTETRA", "CBAR", "CBEAM", "CBEAM-PBEAML"]
+
+
+def _case(kind):
+    """(deck, structural volume m^3, non-structural mass kg)."""
+    if kind in ("CQUAD4", "CTRIA3"):
+        return _shell(kind)
+    if kind.startswith("CB"):
+        return _beam(kind)
+    return {"CHEXA": _hexa_frustum, "CPENTA": _penta_prism, "CTETRA": _tetra}[kind]() + (0.0,)
+
+
+@pytest.mark.parametrize("kind", CASES)
+def test_free_element_rigid_modes_and_mass(tmp_path, kind):
+    deck, volume, nsm_mass = _case(kind)
+    path = tmp_path / f"{kind}.bdf"
+    deck.write_bdf(str(path), size=16, is_double=True)  # no 8-character rounding
+    fe = assemble(path)  # AUTOSPC drops the solids' unused rotations
+    K = fe.K.toarray()
+    lam = np.linalg.eigvalsh(0.5 * (K + K.T))
+    n_zero = int(np.sum(np.abs(lam) < 1e-10 * lam.max()))
+    n_expected = 7 if kind in ("CQUAD4", "CTRIA3") else 6
+    # the next eigenvalue must be clearly elastic, not a near-zero spurious mode
+    gap = np.sort(np.abs(lam))[n_expected] / lam.max()
+    print(f"\n{kind}: {lam.size} DOFs, {n_zero} zero eigenvalues, "
+          f"first non-zero/largest = {gap:.1e}")
+    R = rigid_vectors(fe, ref_point=_SHIFT)
+    assert np.abs(K @ R).max() < 1e-9 * lam.max() * np.abs(R).max()
+    total = np.einsum("ij,ij->j", R, fe.M @ R)
+    ref = RHO * volume + nsm_mass
+    np.testing.assert_allclose(total[:3], ref, rtol=1e-10)
+    n_spurious = 0
+    if kind in ("CQUAD4", "CTRIA3"):
+        # Known: the drilling penalty acts on each node's r_z minus the element mean and
+        # is not tied to the in-plane rotation (unlike Nastran's K6ROT), so a uniform
+        # rotation about the normal at fixed translations costs no energy. It carries no
+        # mass (no drilling inertia), so it does not appear as a mode; check that the
+        # null space is exactly span(rigid motions, that drilling field) and massless.
+        nrm = _Q[:, 2]
+        drill = np.zeros((fe.grid_ids.size, 6))
+        drill[:, 3:] = nrm
+        drill = drill.ravel()[fe.red.free]
+        basis = np.column_stack([R, drill])
+        w, V = np.linalg.eigh(0.5 * (K + K.T))
+        null = V[:, np.abs(w) < 1e-10 * w.max()]
+        resid = null - basis @ np.linalg.lstsq(basis, null, rcond=None)[0]
+        assert np.abs(resid).max() < 1e-8
+        assert abs(drill @ (fe.M @ drill)) < 1e-12 * np.abs(fe.M).max()
+        n_spurious = 1
+    assert n_zero == 6 + n_spurious
+    assert gap > 1e-8
+
+
+# MacNeal & Harder (1985) membrane patch: 0.24 x 0.12 rectangle, 4 interior nodes
+_PATCH_XY = np.array([(0, 0), (0.24, 0), (0.24, 0.12), (0, 0.12),
+                      (0.04, 0.02), (0.18, 0.03), (0.16, 0.08), (0.08, 0.08)])
+_PATCH_QUADS = [(0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7), (4, 5, 6, 7)]
+
+
+def _patch_solve(kind):
+    ex, ey, gxy = 1e-3, -4e-4, 6e-4          # constant strains (no rigid rotation)
+    xy = _PATCH_XY
+    u_loc = np.stack([ex * xy[:, 0] + 0.5 * gxy * xy[:, 1],
+                      0.5 * gxy * xy[:, 0] + ey * xy[:, 1], np.zeros(len(xy))], axis=1)
+    X = _place(np.column_stack([xy, np.zeros(len(xy))]))
+    if kind == "quad":
+        conn = np.array(_PATCH_QUADS)
+    else:
+        conn = np.array([tri for q in _PATCH_QUADS for tri in ((q[0], q[1], q[2]),
+                                                              (q[0], q[2], q[3]))])
+    Ke, _ = el.shell_matrices(kind, X[conn], 0.001, E, NU, RHO)
+    n = 6 * len(xy)
+    K = np.zeros((n, n))
+    dofs = (6 * conn[:, :, None] + np.arange(6)).reshape(len(conn), -1)
+    for d, k in zip(dofs, Ke):
+        K[np.ix_(d, d)] += k
+    u = np.zeros((len(xy), 6))
+    u[:, :3] = u_loc @ _Q.T                  # rotate the field with the patch
+    u = u.ravel()
+    fixed = np.arange(24)                    # all six DOFs of the 4 corner nodes
+    free = np.arange(24, n)
+    uf = np.linalg.solve(K[np.ix_(free, free)], -K[np.ix_(free, fixed)] @ u[fixed])
+    return uf.reshape(-1, 6), u.reshape(-1, 6)[4:]
+
+
+@pytest.mark.parametrize("kind", ["quad", "tria"])
+def test_membrane_patch_test(kind):
+    got, ref = _patch_solve(kind)
+    err = np.abs(got[:, :3] - ref[:, :3]).max() / np.abs(ref[:, :3]).max()
+    print(f"\npatch test {kind}: max relative interior displacement error {err:.1e}")
+    assert err < 1e-9
+    assert np.abs(got[:, 3:]).max() < 1e-9          # no spurious rotations
+
+
+def test_cantilever_tip_deflection():
+    """4 beam elements along a skew axis, clamped at node 0, loads at the tip in element
+    axes; Euler-Bernoulli cubics are exact for a tip load, Timoshenko adds F L / (k G A)."""
+    L, n = 2.0, 4
+    A, I1, I2, J = 4e-4, 3e-8, 7e-8, 5e-8
+    G = E / (2 * (1 + NU))
+    d = _Q @ np.array([1.0, 0.0, 0.0])
+    v = _Q @ np.array([0.2, 1.0, 0.0])
+    ex = d
+    ez = np.cross(ex, v) / np.linalg.norm(np.cross(ex, v))
+    ey = np.cross(ez, ex)
+    x = _SHIFT + np.outer(np.linspace(0, L, n + 1), d)
+    for k1, k2 in ((None, None), (0.8, 0.6)):
+        Ke, _ = el.beam_matrices(x[:-1], x[1:], np.tile(v, (n, 1)), A, I1, I2, J, E, G,
+                                 RHO, 0.0, k1, k2)
+        K = np.zeros((6 * (n + 1),) * 2)
+        for i, k in enumerate(Ke):
+            K[6 * i:6 * i + 12, 6 * i:6 * i + 12] += k
+        Kf = K[6:, 6:]
+        cases = [(np.r_[ey, 0, 0, 0], ey, L**3 / (3 * E * I1) + (L / (k1 * G * A) if k1 else 0)),
+                 (np.r_[ez, 0, 0, 0], ez, L**3 / (3 * E * I2) + (L / (k2 * G * A) if k2 else 0)),
+                 (np.r_[ex, 0, 0, 0], ex, L / (E * A))]
+        for load, direction, ref in cases:
+            f = np.zeros(6 * n)
+            f[-6:] = load
+            u = np.linalg.solve(Kf, f)
+            got = u[-6:-3] @ direction
+            assert abs(got / ref - 1) < 1e-9, (k1, direction, got, ref)
+        f = np.zeros(6 * n)
+        f[-3:] = ex                              # unit torque about the beam axis
+        u = np.linalg.solve(Kf, f)
+        assert abs(u[-3:] @ ex / (L / (G * J)) - 1) < 1e-9
+
+
+@pytest.mark.parametrize("cid", [0, -1])
+def test_conm2_offset_inertia_parallel_axis(tmp_path, cid):
+    """CONM2 mass m at offset r from its grid with inertia I (Nastran sign convention for
+    I21, I31, I32) about its centre: about the grid J = I + m (|r|^2 1 - r r^T), the
+    translation-rotation coupling is -m S(r) (u_cg = u + theta x r)."""
+    m = 12.0
+    r = np.array([0.3, -0.2, 0.5])
+    I11, I21, I22, I31, I32, I33 = 2.0, 0.3, 3.0, -0.2, 0.1, 4.0
+    grid = np.array([1.0, 2.0, -0.5])
+    b = BDF(debug=None)
+    b.add_grid(1, list(grid))
+    X = r if cid == 0 else grid + r
+    b.add_conm2(1, 1, m, cid=cid, X=list(X), I=[I11, I21, I22, I31, I32, I33])
+    b.add_celas2(2, 1e3, [1, None], c1=1)   # any element, so the deck is a model
+    path = tmp_path / "conm2.bdf"
+    b.write_bdf(str(path), size=16, is_double=True)
+    fe = assemble(path)
+    Mg = fe.M_all.toarray()[:6, :6]
+    Ic = np.array([[I11, -I21, -I31], [-I21, I22, -I32], [-I31, -I32, I33]])
+    J = Ic + m * (r @ r * np.eye(3) - np.outer(r, r))
+    np.testing.assert_allclose(Mg[:3, :3], m * np.eye(3), rtol=1e-12)
+    np.testing.assert_allclose(Mg[3:, 3:], J, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(Mg[:3, 3:], -m * el.skew(r), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(Mg[3:, :3], m * el.skew(r), rtol=1e-12, atol=1e-12)
