@@ -37,8 +37,8 @@ Fusion
 ------
 `SpeedAccelFilter` is a scalar Kalman filter on the speed v with the measured acceleration as
 the known input: between speed samples the speed is propagated as ``v += a·dt`` (acceleration
-held from its last sample, zero-order hold), with variance growth ``P += (σ_a·dt)^2``; a speed
-sample z then corrects it with gain ``K = P / (P + σ_v^2)``. Without a fresh acceleration
+held from its last sample, zero-order hold), with variance ``P = P_post + (σ_a·τ)^2`` τ after the
+last correction; a speed sample z then corrects it with gain ``K = P / (P + σ_v^2)``. Without a fresh acceleration
 (none received, or older than ``accel_timeout_s``) nothing is propagated and K = 1: the
 output is the measured speed itself. With ``σ_v = 0`` every speed sample is taken as exact.
 Propagated speeds are floored at 0 m/s: a braking vehicle stops, it does not reverse.
@@ -181,6 +181,12 @@ class SpeedAccelFilter:
     ``accel_timeout_s``: an acceleration sample older than this is not used.
     Times must be non-decreasing per input (the caller's policy ensures it); an acceleration
     sample older than the filter's time only updates the held acceleration.
+
+    Error model: the acceleration error is treated as a bias of standard deviation σ_a held
+    between speed samples, so the predicted variance τ after the last correction is
+    ``P = P_post + (σ_a·τ)^2`` whatever the acceleration sample rate. With speed samples
+    every T the gain settles at ``K = P/(P + σ_v^2)``, ``P = (q + sqrt(q^2 + 4 q σ_v^2))/2``,
+    ``q = (σ_a T)^2``.
     """
 
     speed_noise_mps: float = 0.05
@@ -194,7 +200,9 @@ class SpeedAccelFilter:
         """Forget the state (no speed yet, no acceleration)."""
         self.t_s: float | None = None  # time of the estimate
         self.v_mps: float | None = None
-        self.var_m2ps2 = math.inf
+        self.t_corr_s: float | None = None  # time of the last speed correction
+        self.var_post_m2ps2 = math.inf  # variance after that correction
+        self.dead_reckoned = False  # True when propagated without a fresh acceleration
         self.a_mps2: float | None = None  # held acceleration
         self.t_a_s: float | None = None  # its stamp
 
@@ -210,34 +218,34 @@ class SpeedAccelFilter:
         if self.t_s is None or self.v_mps is None or t_s <= self.t_s:
             return
         a = self.fresh_accel(self.t_s)
-        dt = t_s - self.t_s
         if a is None:
-            self.var_m2ps2 = math.inf  # no model for the speed in between: trust the next sample
+            self.dead_reckoned = True  # no model of the speed in between: trust the next sample
         else:
-            self.v_mps = max(0.0, self.v_mps + a * dt)
-            self.var_m2ps2 += (self.accel_noise_mps2 * dt) ** 2
+            self.v_mps = max(0.0, self.v_mps + a * (t_s - self.t_s))
         self.t_s = t_s
 
     def on_speed(self, t_s: float, v_mps: float) -> tuple[float, float, float | None]:
         """Fuse a speed sample; returns the state ``(t_s, v_mps, a_mps2 or None)`` at `t_s`."""
         self._propagate(t_s)
-        if self.v_mps is None or math.isinf(self.var_m2ps2) or self.speed_noise_mps == 0.0:
-            self.v_mps, self.var_m2ps2 = float(v_mps), self.speed_noise_mps**2
+        r = self.speed_noise_mps**2
+        if self.v_mps is None or self.dead_reckoned or r == 0.0:
+            self.v_mps, self.var_post_m2ps2 = float(v_mps), r
         else:
-            gain = self.var_m2ps2 / (self.var_m2ps2 + self.speed_noise_mps**2)
-            self.v_mps = max(0.0, self.v_mps + gain * (v_mps - self.v_mps))
-            self.var_m2ps2 *= 1.0 - gain
-        self.t_s = max(t_s, self.t_s) if self.t_s is not None else t_s
+            tau = t_s - self.t_corr_s
+            var = self.var_post_m2ps2 + (self.accel_noise_mps2 * tau) ** 2
+            gain = var / (var + r)
+            self.v_mps = max(0.0, self.v_mps + gain * (float(v_mps) - self.v_mps))
+            self.var_post_m2ps2 = (1.0 - gain) * var
+        self.t_s = t_s if self.t_s is None else max(t_s, self.t_s)
+        self.t_corr_s, self.dead_reckoned = self.t_s, False
         return self.t_s, self.v_mps, self.fresh_accel(self.t_s)
 
     def on_accel(self, t_s: float, a_mps2: float) -> tuple[float, float, float | None] | None:
         """Take an acceleration sample; returns the propagated state at `t_s`, or None when
         there is no speed yet or the sample is not after the filter's time."""
-        if self.t_s is not None and t_s > self.t_s:
+        newer = self.t_s is not None and t_s > self.t_s
+        if newer:
             self._propagate(t_s)
-            newer = True
-        else:
-            newer = False
         if self.t_a_s is None or t_s >= self.t_a_s:
             self.a_mps2, self.t_a_s = float(a_mps2), t_s
         if self.v_mps is None or not newer:

@@ -39,7 +39,7 @@ import re
 import sys
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -92,8 +92,8 @@ class RideComfortNode(Node):
         super().__init__("ride_comfort", **kwargs)
         for name, value in defaults().items():
             desc = ParameterDescriptor(read_only=name in READ_ONLY)
-            if name == "outputs":
-                desc.type = ParameterType.PARAMETER_STRING_ARRAY
+            if name == "outputs":  # [] would be typed as a byte array; [""] means "all seats"
+                value = value or [""]
             self.declare_parameter(name, value, desc)
         self.params = NodeParams(**{k: self.get_parameter(k).value for k in defaults()}).validate()
         p = self.params
@@ -255,6 +255,18 @@ class RideComfortNode(Node):
         self._diag_pub.publish(diag.to_msg(self.diag.build(snap), self.get_clock().now().to_msg()))
 
 
+def make_executor(context):
+    """The C++ EventsExecutor when this rclpy has it (several times less overhead per message
+    than the Python SingleThreadedExecutor; needed for 1 kHz input), else SingleThreadedExecutor."""
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor(context=context)
+    return EventsExecutor(context=context)
+
+
 def diag_msg_type():
     from diagnostic_msgs.msg import DiagnosticArray
 
@@ -264,7 +276,7 @@ def diag_msg_type():
 def main(args: list[str] | None = None) -> int:
     """Run the node until Ctrl-C/SIGTERM; `args` are rclpy arguments (``--ros-args ...``)."""
     from rclpy.exceptions import ParameterException
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
 
     context = rclpy.Context()
@@ -277,10 +289,12 @@ def main(args: list[str] | None = None) -> int:
         print(f"ride-comfort node: error: {exc}", file=sys.stderr)
         rclpy.try_shutdown(context=context)
         return 2
-    executor = SingleThreadedExecutor(context=context)
+    executor = make_executor(context)
     executor.add_node(node)
     try:
-        executor.spin()
+        # spin_once in a loop: the signal handler shuts the context down, which ends the loop
+        while context.ok():
+            executor.spin_once(timeout_sec=0.2)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

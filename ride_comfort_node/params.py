@@ -75,6 +75,10 @@ class NodeParams:
     stale_timeout_s: float = 1.0  # WARN when no valid speed for this long
     max_lag_s: float = 0.1  # WARN when receive time - stamp exceeds this (falling behind)
 
+    def __post_init__(self) -> None:
+        # [""] is how a ROS params file spells an empty string array
+        self.outputs = [o for o in self.outputs if o != ""]
+
     def validate(self) -> NodeParams:
         """Check every value; return self or raise ValueError naming the parameter and range."""
         _choice("road_class", self.road_class, ROAD_CLASSES)
@@ -100,8 +104,8 @@ class NodeParams:
             v = getattr(self, name)
             if not isinstance(v, int) or not 1 <= v <= 100_000:
                 raise ValueError(f"{name} must be an integer in [1, 100000], got {v!r}")
-        if not all(isinstance(o, str) and o for o in self.outputs):
-            raise ValueError(f"outputs must be non-empty table output names, got {self.outputs!r}")
+        if not all(isinstance(o, str) for o in self.outputs):
+            raise ValueError(f"outputs must be table output names, got {self.outputs!r}")
         if not self.speed_topic:
             raise ValueError("speed_topic must be a non-empty topic name")
         _range("max_substep_s", self.max_substep_s, 0.0, 10.0)

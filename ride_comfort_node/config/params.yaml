@@ -1,0 +1,53 @@
+# Example parameters of the ride-comfort node.
+#   ride-comfort node --ros-args --params-file ride_comfort_node/config/params.yaml
+# Values shown are the defaults. Floating-point parameters need a decimal point (50.0, not 50):
+# ROS rejects an integer for a double parameter. Topics, types and QoS are read-only (start-up);
+# the others can be changed at run time (`ros2 param set /ride_comfort ...`) and are validated
+# as a whole: an invalid value is rejected with the reason. Changing an engine parameter
+# (table, road, band, coherence, outputs, method, grid) rebuilds the estimator: the transient
+# history restarts.
+ride_comfort:
+  ros__parameters:
+    # --- engine ---------------------------------------------------------------------------
+    table_path: ""              # reduced modal FRF table (.npz); "" = bundled table, else the
+                                # 7-DOF car table built at start. Missing/corrupt file: the node
+                                # keeps running, drops states, reports ERROR in /diagnostics.
+    road_class: "A"             # ISO 8608 class A..H
+    gd_n0_m3: 0.0               # G_d(n0) at n0 = 0.1 cycles/m, m^3; 0.0 = class geometric mean
+    waviness: 2.0               # ISO 8608 exponent w
+    n_min_cycles_per_m: 0.011   # road band
+    n_max_cycles_per_m: 2.83
+    coherence: "isotropic"      # isotropic | independent | identical | ammon_bormann
+    outputs: [""]               # table output names, e.g. ["driver_seat.z"]; [""] or [] = all seats
+    method: "quasi-stationary"  # quasi-stationary | evolutionary (exact transient; uses accel)
+    n_frequencies: 256          # log-spaced spatial grid size
+    max_substep_s: 0.01         # evolutionary sub-step
+    # --- inputs ---------------------------------------------------------------------------
+    speed_topic: "speed"
+    speed_type: "std_msgs/msg/Float64"  # Float32 | Float64 | geometry_msgs TwistStamped,
+                                        # TwistWithCovarianceStamped | nav_msgs/msg/Odometry
+    accel_topic: ""                     # "" = no acceleration input
+    accel_type: "sensor_msgs/msg/Imu"   # std_msgs Float32 | Float64 | geometry_msgs AccelStamped,
+                                        # AccelWithCovarianceStamped | sensor_msgs/msg/Imu
+    imu_gravity_compensation: "none"    # none | orientation (add g*sin(pitch) from the quaternion)
+    use_header_stamp: true              # false: time every sample by its receive time
+    qos_reliability: "best_effort"      # best_effort (sensor data) | reliable
+    qos_depth: 10
+    output_qos_depth: 100               # outputs are reliable
+    # --- fusion (scalar Kalman filter, see ride_comfort_node.inputs) ---------------------------
+    fusion_trigger: "speed"     # speed: one state per speed sample; any: also per accel sample
+    speed_noise_mps: 0.05       # speed measurement std; 0.0 = take speed samples as exact
+    accel_noise_mps2: 0.5       # acceleration error std (bias-like between speed samples)
+    accel_timeout_s: 0.2        # older acceleration is not used
+    # --- input policy (see ride_comfort_node.policy) -------------------------------------------
+    max_speed_mps: 100.0
+    max_accel_mps2: 30.0
+    negative_speed_tolerance_mps: 0.05  # -0.05 <= v < 0 repaired to 0; below rejected
+    max_gap_s: 1.0              # longer gap: estimator reset
+    backwards_reset_s: 1.0      # jump back in time by more than this: reset (bag loop)
+    min_interval_s: 0.0         # >0: drop states closer than this (burst decimation)
+    # --- outputs and diagnostics ----------------------------------------------------------------
+    psd_rate_hz: 1.0            # ~/<seat>/psd rate; 0.0 = off
+    diagnostics_rate_hz: 1.0
+    stale_timeout_s: 1.0        # WARN when no valid speed for this long
+    max_lag_s: 0.1              # WARN when receive time - stamp exceeds this (falling behind)

@@ -1,0 +1,156 @@
+"""Helpers for the ROS tests: isolated DDS per test, a profile player process, collectors.
+
+Every test gets its own ROS domain id (from the pid and a per-test offset) and its own
+``rclpy.Context``; child processes get ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4`` so nothing goes
+through shared memory between tests. Run as a script, this file is the player:
+``python tests/ros_helpers.py SPEC.json`` publishes the samples described in the JSON spec.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+
+from ride_comfort_node.latency import domain_for, ros_env, start_node, stop_process, wait_until  # noqa: F401
+
+_OFFSETS = iter(range(1, 10_000))
+
+
+def new_domain() -> int:
+    """A domain id not used by another test of this session (pid-derived, 1..100)."""
+    return domain_for(next(_OFFSETS) * 13)
+
+
+class RosTestContext:
+    """An rclpy Context + node + executor in this process, on `domain_id`."""
+
+    def __init__(self, domain_id: int, name: str = "test_probe"):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=min(0.05, max(0.0, end - time.monotonic())))
+
+    def spin_until(self, predicate, timeout_s: float) -> bool:
+        return wait_until(predicate, timeout_s, spin=lambda s: self.executor.spin_once(timeout_sec=s))
+
+    def collect(self, msg_type, topic: str, qos=None) -> list:
+        """Subscribe to `topic` and return the list that received messages are appended to."""
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        got: list = []
+        qos = qos or QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(msg_type, topic, got.append, qos)
+        return got
+
+    def set_parameters(self, node_name: str, values: dict, timeout_s: float = 10.0):
+        """Call ``<node>/set_parameters``; returns the list of SetParametersResult."""
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        client = self.node.create_client(SetParameters, f"{node_name}/set_parameters")
+        if not self.spin_until(client.service_is_ready, timeout_s):
+            raise TimeoutError(f"{node_name}/set_parameters not available")
+        req = SetParameters.Request()
+        req.parameters = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
+        fut = client.call_async(req)
+        if not self.spin_until(fut.done, timeout_s):
+            raise TimeoutError("set_parameters did not answer")
+        return fut.result().results
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+
+def diag_values(arr, name: str) -> tuple[int, str, dict] | None:
+    """(level, message, values) of the status called `name` in a DiagnosticArray, or None."""
+    for s in arr.status:
+        if s.name == name:
+            level = s.level[0] if isinstance(s.level, (bytes, bytearray)) else int(s.level)
+            return level, s.message, {kv.key: kv.value for kv in s.values}
+    return None
+
+
+def start_player(domain_id: int, spec: dict, path: str) -> subprocess.Popen:
+    """Write `spec` to `path` and start the player process on `domain_id`."""
+    with open(path, "w") as f:
+        json.dump(spec, f)
+    return subprocess.Popen([sys.executable, os.path.abspath(__file__), path],
+                            env=ros_env(domain_id), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+
+
+def _fill(msg, value: float, stamp_s: float | None, kind: str) -> None:
+    if stamp_s is not None and hasattr(msg, "header"):
+        sec = int(stamp_s // 1)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, int(round((stamp_s - sec) * 1e9))
+    if hasattr(msg, "data"):
+        msg.data = float(value)
+    elif kind == "speed":
+        tw = msg.twist.twist if hasattr(msg.twist, "twist") else msg.twist
+        tw.linear.x = float(value)
+    elif hasattr(msg, "linear_acceleration"):
+        msg.linear_acceleration.x = float(value)
+        msg.orientation.w = 1.0
+    else:
+        ac = msg.accel.accel if hasattr(msg.accel, "accel") else msg.accel
+        ac.linear.x = float(value)
+
+
+def player_main(spec_path: str) -> int:
+    """Publish the spec's streams: {"streams": [{"kind","topic","type","samples":[[t,v],...]}],
+    "period_s": float, "reliable": bool}; sample k of every stream, then sleep period_s."""
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from ride_comfort_node.inputs import message_class
+
+    spec = json.load(open(spec_path))
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("profile_player", context=ctx)
+    rel = ReliabilityPolicy.RELIABLE if spec.get("reliable", True) else ReliabilityPolicy.BEST_EFFORT
+    pubs = []
+    for s in spec["streams"]:
+        cls = message_class(s["type"])
+        pubs.append((s, cls, node.create_publisher(cls, s["topic"], QoSProfile(depth=1000,
+                                                                               reliability=rel))))
+    if not wait_until(lambda: all(p.get_subscription_count() > 0 for _, _, p in pubs), 30.0):
+        print("player: no subscriber", flush=True)
+        return 3
+    time.sleep(0.5)
+    n = max(len(s["samples"]) for s, _, _ in pubs)
+    for k in range(n):
+        for s, cls, p in pubs:
+            if k < len(s["samples"]):
+                t, v = s["samples"][k]
+                msg = cls()
+                _fill(msg, v, t, s["kind"])
+                p.publish(msg)
+        time.sleep(spec.get("period_s", 0.02))
+    time.sleep(1.0)  # let reliable retransmissions finish before the writer goes away
+    node.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+    print(f"player: published {n}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(player_main(sys.argv[1]))
