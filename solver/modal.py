@@ -213,13 +213,17 @@ def build_table(model: LinearModel, band_hz: tuple[float, float] | None = (0.1, 
     D = np.zeros((3, n_out, n_in), dtype=complex)
     D[0] += out.Du
     D[1] += out.Dv
+    mag = np.abs(D).max(initial=0.0)  # size of the summed terms, for the round-off check below
     for a in range(3):
         for b in range(2):
             k = a + b
             R += (lam ** k)[:, None, None] * np.einsum("or,ri->roi", Lo[a], Li[b])
             for j in range(min(k, 3)):
                 # s^k/(s - lam) = lam^k/(s - lam) + sum_{j<k} s^j lam^(k-1-j)
-                D[j] += np.einsum("or,r,ri->oi", Lo[a], lam ** (k - 1 - j), Li[b])
+                term = np.einsum("or,r,ri->oi", Lo[a], lam ** (k - 1 - j), Li[b])
+                D[j] += term
+                mag = max(mag, np.abs(np.einsum("or,r,ri->oi", np.abs(Lo[a]),
+                                                np.abs(lam) ** (k - 1 - j), np.abs(Li[b]))).max())
     if residual:
         if np.linalg.cond(K) > 1e14:
             raise ValueError("residual=True needs a nonsingular K (tyres grounded); "
@@ -231,7 +235,8 @@ def build_table(model: LinearModel, band_hz: tuple[float, float] | None = (0.1, 
             for b in range(2):
                 if a + b <= 2:
                     D[a + b] += P[a] @ G_res @ Q[b]
-    peak = max(np.abs(D).max(), 1e-300)
+                    mag = max(mag, np.abs(P[a] @ G_res @ Q[b]).max(initial=0.0))
+    peak = max(np.abs(D).max(), 1e-12 * mag, 1e-300)
     # imaginary parts cancel between conjugate pairs; large ones would mean a pairing bug
     if np.abs(D.imag).max() > 1e-6 * peak:
         raise RuntimeError("direct terms are not real: conjugate pairing failed")
