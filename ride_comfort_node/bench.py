@@ -747,9 +747,15 @@ def case_latency(cfg: BenchConfig, ctx: dict) -> list[dict]:
 
 
 _FE_CHILD = r"""
-import json, resource, sys, time, tracemalloc
+import json, sys, time
 density, path = float(sys.argv[1]), sys.argv[2]
 out = {}
+def hwm_mb():
+    # VmHWM: this process's own peak RSS (ru_maxrss would include the parent's, copied at fork)
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return None
 t0 = time.perf_counter()
 from solver.fe.generator import generate_vehicle
 deck = generate_vehicle(density)
@@ -758,7 +764,7 @@ out["generate_s"] = time.perf_counter() - t0
 out["dof"] = deck.n_dof
 out["grids"] = deck.n_grids
 out["elements"] = deck.n_elements
-out["rss_after_generate_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+out["rss_after_generate_mb"] = hwm_mb()
 try:
     from solver.fe.reduce import table_from_bdf
     t0 = time.perf_counter()
@@ -770,7 +776,7 @@ try:
     out["modes_total"] = table.provenance.get("modes_total")
 except Exception as exc:
     out["table_error"] = f"{type(exc).__name__}: {exc}"
-out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+out["peak_rss_mb"] = hwm_mb()
 print("BENCH-JSON " + json.dumps(out))
 """
 
