@@ -218,10 +218,12 @@ class SpeedAccelFilter:
         if self.t_s is None or self.v_mps is None or t_s <= self.t_s:
             return
         a = self.fresh_accel(self.t_s)
-        if a is None:
+        if a is not None:
+            # the held acceleration is valid up to accel_timeout_s after its stamp
+            t_valid = min(t_s, self.t_a_s + self.accel_timeout_s)
+            self.v_mps = max(0.0, self.v_mps + a * (t_valid - self.t_s))
+        if a is None or self.fresh_accel(t_s) is None:
             self.dead_reckoned = True  # no model of the speed in between: trust the next sample
-        else:
-            self.v_mps = max(0.0, self.v_mps + a * (t_s - self.t_s))
         self.t_s = t_s
 
     def on_speed(self, t_s: float, v_mps: float) -> tuple[float, float, float | None]:

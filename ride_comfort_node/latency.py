@@ -162,7 +162,7 @@ def measure_latency(rate_hz: float, duration_s: float, *, method: str = "quasi-s
         def publisher() -> None:
             period = 1.0 / rate_hz
             t0 = time.monotonic()
-            n = int(round(rate_hz * duration_s))
+            n = round(rate_hz * duration_s)
             for k in range(n):
                 target = t0 + k * period
                 while (d := target - time.monotonic()) > 0:
@@ -192,7 +192,7 @@ def measure_latency(rate_hz: float, duration_s: float, *, method: str = "quasi-s
         if not lat:
             return math.nan
         k = (len(lat) - 1) * q
-        lo = int(math.floor(k))
+        lo = math.floor(k)
         hi = min(lo + 1, len(lat) - 1)
         return lat[lo] + (lat[hi] - lat[lo]) * (k - lo)
 

@@ -100,7 +100,7 @@ def start_player(domain_id: int, spec: dict, path: str) -> subprocess.Popen:
 def _fill(msg, value: float, stamp_s: float | None, kind: str) -> None:
     if stamp_s is not None and hasattr(msg, "header"):
         sec = int(stamp_s // 1)
-        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, int(round((stamp_s - sec) * 1e9))
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, round((stamp_s - sec) * 1e9)
     if hasattr(msg, "data"):
         msg.data = float(value)
     elif kind == "speed":
@@ -122,7 +122,8 @@ def player_main(spec_path: str) -> int:
 
     from ride_comfort_node.inputs import message_class
 
-    spec = json.load(open(spec_path))
+    with open(spec_path) as f:
+        spec = json.load(f)
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node("profile_player", context=ctx)

@@ -197,7 +197,7 @@ def test_invalid_startup_parameter_exits_with_reason(tmp_path):
     from ride_comfort_node.latency import node_command, ros_env
 
     out = subprocess.run(node_command({"method": "magic"}), env=ros_env(new_domain()),
-                         capture_output=True, text=True, timeout=60)
+                         capture_output=True, text=True, timeout=60, check=False)
     assert out.returncode == 2 and "method must be one of" in out.stderr
 
 

@@ -1,0 +1,109 @@
+"""Parameter validation, the example params file, and diagnostic levels."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+
+import pytest
+import yaml
+
+from ride_comfort_node import diagnostics as diag
+from ride_comfort_node.params import ESTIMATOR_KEYS, READ_ONLY, NodeParams, defaults
+from ride_comfort_node.pipeline import Pipeline
+
+PARAMS_YAML = os.path.join(os.path.dirname(__file__), "..", "ride_comfort_node", "config",
+                           "params.yaml")
+
+
+def test_defaults_valid_and_key_sets_known():
+    NodeParams().validate()
+    names = {f.name for f in dataclasses.fields(NodeParams)}
+    assert READ_ONLY <= names and ESTIMATOR_KEYS <= names
+
+
+@pytest.mark.parametrize("change, match", [
+    ({"method": "exact"}, "method must be one of"),
+    ({"road_class": "Z"}, "road_class"),
+    ({"n_min_cycles_per_m": 3.0}, "n_min_cycles_per_m .* must be < n_max_cycles_per_m"),
+    ({"max_speed_mps": float("nan")}, "max_speed_mps must be a finite number"),
+    ({"psd_rate_hz": -1.0}, r"psd_rate_hz must be a finite number in \[0.0"),
+    ({"n_frequencies": 4}, "n_frequencies"),
+    ({"speed_type": "std_msgs/msg/String"}, "speed_type must be one of"),
+    ({"qos_reliability": "sometimes"}, "qos_reliability"),
+    ({"no_such": 1}, "unknown parameter"),
+])
+def test_invalid_values_rejected_with_reason(change, match):
+    with pytest.raises(ValueError, match=match):
+        NodeParams().replace(change)
+
+
+def test_example_params_file_matches_defaults():
+    with open(PARAMS_YAML) as f:
+        doc = yaml.safe_load(f)["ride_comfort"]["ros__parameters"]
+    assert set(doc) == set(defaults())
+    p = NodeParams(**doc).validate()
+    assert p == NodeParams()
+
+
+def _snap(pipe, **kw):
+    base = {"now_s": 10.0, "pipeline": pipe, "speed_topic": "/speed",
+            "speed_type": "std_msgs/msg/Float64", "seats": ("driver_seat",)}
+    base.update(kw)
+    return diag.Snapshot(**base)
+
+
+def _by_name(statuses):
+    return {s.name: s for s in statuses}
+
+
+class Const:
+    def update(self, t, v, a):
+        from solver.estimator import Metrics
+
+        return Metrics(t, v, a, {"driver_seat": {"z": 0.4}}, {"driver_seat": 0.4},
+                       {"driver_seat": "a little uncomfortable"}, None)
+
+    def reset(self):
+        pass
+
+
+def test_diagnostic_levels():
+    b, pipe = diag.DiagnosticsBuilder(), Pipeline(Const())
+    s = _by_name(b.build(_snap(pipe)))
+    assert s["ride_comfort: inputs"].level == diag.WARN and "waiting" in s["ride_comfort: inputs"].message
+    assert s["ride_comfort: driver_seat"].level == diag.STALE
+    m = pipe.on_speed(9.9, 10.0, 9.9)
+    s = _by_name(b.build(_snap(pipe, last_metrics=m)))
+    assert s["ride_comfort: inputs"].level == diag.OK
+    assert s["ride_comfort: estimator"].level == diag.OK
+    seat = s["ride_comfort: driver_seat"]
+    assert seat.level == diag.OK and seat.values["label"] == "a little uncomfortable"
+    # 2 of 3 samples rejected since the last report -> ERROR (implausible)
+    for t, v in [(9.95, float("nan")), (9.96, -9.0), (9.97, 11.0)]:
+        pipe.on_speed(t, v, t)
+    s = _by_name(b.build(_snap(pipe, now_s=10.0)))
+    assert s["ride_comfort: inputs"].level == diag.ERROR
+    assert s["ride_comfort: inputs"].values["policy.non_finite"] == "1"
+    # nothing new, but speed stale -> WARN; wrong-type publisher -> ERROR
+    s = _by_name(b.build(_snap(pipe, now_s=20.0)))
+    assert s["ride_comfort: inputs"].level == diag.WARN and "stale" in s["ride_comfort: inputs"].message
+    s = _by_name(b.build(_snap(pipe, now_s=20.0, wrong_types=["/speed: std_msgs/msg/String"])))
+    assert s["ride_comfort: inputs"].level == diag.ERROR
+    # engine error; falling behind (lag above max_lag_s)
+    s = _by_name(b.build(_snap(pipe, engine_error="no estimator: missing.npz")))
+    assert s["ride_comfort: estimator"].level == diag.ERROR
+    pipe.on_speed(19.0, 10.0, 19.5)  # received 0.5 s after its stamp
+    pipe.on_speed(19.1, 10.0, 19.6)
+    s = _by_name(b.build(_snap(pipe, now_s=19.6, max_lag_s=0.1)))
+    assert s["ride_comfort: estimator"].level == diag.WARN
+    assert "falling behind" in s["ride_comfort: estimator"].message
+
+
+def test_to_msg_builds_a_diagnostic_array():
+    pytest.importorskip("diagnostic_msgs.msg")
+    from builtin_interfaces.msg import Time
+
+    arr = diag.to_msg([diag.Status(diag.WARN, "n", "m", {"k": "v"})], Time(sec=3))
+    assert arr.header.stamp.sec == 3 and arr.status[0].level == bytes([1])
+    assert arr.status[0].values[0].key == "k" and arr.status[0].hardware_id == diag.HARDWARE_ID

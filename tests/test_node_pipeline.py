@@ -1,0 +1,100 @@
+"""Policy -> fusion -> estimator chain (ROS-free) against the estimator used directly."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ride_comfort_node.inputs import SpeedAccelFilter
+from ride_comfort_node.params import NodeParams, build_estimator
+from ride_comfort_node.pipeline import Pipeline, RateMeter, percentile
+from ride_comfort_node.policy import PolicyConfig
+
+
+@pytest.fixture(scope="module")
+def table():
+    from solver.modal import build_table
+    from solver.models import load_model
+
+    return build_table(load_model("full_car_7dof"))
+
+
+def _engine(table, **kw):
+    return build_estimator(NodeParams(n_frequencies=32, **kw).validate(), table=table)
+
+
+def _same(m, r):
+    assert m.t_s == r.t_s and m.v_mps == r.v_mps
+    for seat in r.a_w:
+        assert m.a_v[seat] == r.a_v[seat]
+        assert m.a_w[seat] == r.a_w[seat]
+    np.testing.assert_array_equal(m.psd, r.psd)
+
+
+def test_bad_samples_never_raise_and_clean_ones_match_estimator(table):
+    pipe = Pipeline(_engine(table).estimator, PolicyConfig(max_speed_mps=60.0))
+    ref = _engine(table).estimator
+    samples = [(0.0, 10.0), (0.01, math.nan), (0.02, -3.0), (0.02, 11.0), (0.02, 11.0),
+               (0.015, 12.0), (0.03, -0.01), (0.04, 1e3), (0.05, 13.0), (math.inf, 1.0)]
+    out = [pipe.on_speed(t, v, now_s=t) for t, v in samples]
+    kept = [(i, m) for i, m in enumerate(out) if m is not None]
+    assert [i for i, _ in kept] == [0, 3, 6, 8]
+    for (i, m), (t, v) in zip(kept, [(0.0, 10.0), (0.02, 11.0), (0.03, 0.0), (0.05, 13.0)]):
+        _same(m, ref.update(t, v, None))
+    c = pipe.policy.counters
+    assert (c["non_finite"], c["negative_speed"], c["duplicate_stamp"], c["time_backwards"],
+            c["negative_speed_repaired"], c["implausible_speed"]) == (2, 1, 1, 1, 1, 1)
+    assert pipe.stats.processed == 4 and pipe.stats.received["speed"] == len(samples)
+
+
+def test_large_gap_restarts_the_evolutionary_transient(table):
+    pipe = Pipeline(_engine(table, method="evolutionary").estimator, PolicyConfig(max_gap_s=0.5))
+    for k in range(5):
+        pipe.on_speed(0.1 * k, 5.0 + k, now_s=0.0)
+    m = pipe.on_speed(3.0, 12.0, now_s=0.0)
+    fresh = _engine(table, method="evolutionary").estimator.update(3.0, 12.0, None)
+    _same(m, fresh)
+    assert pipe.policy.counters["large_gap"] == 1
+
+
+def test_accel_trigger_any_and_fusion(table):
+    est = _engine(table).estimator
+    pipe = Pipeline(est, fusion=SpeedAccelFilter(0.0, 0.5, 1.0), trigger="any")
+    assert pipe.on_accel(0.0, 1.0, 0.0) is None  # no speed yet
+    m0 = pipe.on_speed(0.0, 10.0, 0.0)
+    assert (m0.v_mps, m0.a_mps2) == (10.0, 1.0)
+    m1 = pipe.on_accel(0.5, 2.0, 0.5)
+    assert (m1.t_s, m1.v_mps, m1.a_mps2) == (0.5, 10.5, 2.0)  # propagated with a = 1 held
+    assert pipe.on_accel(0.5, 2.0, 0.5) is None and pipe.policy.counters["duplicate_stamp"] == 1
+    pipe.trigger = "speed"
+    assert pipe.on_accel(0.6, 2.0, 0.6) is None
+
+
+def test_no_estimator_drops_and_estimator_errors_are_counted(table):
+    pipe = Pipeline(None)
+    assert pipe.on_speed(0.0, 1.0, 0.0) is None and pipe.stats.dropped["no_estimator"] == 1
+
+    class Refuses:
+        def update(self, t, v, a):
+            raise ValueError("no")
+
+        def reset(self):
+            pass
+
+    pipe = Pipeline(Refuses())
+    assert pipe.on_speed(0.0, 1.0, 0.0) is None
+    assert pipe.stats.dropped["estimator_rejected"] == 1
+
+
+def test_rate_meter_and_percentile():
+    r = RateMeter(window_s=2.0)
+    for k in range(101):
+        r.add(k * 0.01)
+    assert r.rate_hz(1.0) == pytest.approx(100.0)
+    assert r.rate_hz(10.0) == 0.0  # all samples fell out of the window
+    xs = list(np.random.default_rng(1).normal(size=501))
+    assert percentile(xs, 50) == pytest.approx(float(np.median(xs)))
+    assert percentile(xs, 99) == pytest.approx(float(np.percentile(xs, 99)))
+    assert math.isnan(percentile([], 50))
