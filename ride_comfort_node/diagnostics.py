@@ -154,10 +154,9 @@ class DiagnosticsBuilder:
         for k in sorted(st.dropped):
             values[f"dropped.{k}"] = str(st.dropped[k])
         util = math.nan
-        total = sum(proc)
+        total = st.proc_total_s
         if self._prev_now is not None and snap.now_s > self._prev_now:
-            # proc_s keeps the last 1000 states: utilisation is a lower bound at high rates
-            util = max(0.0, total - self._prev_proc_total) / (snap.now_s - self._prev_now)
+            util = (total - self._prev_proc_total) / (snap.now_s - self._prev_now)
         self._prev_proc_total = total
         values["utilisation"] = _fmt(util)
         if snap.engine_error:

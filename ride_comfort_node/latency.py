@@ -144,6 +144,17 @@ def measure_latency(rate_hz: float, duration_s: float, *, method: str = "quasi-s
 
         node.create_subscription(Float64MultiArray, "/ride_comfort/state", on_state,
                                  QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE))
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        node_diag: dict[str, str] = {}
+
+        def on_diag(arr) -> None:  # keep the node's own timing figures for the report
+            for st in arr.status:
+                if st.name == "ride_comfort: estimator":
+                    node_diag.update({kv.key: kv.value for kv in st.values
+                                      if kv.key.startswith(("proc_ms", "lag_ms", "util"))})
+
+        node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
         from ride_comfort_node.node import make_executor
 
         ex = make_executor(ctx)
@@ -197,6 +208,7 @@ def measure_latency(rate_hz: float, duration_s: float, *, method: str = "quasi-s
         return lat[lo] + (lat[hi] - lat[lo]) * (k - lo)
 
     n_sent = len(sent)
+    settings["node"] = node_diag
     return LatencyResult(rate_hz, duration_s, n_sent, len(lat), pct(0.5), pct(0.99),
                          lat[-1] if lat else math.nan,
                          1.0 - len(lat) / n_sent if n_sent else math.nan, settings)

@@ -26,10 +26,12 @@ topic                         type                            content
 Time: the header stamp when the type has one and it is non-zero (``use_header_stamp``), else
 the receive time on the node clock (ROS time: ``use_sim_time`` + ``/clock`` work).
 Start-up: invalid parameters -> exit code 2 with the reason. A missing or corrupt table file
-does not stop the node: it runs, drops every state (``dropped.no_estimator``), reports ERROR in
-diagnostics with the reason, and recovers when ``table_path`` is set to a readable file.
-Run-time parameter changes are validated as a whole (`NodeParams.validate`) and rejected with
-the reason; topic/type/QoS parameters are read-only.
+at start-up does not stop the node: it runs, drops every state (``dropped.no_estimator``),
+reports ERROR in diagnostics with the reason, and recovers when ``table_path`` is set to a
+readable file. Run-time parameter changes are validated as a whole (`NodeParams.validate`);
+a change of an engine parameter builds the new estimator inside the validation, so a missing
+or corrupt table (or an unknown output) is rejected with its reason and the running estimator
+stays. Topic/type/QoS parameters are read-only.
 """
 
 from __future__ import annotations
@@ -90,6 +92,7 @@ class RideComfortNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__("ride_comfort", **kwargs)
+        self._names = frozenset(defaults())
         for name, value in defaults().items():
             desc = ParameterDescriptor(read_only=name in READ_ONLY)
             if name == "outputs":  # [] would be typed as a byte array; [""] means "all seats"
@@ -119,14 +122,16 @@ class RideComfortNode(Node):
         if self._accel_in is not None:
             self.create_subscription(message_class(p.accel_type), p.accel_topic, self._on_accel, in_qos)
         self._timers = []
+        self._pending, self._pending_engine = self.params, None
         self._make_timers()
         self.add_on_set_parameters_callback(self._validate_params)
         self.add_post_set_parameters_callback(self._apply_params)
 
     # --- engine and publishers --------------------------------------------------------------
-    def _load_engine(self) -> None:
+    def _load_engine(self, engine=None) -> None:
         try:
-            self.engine, self.engine_error = build_estimator(self.params), ""
+            self.engine = engine if engine is not None else build_estimator(self.params)
+            self.engine_error = ""
         except Exception as exc:  # noqa: BLE001 - any table failure must leave the node running
             self.engine, self.engine_error = None, f"no estimator: {type(exc).__name__}: {exc}"
             self.get_logger().error(self.engine_error)
@@ -160,22 +165,27 @@ class RideComfortNode(Node):
 
     # --- parameters ---------------------------------------------------------------------------
     def _validate_params(self, changes) -> SetParametersResult:
+        self._pending_engine = None
         try:
-            self._pending = self.params.replace({c.name: c.value for c in changes})
-        except ValueError as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
+            ours = {c.name: c.value for c in changes if c.name in self._names}  # not use_sim_time
+            self._pending = self.params.replace(ours)
+            if set(ours) & ESTIMATOR_KEYS:
+                # build the new engine now, so that a bad table or output name is rejected
+                # with its reason and the running engine stays in place
+                self._pending_engine = build_estimator(self._pending)
+        except Exception as exc:  # noqa: BLE001 - any failure is a rejection with its reason
+            return SetParametersResult(successful=False, reason=f"{type(exc).__name__}: {exc}")
         return SetParametersResult(successful=True)
 
     def _apply_params(self, changes) -> None:
         old, self.params = self.params, self._pending
-        names = {c.name for c in changes}
         self.pipeline.policy.config = _policy(self.params)
         f = self.pipeline.fusion
         f.speed_noise_mps, f.accel_noise_mps2 = self.params.speed_noise_mps, self.params.accel_noise_mps2
         f.accel_timeout_s = self.params.accel_timeout_s
         self.pipeline.trigger = self.params.fusion_trigger
-        if names & ESTIMATOR_KEYS:
-            self._load_engine()
+        if self._pending_engine is not None:
+            self._load_engine(self._pending_engine)
         if (old.psd_rate_hz, old.diagnostics_rate_hz) != (self.params.psd_rate_hz,
                                                          self.params.diagnostics_rate_hz):
             self._make_timers()

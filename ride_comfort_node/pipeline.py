@@ -61,6 +61,7 @@ class PipelineStats:
     proc_s: deque = field(default_factory=lambda: deque(maxlen=1000))  # estimator time per state
     lag_s: deque = field(default_factory=lambda: deque(maxlen=1000))  # receive time - stamp
     last_valid_speed_s: float | None = None  # receive time of the last accepted speed
+    proc_total_s: float = 0.0  # estimator time summed over all states
 
 
 class Pipeline:
@@ -138,7 +139,9 @@ class Pipeline:
         except ValueError:
             self.stats.dropped["estimator_rejected"] += 1
             return None
-        self.stats.proc_s.append(time.perf_counter() - t0)
+        dt = time.perf_counter() - t0
+        self.stats.proc_s.append(dt)
+        self.stats.proc_total_s += dt
         self.stats.lag_s.append(now_s - t)
         self.stats.processed += 1
         self._last_state_s = t

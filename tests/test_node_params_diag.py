@@ -107,3 +107,20 @@ def test_to_msg_builds_a_diagnostic_array():
     arr = diag.to_msg([diag.Status(diag.WARN, "n", "m", {"k": "v"})], Time(sec=3))
     assert arr.header.stamp.sec == 3 and arr.status[0].level == bytes([1])
     assert arr.status[0].values[0].key == "k" and arr.status[0].hardware_id == diag.HARDWARE_ID
+
+
+def test_estimator_busy_is_reported_as_falling_behind():
+    import time
+
+    class Slow(Const):
+        def update(self, t, v, a):
+            time.sleep(0.009)
+            return super().update(t, v, a)
+
+    b, pipe = diag.DiagnosticsBuilder(), Pipeline(Slow())
+    b.build(_snap(pipe, now_s=1.0))
+    for k in range(10):  # 10 states of >= 9 ms in 0.1 s of node time: busy >= 90 %
+        pipe.on_speed(1.0 + 0.01 * k, 10.0, 1.0 + 0.01 * k)
+    s = _by_name(b.build(_snap(pipe, now_s=1.1)))["ride_comfort: estimator"]
+    assert float(s.values["utilisation"]) >= 0.9
+    assert s.level == diag.WARN and "busy" in s.message

@@ -173,6 +173,8 @@ def test_bad_inputs_missing_table_wrong_type_and_parameters(tmp_path):
         assert not res[0].successful and "quasi-stationary" in res[0].reason
         res = ros.set_parameters("/ride_comfort", {"speed_topic": "/other"})
         assert not res[0].successful
+        res = ros.set_parameters("/ride_comfort", {"table_path": str(tmp_path / "missing.npz")})
+        assert not res[0].successful and "missing.npz" in res[0].reason
         # fixing the table at run time recovers: '' = bundled/default table
         res = ros.set_parameters("/ride_comfort", {"table_path": ""}, timeout_s=60.0)
         assert res[0].successful, res[0].reason
@@ -216,6 +218,45 @@ def test_params_file_is_accepted(tmp_path):
         assert ros.spin_until(lambda: bool(diags), 30.0), (tmp_path / "node.log").read_text()
         names = {s.name for s in diags[-1].status}
         assert {"ride_comfort: inputs", "ride_comfort: estimator"} <= names
+    finally:
+        ros.close()
+        rc = stop_process(node)
+    assert rc == 0
+
+
+def test_sim_time_receive_stamps_follow_clock(tmp_path):
+    """use_sim_time + /clock: a Float64 speed (no header) is timed by the simulated clock."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64, Float64MultiArray
+
+    domain = new_domain()
+    node = start_node(domain, {"use_sim_time": True, "speed_topic": "/spd",
+                               "qos_reliability": "reliable", "n_frequencies": 16},
+                      log_path=str(tmp_path / "node.log"))
+    ros = RosTestContext(domain)
+    try:
+        states = ros.collect(Float64MultiArray, "/ride_comfort/state")
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        clock = ros.node.create_publisher(Clock, "/clock", qos)
+        pub = ros.node.create_publisher(Float64, "/spd", qos)
+        assert ros.spin_until(lambda: pub.get_subscription_count() > 0
+                              and clock.get_subscription_count() > 0
+                              and ros.node.count_publishers("/ride_comfort/state") > 0, 30.0)
+        ros.spin(0.5)
+        sent = []
+        for k in range(5):
+            t = 5000.0 + 0.25 * k  # simulated seconds, far from wall time
+            msg = Clock()
+            msg.clock.sec, msg.clock.nanosec = int(t), round((t % 1) * 1e9)
+            clock.publish(msg)
+            ros.spin(0.2)  # the clock must arrive before the sample it times
+            pub.publish(Float64(data=10.0 + k))
+            sent.append(t)
+            ros.spin(0.1)
+        assert ros.spin_until(lambda: len(states) >= 5, 10.0), len(states)
+        got = [m.data[0] for m in states]
+        np.testing.assert_allclose(got, sent, rtol=0, atol=1e-6)
     finally:
         ros.close()
         rc = stop_process(node)
