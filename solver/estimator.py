@@ -32,7 +32,8 @@ class EstimatorConfig:
 
     method : "quasi-stationary" (default) or "evolutionary".
     n_frequencies : size of the log-spaced spatial grid over the road band.
-    outputs : table output names to evaluate; None = every weighted seat acceleration output.
+    outputs : table output names to evaluate; None = every weighted acceleration output at a
+        location named "*seat" (e.g. driver_seat; not driver_seat_floor).
     max_substep_s : largest evolutionary sub-step, s.
     """
 
@@ -80,7 +81,7 @@ class Estimator:
         names = config.outputs or tuple(
             k for k, m in meta.items()
             if m.get("quantity") == "acceleration" and m.get("weighting")
-            and "seat" in str(m.get("location", "")) and m.get("axis") in ("x", "y", "z")
+            and str(m.get("location", "")).endswith("seat") and m.get("axis") in ("x", "y", "z")
         )
         if not names:
             raise ValueError("the table has no weighted seat acceleration outputs; name outputs")
