@@ -82,6 +82,11 @@ def multiarray(data, dims: list[tuple[str, int]]) -> Float64MultiArray:
     return msg
 
 
+def seat_token(seat: str) -> str:
+    """A seat name as a topic name token (characters other than [A-Za-z0-9_] become _)."""
+    return re.sub(r"[^A-Za-z0-9_]", "_", seat)
+
+
 def _policy(p: NodeParams) -> PolicyConfig:
     return PolicyConfig(p.max_speed_mps, p.max_accel_mps2, p.negative_speed_tolerance_mps,
                         p.max_gap_s, p.backwards_reset_s, p.min_interval_s)
@@ -107,6 +112,7 @@ class RideComfortNode(Node):
         self.diag = diag.DiagnosticsBuilder()
         self.engine, self.engine_error, self.last_metrics, self._psd_sent = None, "", None, None
         self._pubs: dict[str, object] = {}
+        self._seat_pubs: dict[str, tuple] = {}
         out_qos = QoSProfile(depth=p.output_qos_depth, reliability=ReliabilityPolicy.RELIABLE)
         self._out_qos = out_qos
         self._grid_pub = self.create_publisher(Float64MultiArray, "~/spatial_frequency", QoSProfile(
@@ -140,11 +146,14 @@ class RideComfortNode(Node):
         if self.engine is None:
             return
         est = self.engine.estimator
+        # seat -> ({axis: publisher}, total publisher, psd publisher), resolved once: the
+        # per-state path only looks them up
+        self._seat_pubs = {}
         for seat in est.seats:
-            token = re.sub(r"[^A-Za-z0-9_]", "_", seat)
-            for key in (*AXES, "total"):
-                self._pub(f"~/{token}/a_w/{key}", Float64)
-            self._pub(f"~/{token}/psd", Float64MultiArray)
+            token = seat_token(seat)
+            axes = {k: self._pub(f"~/{token}/a_w/{k}", Float64) for k in AXES}
+            self._seat_pubs[seat] = (axes, self._pub(f"~/{token}/a_w/total", Float64),
+                                     self._pub(f"~/{token}/psd", Float64MultiArray))
         n = est.n_cycles_per_m
         self._grid_pub.publish(multiarray(n, [("n", len(n))]))
 
@@ -215,11 +224,14 @@ class RideComfortNode(Node):
         if m is None:
             return
         self.last_metrics = m
+        msg = Float64()
         for seat, axes in m.a_w.items():
-            token = re.sub(r"[^A-Za-z0-9_]", "_", seat)
+            pubs, total, _ = self._seat_pubs[seat]
             for axis, value in axes.items():
-                self._pub(f"~/{token}/a_w/{axis}", Float64).publish(Float64(data=float(value)))
-            self._pub(f"~/{token}/a_w/total", Float64).publish(Float64(data=float(m.a_v[seat])))
+                msg.data = float(value)
+                pubs[axis].publish(msg)
+            msg.data = float(m.a_v[seat])
+            total.publish(msg)
         proc = self.pipeline.stats.proc_s[-1] if self.pipeline.stats.proc_s else math.nan
         a = math.nan if m.a_mps2 is None else m.a_mps2
         self._state_pub.publish(multiarray([m.t_s, m.v_mps, a, proc], [("field", 4)]))
@@ -234,9 +246,7 @@ class RideComfortNode(Node):
             data = []
             for axis in AXES:
                 data.extend(m.psd[rows[axis]] if axis in rows else [math.nan] * n)
-            token = re.sub(r"[^A-Za-z0-9_]", "_", seat)
-            self._pub(f"~/{token}/psd", Float64MultiArray).publish(
-                multiarray(data, [("axis", len(AXES)), ("n", n)]))
+            self._seat_pubs[seat][2].publish(multiarray(data, [("axis", len(AXES)), ("n", n)]))
 
     def _wrong_types(self) -> list[str]:
         out = []
