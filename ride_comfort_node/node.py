@@ -24,7 +24,9 @@ topic                         type                            content
 ============================  ==============================  =====================================
 
 Time: the header stamp when the type has one and it is non-zero (``use_header_stamp``), else
-the receive time on the node clock (ROS time: ``use_sim_time`` + ``/clock`` work).
+the receive time on the node clock (ROS time: ``use_sim_time`` + ``/clock`` work). Speed and
+acceleration must be timed by the same clock: with one stamped and one unstamped type, set
+``use_header_stamp`` false unless the stamps come from the node's clock source.
 Start-up: invalid parameters -> exit code 2 with the reason. A missing or corrupt table file
 at start-up does not stop the node: it runs, drops every state (``dropped.no_estimator``),
 reports ERROR in diagnostics with the reason, and recovers when ``table_path`` is set to a

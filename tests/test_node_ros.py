@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 
 import numpy as np
 import pytest
@@ -201,6 +202,12 @@ def test_invalid_startup_parameter_exits_with_reason(tmp_path):
     out = subprocess.run(node_command({"method": "magic"}), env=ros_env(new_domain()),
                          capture_output=True, text=True, timeout=60, check=False)
     assert out.returncode == 2 and "method must be one of" in out.stderr
+    # the same through the `ride-comfort node` command (cli.py forwards --ros-args)
+    cmd = [sys.executable, "-m", "ride_comfort_node.cli", "node", "--ros-args",
+           "-p", "max_gap_s:=-1.0"]
+    out = subprocess.run(cmd, env=ros_env(new_domain()), capture_output=True, text=True,
+                         timeout=60, check=False)
+    assert out.returncode == 2 and "max_gap_s must be" in out.stderr, out.stderr
 
 
 def test_params_file_is_accepted(tmp_path):
