@@ -128,33 +128,32 @@ class SpatialPEM:
 
     Parameters
     ----------
-    h : PoleResidue with I = 4 inputs ordered [LF, RF, LR, RR].
+    h : PoleResidue with I inputs (4 ordered [LF, RF, LR, RR], or 1).
     n_cycles_per_m : (N,) spatial frequencies, cycles/m.
-    x : (N, 4, J) pseudo-excitations (road.pseudo_excitations), m/√(cycles/m).
+    x : (N, I, J) pseudo-excitations (road.pseudo_excitations), m/√(cycles/m).
     """
 
     def __init__(self, h: PoleResidue, n_cycles_per_m: np.ndarray, x: np.ndarray):
         self.h = h
         self.n = np.asarray(n_cycles_per_m, dtype=float)
-        n_out, n_j = len(h.names), x.shape[2]
-        self.shape = (n_out, n_j)
-        # P[n, (o, j), r] = Σ_i R[r, o, i] X[n, i, j], laid out so that each state is one
-        # batched (O·J × r')·(r' × 1) product per spatial frequency (the hot path). The
-        # non-zero polynomial terms D_k·X ride along as extra columns, multiplied by s^k.
-        p = np.einsum("roi,nij->nojr", h.residues, x).reshape(self.n.size, n_out * n_j, -1)
-        dx = np.einsum("koi,nij->knoj", h.direct, x).reshape(3, self.n.size, n_out * n_j)
-        self.direct_powers = tuple(k for k in range(3) if np.any(dx[k]))
-        self.p = np.ascontiguousarray(
-            np.concatenate([p] + [dx[k][:, :, None] for k in self.direct_powers], axis=2)
-        )
+        self.x = np.ascontiguousarray(x, dtype=complex)
+        n_out, n_in = h.residues.shape[1:]
+        self.shape = (n_out, n_in)
+        # H(n) = g(n)·R is one (N × r')·(r' × O·I) matrix product per state (BLAS-3), the
+        # non-zero polynomial terms D_k riding along as extra rows multiplied by s^k; the
+        # pseudo responses are then ỹ(n) = H(n)·X(n), a small (O × I)·(I × J) product per n.
+        self.direct_powers = tuple(k for k in range(3) if np.any(h.direct[k]))
+        rows = [h.residues.reshape(h.poles.size, -1)]
+        rows += [h.direct[k].reshape(1, -1) for k in self.direct_powers]
+        self.r = np.ascontiguousarray(np.concatenate(rows, axis=0), dtype=complex)
         self.two_pi_n = 2.0 * np.pi * self.n
         self._slowest = float(np.min(np.abs(h.poles.real))) if h.poles.size else np.inf
 
-    def _psd(self, y: np.ndarray) -> np.ndarray:
-        """(…, N, O·J) pseudo responses → (…, O, N) spatial PSD Σ_j |ỹ_j|²."""
-        y = y.reshape(y.shape[:-1] + self.shape)
-        g = (y.real**2 + y.imag**2).sum(axis=-1)
-        return np.moveaxis(g, -2, -1)
+    def _psd(self, g: np.ndarray) -> np.ndarray:
+        """Mode columns g (…, N, r') → (…, O, N) spatial PSD Σ_j |ỹ_j|², ỹ = (g·R)·X."""
+        h = np.matmul(g, self.r).reshape(g.shape[:-1] + self.shape)  # (…, N, O, I)
+        y = np.matmul(h, self.x)  # (…, N, O, J)
+        return np.moveaxis((y.real**2 + y.imag**2).sum(axis=-1), -1, -2)
 
     def _columns(self, g, powers):
         """Mode columns g (…, N, r) followed by the polynomial columns s^k of the kept terms."""
@@ -167,11 +166,7 @@ class SpatialPEM:
         v = np.asarray(v_mps, dtype=float)
         s = 1j * np.multiply.outer(v, self.two_pi_n)  # (…, N)
         g = self._columns(1.0 / (s[..., None] - self.h.poles), (np.ones_like(s), s, s * s))
-        if v.ndim == 0:
-            y = np.matmul(self.p, g[:, :, None])[:, :, 0]
-        else:  # batch: one (O·J × r')·(r' × T) product per spatial frequency
-            y = np.moveaxis(np.matmul(self.p, np.moveaxis(g, 0, 2)), 2, 0)  # (T, N, O·J)
-        return self._psd(y)
+        return self._psd(g)
 
     # --- evolutionary form -------------------------------------------------------------
     def equilibrium(self, v_mps: float = 0.0) -> np.ndarray:
@@ -205,8 +200,7 @@ class SpatialPEM:
         """
         w = np.exp(1j * self.two_pi_n * s_m)
         iwn = 1j * self.two_pi_n * v_mps  # d/dt of the phase
-        g = self._columns(z, (w, iwn * w, (iwn * iwn + 1j * self.two_pi_n * a_mps2) * w))
-        return self._psd(np.matmul(self.p, g[:, :, None])[:, :, 0])
+        return self._psd(self._columns(z, (w, iwn * w, (iwn * iwn + 1j * self.two_pi_n * a_mps2) * w)))
 
 
 def substeps(t0, t1, v0, v1, max_step_s, a0=None, a1=None):
