@@ -106,8 +106,8 @@ class Estimator:
         self._last = None  # (t, v, a, s)
         self._z = None
 
-    def update(self, t_s: float, v_mps: float, a_mps2: float | None = None) -> Metrics:
-        """Metrics at a new state; raises ValueError on NaN/inf, negative speed or t not increasing."""
+    def check(self, t_s: float, v_mps: float, a_mps2: float | None, last_t_s: float | None) -> None:
+        """Raise ValueError unless (t, v, a) is a valid state after a state at ``last_t_s``."""
         t, v = float(t_s), float(v_mps)
         if not (np.isfinite(t) and np.isfinite(v)):
             raise ValueError(f"state must be finite, got t={t_s}, v={v_mps}")
@@ -115,10 +115,37 @@ class Estimator:
             raise ValueError(f"speed must be >= 0 m/s (reversing is outside the method), got {v}")
         if a_mps2 is not None and not np.isfinite(a_mps2):
             raise ValueError(f"acceleration must be finite, got {a_mps2}")
-        if self._last is not None and t <= self._last[0]:
-            raise ValueError(f"time stamp {t} s is not after the previous one {self._last[0]} s")
-        psd = self._psd(t, v, a_mps2)
-        return self._metrics(t, v, a_mps2, psd)
+        if last_t_s is not None and t <= last_t_s:
+            raise ValueError(f"time stamp {t} s is not after the previous one {last_t_s} s")
+
+    def update(self, t_s: float, v_mps: float, a_mps2: float | None = None) -> Metrics:
+        """Metrics at a new state; raises ValueError on NaN/inf, negative speed or t not increasing."""
+        self.check(t_s, v_mps, a_mps2, None if self._last is None else self._last[0])
+        t, v = float(t_s), float(v_mps)
+        return self._metrics(t, v, a_mps2, self._psd(t, v, a_mps2))
+
+    def update_many(self, states, chunk: int = 64) -> list[Metrics]:
+        """Metrics of successive states [(t, v, a), ...], as repeated ``update`` calls give them.
+
+        The quasi-stationary form has no memory, so its states are evaluated together, ``chunk``
+        at a time (one matrix product per chunk instead of one per state); the evolutionary form
+        advances state by state. The states must all be valid (see ``check``).
+        """
+        if self.config.method != "quasi-stationary":
+            return [self.update(t, v, a) for t, v, a in states]
+        last = None if self._last is None else self._last[0]
+        for t, v, a in states:
+            self.check(t, v, a, last)
+            last = t
+        out = []
+        for k in range(0, len(states), chunk):
+            part = states[k:k + chunk]
+            psd = self._engine.stationary(np.array([v for _, v, _ in part], dtype=float))
+            out += [self._metrics(float(t), float(v), a, g) for (t, v, a), g in zip(part, psd)]
+        if states:
+            t, v, a = states[-1]
+            self._last = (float(t), float(v), a, 0.0)
+        return out
 
     def _psd(self, t, v, a):
         eng = self._engine

@@ -123,6 +123,89 @@ def apply_weightings(h: PoleResidue, weightings) -> PoleResidue:
     return PoleResidue(poles, residues, direct, h.names)
 
 
+class RealForm:
+    """H(iω) = Φ(ω)·C of a real system: complex basis, *real* coefficients (QS hot path).
+
+    A conjugate pole pair (λ, λ̄) with residues (R, R̄) contributes (A·s + B)/(s² + d·s + c)
+    with A = 2 Re R, B = −2 Re(R·λ̄), d = −2 Re λ, c = |λ|²; a real pole R/(s − λ); the
+    polynomial terms s^k·D_k. Φ is evaluated in real arithmetic (one reciprocal per pair), and
+    H = Φ·C is one real matrix product on the stacked real and imaginary parts: about a quarter
+    of the floating-point work of the complex sum Σ R_r/(s − λ_r).
+    """
+
+    def __init__(self, c, d, real_poles, coef, direct_powers):
+        self.c, self.d, self.real_poles = c, d, real_poles
+        self.coef = np.ascontiguousarray(coef)  # (2·pairs + reals + directs, O·I) real
+        self.direct_powers = direct_powers
+
+    @classmethod
+    def from_pole_residue(cls, h: PoleResidue, rtol: float = 1e-9):
+        """The real form of h, or None when h is not a real system (poles/residues unpaired)."""
+        lam = h.poles
+        res = h.residues.reshape(lam.size, -1)
+        scale = max(np.abs(res).max(initial=0.0), 1e-300)
+        tol = rtol * np.maximum(np.abs(lam), 1e-300)
+        used = np.zeros(lam.size, dtype=bool)
+        upper, reals = [], []
+        for k in np.argsort(-lam.imag):
+            if used[k]:
+                continue
+            if abs(lam[k].imag) <= tol[k]:
+                if np.abs(res[k].imag).max(initial=0.0) > 1e-9 * scale:
+                    return None
+                used[k] = True
+                reals.append(k)
+                continue
+            if lam[k].imag < 0:
+                return None  # a lower-half pole without its partner
+            # the partner: an unused conjugate pole whose residues are the conjugates (poles
+            # repeat when several outputs share a weighting, so match the residues too)
+            near = ~used & (np.abs(lam - np.conj(lam[k])) <= tol[k])
+            near[k] = False
+            cand = np.flatnonzero(near)
+            if cand.size == 0:
+                return None
+            mismatch = np.abs(res[cand] - np.conj(res[k])).max(axis=1)
+            m = int(cand[np.argmin(mismatch)])
+            if mismatch.min() > 1e-9 * scale:
+                return None
+            used[k] = used[m] = True
+            upper.append(k)
+        if any(np.abs(h.direct[k].imag).max(initial=0.0) > 1e-9 * scale for k in range(3)):
+            return None
+        lu, ru = lam[upper], res[upper]
+        powers = tuple(k for k in range(3) if np.any(h.direct[k]))
+        coef = np.concatenate(
+            [(-2.0 * (ru * np.conj(lu)[:, None]).real), 2.0 * ru.real, res[reals].real]
+            + [h.direct[k].real.reshape(1, -1) for k in powers]
+        )
+        return cls(np.abs(lu) ** 2, -2.0 * lu.real, lam[reals].real, coef, powers)
+
+    def frf(self, omega: np.ndarray) -> np.ndarray:
+        """H at s = iω for ω (…, F) in rad/s, as (…, F, O·I) complex."""
+        w = np.asarray(omega, dtype=float)[..., None]
+        p, q = self.c.size, self.real_poles.size
+        phi = np.empty((2,) + w.shape[:-1] + (self.coef.shape[0],))
+        cm = self.c - w * w  # Re of s² + d·s + c
+        dw = self.d * w  # Im of it
+        inv = 1.0 / (cm * cm + dw * dw)
+        re, im = phi[0, ..., :p], phi[1, ..., :p]
+        np.multiply(cm, inv, out=re)  # 1/den = (cm − i·dw)/|den|²
+        np.multiply(dw, -inv, out=im)
+        np.multiply(im, -w, out=phi[0, ..., p:2 * p])  # s/den = iω/den
+        np.multiply(re, w, out=phi[1, ..., p:2 * p])
+        if q:
+            lr = self.real_poles
+            inv_r = 1.0 / (lr * lr + w * w)
+            phi[0, ..., 2 * p:2 * p + q] = -lr * inv_r  # Re 1/(iω − λ)
+            phi[1, ..., 2 * p:2 * p + q] = -w * inv_r
+        for col, k in enumerate(self.direct_powers, start=2 * p + q):
+            phi[0, ..., col] = (1.0, 0.0, -1.0)[k] * w[..., 0] ** k
+            phi[1, ..., col] = w[..., 0] if k == 1 else 0.0
+        h = np.matmul(phi, self.coef)
+        return h[0] + 1j * h[1]
+
+
 class SpatialPEM:
     """Pseudo responses of a pole–residue model to a road's pseudo-excitations on a spatial grid.
 
@@ -148,11 +231,15 @@ class SpatialPEM:
         self.r = np.ascontiguousarray(np.concatenate(rows, axis=0), dtype=complex)
         self.two_pi_n = 2.0 * np.pi * self.n
         self._slowest = float(np.min(np.abs(h.poles.real))) if h.poles.size else np.inf
+        self.real_form = RealForm.from_pole_residue(h)
 
     def _psd(self, g: np.ndarray) -> np.ndarray:
         """Mode columns g (…, N, r') → (…, O, N) spatial PSD Σ_j |ỹ_j|², ỹ = (g·R)·X."""
-        h = np.matmul(g, self.r).reshape(g.shape[:-1] + self.shape)  # (…, N, O, I)
-        y = np.matmul(h, self.x)  # (…, N, O, J)
+        return self._psd_from_h(np.matmul(g, self.r))
+
+    def _psd_from_h(self, h: np.ndarray) -> np.ndarray:
+        """FRFs (…, N, O·I) → (…, O, N) spatial PSD Σ_j |(H·X)_j|²."""
+        y = np.matmul(h.reshape(h.shape[:-1] + self.shape), self.x)  # (…, N, O, J)
         return np.moveaxis((y.real**2 + y.imag**2).sum(axis=-1), -1, -2)
 
     def _columns(self, g, powers):
@@ -164,6 +251,8 @@ class SpatialPEM:
     def stationary(self, v_mps) -> np.ndarray:
         """Quasi-stationary spatial PSD at speed(s) v: scalar → (O, N); (T,) → (T, O, N)."""
         v = np.asarray(v_mps, dtype=float)
+        if self.real_form is not None:
+            return self._psd_from_h(self.real_form.frf(np.multiply.outer(v, self.two_pi_n)))
         s = 1j * np.multiply.outer(v, self.two_pi_n)  # (…, N)
         g = self._columns(1.0 / (s[..., None] - self.h.poles), (np.ones_like(s), s, s * s))
         return self._psd(g)
