@@ -10,7 +10,6 @@ recording.
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -119,36 +118,6 @@ def run_metadata(params, engine, log: DriveLog) -> dict:
     }
 
 
-class _StateRecorder:
-    """Stands in for the estimator while the pipeline runs: validates and records the states
-    (with the resets between them), so that they can then be evaluated together."""
-
-    def __init__(self, estimator):
-        self.estimator = estimator
-        self.states: list[tuple] = []
-        self.resets: list[int] = []
-        self._last_t: float | None = None
-
-    def update(self, t_s, v_mps, a_mps2=None) -> int:
-        self.estimator.check(t_s, v_mps, a_mps2, self._last_t)
-        self._last_t = float(t_s)
-        self.states.append((float(t_s), float(v_mps), a_mps2))
-        return len(self.states) - 1
-
-    def reset(self) -> None:
-        self._last_t = None
-        self.resets.append(len(self.states))
-
-    def evaluate(self) -> list:
-        """Metrics of every recorded state, the estimator reset where the pipeline reset it."""
-        out: list = []
-        bounds = sorted(set(self.resets) | {0, len(self.states)})
-        for a, b in itertools.pairwise(bounds):
-            self.estimator.reset()
-            out += self.estimator.update_many(self.states[a:b])
-        return out
-
-
 def replay(
     log_path,
     *,
@@ -179,9 +148,8 @@ def replay(
     est = engine.estimator
     est.reset()
     p = params
-    recorder = _StateRecorder(est)
     pipe = Pipeline(
-        recorder,
+        est,
         PolicyConfig(p.max_speed_mps, p.max_accel_mps2, p.negative_speed_tolerance_mps,
                      p.max_gap_s, p.backwards_reset_s, p.min_interval_s),
         SpeedAccelFilter(p.speed_noise_mps, p.accel_noise_mps2, p.accel_timeout_s),
@@ -196,6 +164,15 @@ def replay(
         period = 1.0 / p.psd_rate_hz if p.psd_rate_hz > 0 else None
         mcap = McapSink(out_mcap, run_metadata(params, engine, log), psd_layout=layout,
                         psd_period_s=period)
+    rr_sink = rerun_sink
+    if rr_sink is None and rrd is not None:
+        from .rerun_sink import RerunSink
+
+        # the spectrogram image is re-logged per refresh: about 120 refreshes per replay
+        span_s = float(np.ptp(log.speed.log_ns)) * 1e-9 if log.speed.log_ns.size else 0.0
+        rr_sink = RerunSink("save", rrd, seat_rows=engine.seat_rows,
+                            psd_refresh_s=max(1.0, span_s / 120.0))
+
     # Receive order: merge both topics by log time (stable: speed first on ties).
     sp, ac = log.speed, log.accel
     kinds = [np.zeros(sp.t_s.size, dtype=np.int8)]
@@ -208,52 +185,36 @@ def replay(
     lt = np.concatenate(logs)
     order = np.lexsort((kind, lt))
     use_stamp = p.use_header_stamp
-    span_s = float(lt.max() - lt.min()) * 1e-9 if lt.size else 0.0
 
-    rr_sink = rerun_sink
-    if rr_sink is None and rrd is not None:
-        from .rerun_sink import RerunSink
-
-        # the spectrogram image is re-logged per refresh: about 120 refreshes per replay
-        rr_sink = RerunSink("save", rrd, seat_rows=engine.seat_rows,
-                            psd_refresh_s=max(1.0, span_s / 120.0))
-
-    clock = time.perf_counter
-    t_start = clock()
-    # Pass 1: input policy and fusion in receive order; the recorder collects the states.
-    state_at = np.full(order.size, -1)
-    for pos, j in enumerate(order):
-        k, i = kind[j], idx[j]
-        ser = sp if k == 0 else ac
-        now = lt[j] * 1e-9
-        t = ser.t_s[i] if use_stamp else now
-        m = pipe.on_speed(t, ser.values[i], now) if k == 0 else pipe.on_accel(t, ser.values[i], now)
-        if m is not None:
-            state_at[pos] = m
-    # Pass 2: the estimator over all states (batched where its method allows).
-    metrics = recorder.evaluate()
-    t_pipe = clock() - t_start
-
-    # Pass 3: sinks and time histories in receive order.
     ts, vs, as_ = [], [], []
     aw: dict[str, dict[str, list[float]]] = {}
     av: dict[str, list[float]] = {}
     n_grid = est.n_cycles_per_m
+
+    it = order
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=order.size, unit="msg", desc=Path(log_path).name, mininterval=0.2)
-    t_mcap = t_rr = 0.0
-    for pos, j in enumerate(order):
+    clock = time.perf_counter
+    t_pipe = t_mcap = t_rr = 0.0
+    t_start = clock()
+    step = 0
+    for j in it:
+        k, i = kind[j], idx[j]
+        ser = sp if k == 0 else ac
+        now = lt[j] * 1e-9
+        t = ser.t_s[i] if use_stamp else now
         c0 = clock()
         if mcap is not None:
-            ser = sp if kind[j] == 0 else ac
-            mcap.write_input(ser.topic, ser.msgtype, int(lt[j]), ser.data[idx[j]])
+            mcap.write_input(ser.topic, ser.msgtype, int(lt[j]), ser.data[i])
         c1 = clock()
+        m = pipe.on_speed(t, ser.values[i], now) if k == 0 else pipe.on_accel(t, ser.values[i], now)
+        c2 = clock()
+        t_pipe += c2 - c1
         t_mcap += c1 - c0
-        if state_at[pos] >= 0:
-            m = metrics[state_at[pos]]
+        if m is not None:
             ts.append(m.t_s)
             vs.append(m.v_mps)
             as_.append(math.nan if m.a_mps2 is None else m.a_mps2)
@@ -262,7 +223,6 @@ def replay(
                 for ax, val in axes.items():
                     d.setdefault(ax, []).append(val)
                 av.setdefault(seat, []).append(m.a_v[seat])
-            c2 = clock()
             if mcap is not None:
                 mcap.write_metrics(m, stamp_ns=int(lt[j]))
             c3 = clock()
@@ -270,10 +230,12 @@ def replay(
                 rr_sink.log_metrics(m, n_grid)
             t_mcap += c3 - c2
             t_rr += clock() - c3
-        if bar is not None and pos % 256 == 255:
+        step += 1
+        if bar is not None and step % 256 == 0:
             bar.update(256)
+    elapsed = time.perf_counter() - t_start
     if bar is not None:
-        bar.update(order.size % 256)
+        bar.update(step % 256)
         bar.close()
     c0 = clock()
     if mcap is not None:
@@ -283,7 +245,7 @@ def replay(
         rr_sink.close()
     t_mcap += c1 - c0
     t_rr += clock() - c1
-    elapsed = clock() - t_start
+    elapsed += clock() - c0
 
     t_arr = np.asarray(ts)
     a_w = {s: {ax: np.asarray(x) for ax, x in d.items()} for s, d in aw.items()}

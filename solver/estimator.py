@@ -124,29 +124,6 @@ class Estimator:
         t, v = float(t_s), float(v_mps)
         return self._metrics(t, v, a_mps2, self._psd(t, v, a_mps2))
 
-    def update_many(self, states, chunk: int = 64) -> list[Metrics]:
-        """Metrics of successive states [(t, v, a), ...], as repeated ``update`` calls give them.
-
-        The quasi-stationary form has no memory, so its states are evaluated together, ``chunk``
-        at a time (one matrix product per chunk instead of one per state); the evolutionary form
-        advances state by state. The states must all be valid (see ``check``).
-        """
-        if self.config.method != "quasi-stationary":
-            return [self.update(t, v, a) for t, v, a in states]
-        last = None if self._last is None else self._last[0]
-        for t, v, a in states:
-            self.check(t, v, a, last)
-            last = t
-        out = []
-        for k in range(0, len(states), chunk):
-            part = states[k:k + chunk]
-            psd = self._engine.stationary(np.array([v for _, v, _ in part], dtype=float))
-            out += [self._metrics(float(t), float(v), a, g) for (t, v, a), g in zip(part, psd)]
-        if states:
-            t, v, a = states[-1]
-            self._last = (float(t), float(v), a, 0.0)
-        return out
-
     def _psd(self, t, v, a):
         eng = self._engine
         if self.config.method == "quasi-stationary":

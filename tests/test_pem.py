@@ -207,22 +207,6 @@ def test_quarter_car_single_track_equals_direct_integration():
     np.testing.assert_allclose(res.sigma[0, 0], np.sqrt(ref), rtol=2e-5)
 
 
-def test_update_many_equals_successive_updates(car, road):
-    _, table = car
-    prof = constant_acceleration(0.0, 2.0, 2.0, 0.02)
-    states = list(zip(prof.t_s, prof.v_mps, prof.a_mps2))
-    for method in pem.METHODS:
-        one = Estimator(table, road, EstimatorConfig(method=method, n_frequencies=64))
-        many = Estimator(table, road, EstimatorConfig(method=method, n_frequencies=64))
-        ref = [one.update(*s) for s in states]
-        got = many.update_many(states, chunk=16)
-        for m, r in zip(got, ref):
-            np.testing.assert_allclose(m.psd, r.psd, rtol=1e-12, atol=0)
-            assert m.label == r.label and m.t_s == r.t_s
-        with pytest.raises(ValueError, match="not after"):
-            many.update_many([(prof.t_s[-1], 1.0, None)])
-
-
 def test_real_form_equals_pole_residue_sum(car):
     """The real-coefficient QS kernel equals Σ R/(s − λ) + D(s) (weighted and unweighted)."""
     _, table = car
