@@ -14,7 +14,7 @@ from collections.abc import Mapping
 import numpy as np
 import scipy.signal
 
-from solver.weighting import Weighting, weighting
+from solver.weighting import Weighting, _check_positive, weighting
 
 __all__ = [
     "COMFORT_BANDS",
@@ -67,16 +67,6 @@ def _as_weighting(w) -> Weighting | None:
     if isinstance(w, str):
         return weighting(w)
     raise ValueError(f"w must be a Weighting, a weighting name or None, got {w!r}")
-
-
-def _positive(x, name: str) -> float:
-    try:
-        val = float(x)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive finite number, got {x!r}") from None
-    if not (math.isfinite(val) and val > 0.0):
-        raise ValueError(f"{name} must be a positive finite number, got {x!r}")
-    return val
 
 
 # --------------------------------------------------------------------- weighted RMS
@@ -250,7 +240,7 @@ def running_rms(t_s, a, tau_s: float = 1.0, method: str = "linear") -> np.ndarra
     """
     t = _axis_grid(t_s, "t_s", nonneg=False)
     x = _samples(a, "a", t.size, "t_s")
-    tau = _positive(tau_s, "tau_s")
+    tau = _check_positive(tau_s, "tau_s")
     a2 = x * x
     if method == "linear":
         dt = np.diff(t)

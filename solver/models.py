@@ -48,6 +48,8 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from .table import UNITS
+
 G_STANDARD = 9.80665  # standard gravity, m/s^2
 QUANTITIES = (
     "displacement",
@@ -57,14 +59,7 @@ QUANTITIES = (
     "force",
     "relative_force",
 )
-DEFAULT_UNITS = {
-    "displacement": "m",
-    "velocity": "m/s",
-    "acceleration": "m/s^2",
-    "relative_displacement": "m",
-    "force": "N",
-    "relative_force": "1",
-}
+DEFAULT_UNITS = UNITS  # the table format's unit per quantity
 DATA_DIR = Path(__file__).resolve().parent / "data"
 BUILTIN_MODELS = ("quarter_car", "full_car_7dof")
 
