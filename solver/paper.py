@@ -236,3 +236,47 @@ def _departure_figure(curves, names, out_dir):
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def fe_vehicle_run(out_dir=None, road_class: str = "B", n_frequencies: int = 256) -> dict:
+    """The bundled flexible full-vehicle table, 0 → 30 m/s at 2 m/s² over 15 s (the paper's
+    Section 6 run): seat a_w per axis and a_v, both methods. Returns the values at 15 s and
+    writes the curves (PNG) when ``out_dir`` is given."""
+    from . import pem
+    from .road import Road
+    from .table import default_table_path, load
+
+    table = load(default_table_path())
+    road = Road.from_class(road_class)
+    prof = constant_acceleration(0.0, 2.0, 15.0, 0.05)
+    n = pem.spatial_grid(road, n_frequencies)
+    res = {m: pem.transient_psd(table, road, prof, n, m) for m in pem.METHODS}
+    out = {m: {seat: float(av[-1]) for seat, av in r.a_v.items()} for m, r in res.items()}
+    if out_dir is not None:
+        from pathlib import Path
+
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        seats = [s for s in res["evolutionary"].a_v if s.endswith("seat")]
+        fig, axes = plt.subplots(1, len(seats), figsize=(6 * len(seats), 4.5), sharey=True)
+        for ax, seat in zip(np.atleast_1d(axes), seats):
+            for m, style in (("evolutionary", "-"), ("quasi-stationary", "--")):
+                r = res[m]
+                for i, k in enumerate(r.weighted_names):
+                    if k.startswith(seat + "."):
+                        ax.plot(r.t_s, r.a_w[:, i], f"C{'zxy'.index(k[-1])}{style}", label=f"{k} {m}")
+                ax.plot(r.t_s, r.a_v[seat], f"k{style}", label=f"a_v {m}")
+            ax.set_title(f"{seat}, class {road_class}, 0→30 m/s at 2 m/s²")
+            ax.set_xlabel("t (s)")
+            ax.grid(alpha=0.3)
+        np.atleast_1d(axes)[0].set_ylabel("weighted RMS (m/s²)")
+        np.atleast_1d(axes)[0].legend(fontsize=7)
+        fig.tight_layout()
+        path = Path(out_dir) / "fe_vehicle_seats.png"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+    return out

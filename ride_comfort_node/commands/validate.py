@@ -7,7 +7,7 @@ import json
 
 def register(sub) -> None:
     p = sub.add_parser("validate", help="PEM vs Monte Carlo verification (the paper's Section 5)")
-    p.add_argument("case", choices=["paper-7dof", "qs-departure"])
+    p.add_argument("case", choices=["paper-7dof", "qs-departure", "fe-vehicle"])
     p.add_argument("--samples", type=int, default=5000, help="Monte Carlo realisations N")
     p.add_argument("--road", default="A", help="ISO 8608 class (default A, as the paper)")
     p.add_argument("--frequencies", type=int, default=256, help="spatial grid size")
@@ -21,6 +21,16 @@ def register(sub) -> None:
 def run(args) -> int:
     from solver import paper
 
+    if args.case == "fe-vehicle":
+        res = paper.fe_vehicle_run(args.out, road_class=args.road if args.road != "A" else "B")
+        print("bundled full-vehicle table, 0 -> 30 m/s at 2 m/s^2: a_v at 15 s (m/s^2)")
+        for m, seats in res.items():
+            print(f"  {m:17s} " + "  ".join(f"{k} {v:.3f}" for k, v in seats.items()))
+        print(f"wrote {args.out}/fe_vehicle_seats.png (paper, its car: driver 0.64, passenger 0.77)")
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump(res, fh, indent=2)
+        return 0
     if args.case == "qs-departure":
         res = paper.qs_departure(args.out)
         print("max |sigma_QS - sigma_exact| / sigma_exact over t >= 1 s while moving (road B)")
