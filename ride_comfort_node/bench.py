@@ -432,34 +432,45 @@ def full_vehicle_table(density: float = 5.0):
 def estimator_work(engine, method: str, substeps: int, h_s: float = 0.01) -> dict:
     """Floating-point work of one ``Estimator.update``, from the engine's array shapes.
 
-    N spatial frequencies, r poles (table + appended weighting poles), K = O·J pseudo
-    responses (O outputs x J = 2 pseudo-excitations), T non-zero polynomial (direct) terms.
-    Counted: the core product y[n, k] = Σ_r P[n, k, r]·g[n, r] (N·r·K complex MACs), the
-    direct terms (T·N·K MACs), Σ_j |y|² (4 flops per element). Quasi-stationary: N·r complex
-    divisions for g = 1/(i2πvn − λ) plus the N·r subtractions. Evolutionary, per sub-step of
-    h_s: the exact step e^{λh} z + w0 (e^{iωh} − e^{λh})/(iω − λ): 2 subtractions, 1 division,
-    2 multiplies and 1 add per (n, r), r + 2N exps; (the φ₁/expm1 form instead when the
-    slowest pole's |Re λ|·h ≤ 1e-6); plus N exps for the phase at the state.
+    N spatial frequencies, r poles (table + appended weighting poles), O outputs, I road inputs,
+    J = 2 pseudo-excitations, T non-zero polynomial (direct) terms; m = r + T basis columns.
+    Quasi-stationary on the real form (``pem.RealForm``): the basis Φ (about 10 real flops per
+    (n, pole pair)) and one real product [Re Φ; Im Φ]·C (2·2·N·m·O·I flops). Otherwise (and for
+    the evolutionary output) the complex product g·R (N·m·O·I complex MACs), plus N complex
+    divisions per pole for g. Both: ỹ = H·X (N·O·I·J complex MACs) and Σ_j |ỹ|² (4 flops per
+    (n, o, j)). Evolutionary, per sub-step of h_s: the exact step e^{λh} z + w0 (e^{iωh} −
+    e^{λh})/(iω − λ): 2 subtractions, 1 division, 2 multiplies and 1 add per (n, r), r + 2N
+    exps (the φ₁/expm1 form instead when the slowest pole's |Re λ|·h ≤ 1e-6); plus N exps for
+    the phase at the state.
     """
     n = int(np.asarray(engine.n).size)
     r = int(engine.h.poles.size)
-    k = int(np.prod(engine.shape))
-    dx = getattr(engine, "dx", None)
-    n_direct = sum(d is not None for d in dx) if isinstance(dx, list) else 3
-    macs = n * r * k + n_direct * n * k
-    flops = FLOPS_CMAC * macs + 4 * n * k
+    o, i = (int(x) for x in engine.shape)
+    jj = int(engine.x.shape[2])
+    n_direct = len(getattr(engine, "direct_powers", ()))
+    m = r + n_direct
+    out_macs = n * o * i * jj
+    flops = FLOPS_CMAC * out_macs + 4 * n * o * jj
     exp = expm1 = div = 0
-    if method == "quasi-stationary":
+    real = method == "quasi-stationary" and getattr(engine, "real_form", None) is not None
+    if real:
+        macs = out_macs
+        flops += 10 * n * (r // 2) + 4 * n * m * o * i
+        div = n * (r // 2)
+    else:
+        macs = n * m * o * i + out_macs
+        flops += FLOPS_CMAC * n * m * o * i
+    if method == "quasi-stationary" and not real:
         div = n * r
         flops += FLOPS_CADD * n * r
-    else:
+    elif method != "quasi-stationary":
         div = substeps * n * r
         flops += substeps * (3 * FLOPS_CADD + 2 * FLOPS_CMUL) * n * r
         exp = substeps * (r + 2 * n) + n
         if getattr(engine, "_slowest", np.inf) * h_s <= 1e-6:
             expm1, exp = substeps * n * r, substeps * (r + n) + n
-    return {"N": n, "r": r, "K": k, "direct_terms": n_direct, "complex_macs": macs,
-            "flops": flops, "exp": exp, "expm1": expm1, "divide": div}
+    return {"N": n, "r": r, "O": o, "I": i, "J": jj, "direct_terms": n_direct, "real_form": real,
+            "complex_macs": macs, "flops": flops, "exp": exp, "expm1": expm1, "divide": div}
 
 
 def floor_seconds(work: dict, gflops: float, elem_ns: dict) -> float:
@@ -547,9 +558,13 @@ def case_estimator(cfg: BenchConfig, ctx: dict) -> list[dict]:
                     eng = est._engine
                     nsub = max(1, int(np.ceil(dt / est.config.max_substep_s - 1e-9)))
                     work = estimator_work(eng, method, nsub, dt / nsub)
-                    n, r, k = work["N"], work["r"], work["K"]
-                    # the same-flop-count GEMM of this machine: (N x r) @ (r x K) complex
-                    g = best_gemm_rate(n, r, k, complex)
+                    n, r = work["N"], work["r"]
+                    k = work["O"] * work["I"]
+                    # this machine's rate for the same-shape product: real (2N x m) @ (m x O·I)
+                    # on the real form, else complex (N x m) @ (m x O·I)
+                    m_cols = r + work["direct_terms"]
+                    g = (best_gemm_rate(2 * n, m_cols, k, float) if work["real_form"]
+                         else best_gemm_rate(n, m_cols, k, complex))
                     floor = floor_seconds(work, g["gflops"], ctx["elem_ns"])
                     peak = ctx.get("peak_complex_gflops")
                     st = stats(samples)
@@ -559,7 +574,7 @@ def case_estimator(cfg: BenchConfig, ctx: dict) -> list[dict]:
                         params={"table": tnote, "outputs": list(est.output_names),
                                 "n_frequencies": n_freq, "state_interval_s": dt,
                                 "substeps_per_state": nsub if method == "evolutionary" else 0,
-                                "poles_incl_weighting": r, "pseudo_responses": k},
+                                "poles_incl_weighting": r, "outputs_x_inputs": k},
                         metrics={"work": work, "same_shape_gemm": g,
                                  "floor_at_peak_gemm_s": (floor_seconds(work, peak, ctx["elem_ns"])
                                                           if peak else None),
@@ -910,7 +925,8 @@ def _note(e: dict) -> str:
         return ", ".join(f"{k} {v:.2f} ns/elt" for k, v in m.get("ns_per_element", {}).items())
     if g == "estimator":
         w = m["work"]
-        return (f"{m['states_per_s']:,.0f} states/s; N={w['N']} r={w['r']} K={w['K']}: "
+        return (f"{m['states_per_s']:,.0f} states/s; N={w['N']} r={w['r']} O·I={w['O'] * w['I']}"
+                f"{' real form' if w.get('real_form') else ''}: "
                 f"{w['flops'] / 1e6:.2f} MFLOP; GEMM {m['same_shape_gemm']['gflops']:.1f} GFLOP/s")
     if g == "frf":
         w = m["work"]

@@ -89,7 +89,7 @@ def test_markdown_shows_unavailable_cases_with_reason():
 
 def test_work_count_follows_the_table_and_weighting_shapes():
     """Independent count: r = table poles + the poles of each distinct ISO weighting,
-    K = outputs x 2 pseudo-excitations, N = grid size."""
+    O outputs x I = 4 road inputs x J = 2 pseudo-excitations, N = grid size."""
     from solver.estimator import Estimator, EstimatorConfig
     from solver.road import Road
     from solver.weighting import weighting
@@ -99,13 +99,16 @@ def test_work_count_follows_the_table_and_weighting_shapes():
     metas = {o["name"]: o for o in table.outputs}
     distinct = {metas[k]["weighting"] for k in est.output_names}
     r = table.n_poles + sum(len(weighting(w).poles_residues()[0]) for w in distinct)
-    k = 2 * len(est.output_names)
+    o = len(est.output_names)
     w = bench.estimator_work(est._engine, "quasi-stationary", 1)
-    assert (w["N"], w["r"], w["K"]) == (64, r, k)
-    assert w["complex_macs"] == 64 * r * k + w["direct_terms"] * 64 * k
+    assert (w["N"], w["r"], w["O"], w["I"], w["J"]) == (64, r, o, 4, 2)
     assert 0 <= w["direct_terms"] <= 3
-    assert w["divide"] == 64 * r and w["exp"] == 0
+    assert w["real_form"]  # a real vehicle: conjugate pairs, one division per pair
+    assert w["complex_macs"] == 64 * o * 4 * 2 and w["divide"] == 64 * (r // 2)
+    assert w["exp"] == 0
     we = bench.estimator_work(est._engine, "evolutionary", 3)
+    m = r + we["direct_terms"]
+    assert we["complex_macs"] == 64 * m * o * 4 + 64 * o * 4 * 2
     assert we["divide"] == 3 * 64 * r and we["exp"] + we["expm1"] > 3 * 64
 
 
