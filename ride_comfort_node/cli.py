@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 COMMANDS = ("table", "fe", "analyze", "validate", "node", "play", "replay", "report", "bench")
@@ -41,6 +42,10 @@ def main(argv: list[str] | None = None) -> int:
         argv, ros_args = argv[:i], argv[i:]
     args = build_parser().parse_args(argv)
     args.ros_args = ros_args
+    if args.command in ("node", "replay", "play"):
+        # their matrix products are small: a second BLAS thread only adds scheduling delay
+        # on a busy machine (measured by `bench`); set before numpy is first imported
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     try:
         return int(args.func(args) or 0)
     except (ValueError, FileNotFoundError) as exc:
