@@ -100,7 +100,8 @@ class BenchConfig:
 
     @property
     def densities(self) -> tuple[float, ...]:
-        return self.fe_densities or ((2.0,) if self.quick else (2.0, 8.0, 16.0))
+        # full run: the bundled size, a mid size and the ~300k-DOF size of issue 5
+        return self.fe_densities or ((2.0,) if self.quick else (5.0, 20.0, 46.67))
 
     def wants(self, name: str) -> bool:
         """Whether the case ``name`` (e.g. "estimator/evolutionary/7dof/N256") is selected."""

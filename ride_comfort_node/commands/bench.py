@@ -25,7 +25,7 @@ def register(sub) -> None:
     p.add_argument("--latency-seconds", type=float, help="duration of each latency run, s "
                    "(default 60)")
     p.add_argument("--fe-densities", type=float, nargs="+", metavar="D",
-                   help="FE generator mesh densities, elements/m (default 2 8 16)")
+                   help="FE generator mesh densities, elements/m (default 5 20 46.67: 4k, 51k, 314k DOF)")
     p.set_defaults(func=run)
 
 
