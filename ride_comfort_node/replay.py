@@ -11,7 +11,9 @@ recording.
 from __future__ import annotations
 
 import math
+import multiprocessing
 import time
+import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -118,6 +120,115 @@ def run_metadata(params, engine, log: DriveLog) -> dict:
     }
 
 
+class _InlineSinks:
+    """The recording sinks called in this process (live Rerun modes), timed."""
+
+    def __init__(self, mcap, rr, n_grid, owns_rr: bool):
+        self.mcap, self.rr, self.n_grid, self.owns_rr = mcap, rr, n_grid, owns_rr
+        self.t_mcap = self.t_rr = 0.0
+
+    def input(self, topic, msgtype, stamp_ns, data) -> None:
+        c0 = time.perf_counter()
+        self.mcap.write_input(topic, msgtype, stamp_ns, data)
+        self.t_mcap += time.perf_counter() - c0
+
+    def metrics(self, m, stamp_ns) -> None:
+        c0 = time.perf_counter()
+        if self.mcap is not None:
+            self.mcap.write_metrics(m, stamp_ns=stamp_ns)
+        c1 = time.perf_counter()
+        if self.rr is not None:
+            self.rr.log_metrics(m, self.n_grid)
+        self.t_mcap += c1 - c0
+        self.t_rr += time.perf_counter() - c1
+
+    def close(self) -> None:
+        c0 = time.perf_counter()
+        if self.mcap is not None:
+            self.mcap.close()
+        c1 = time.perf_counter()
+        if self.rr is not None and self.owns_rr:
+            self.rr.close()
+        self.t_mcap += c1 - c0
+        self.t_rr += time.perf_counter() - c1
+
+
+def _sink_main(conn, make_sinks, n_grid) -> None:
+    """Child process: build the file sinks, write every batch received, finalise at the end
+    (also when the parent dies: the pipe then reads EOF), report timings or the error."""
+    err = None
+    sinks = None
+    try:
+        mcap, rr = make_sinks()
+        sinks = _InlineSinks(mcap, rr, n_grid, owns_rr=True)
+        while True:
+            try:
+                batch = conn.recv()
+            except EOFError:
+                break
+            if batch is None:
+                break
+            for item in batch:
+                if item[0] == 0:
+                    sinks.input(*item[1:])
+                else:
+                    sinks.metrics(item[1], item[2])
+    except BaseException:  # noqa: BLE001 - reported to the parent
+        err = traceback.format_exc()
+    finally:
+        if sinks is not None:
+            try:
+                sinks.close()
+            except BaseException:  # noqa: BLE001
+                err = err or traceback.format_exc()
+    try:
+        conn.send((err, 0.0 if sinks is None else sinks.t_mcap, 0.0 if sinks is None else sinks.t_rr))
+    except (BrokenPipeError, OSError):
+        pass
+
+
+class _SinkProcess:
+    """File sinks (MCAP, .rrd) in a forked child fed in batches over a pipe: the pure-Python
+    writers run on the second core while the estimator runs on this one. A thread does not
+    help here (the GIL: numpy does not release it for arrays this small)."""
+
+    def __init__(self, make_sinks, n_grid, batch: int = 256):
+        ctx = multiprocessing.get_context("fork")
+        self._conn, child = ctx.Pipe()
+        self._proc = ctx.Process(target=_sink_main, args=(child, make_sinks, n_grid),
+                                 name="replay-sinks")
+        self._proc.start()
+        child.close()
+        self._buf: list = []
+        self._batch = batch
+        self.t_mcap = self.t_rr = 0.0
+
+    def _push(self, item) -> None:
+        self._buf.append(item)
+        if len(self._buf) >= self._batch:
+            self._conn.send(self._buf)
+            self._buf = []
+
+    def input(self, topic, msgtype, stamp_ns, data) -> None:
+        self._push((0, topic, msgtype, stamp_ns, data))
+
+    def metrics(self, m, stamp_ns) -> None:
+        self._push((1, m, stamp_ns))
+
+    def close(self) -> None:
+        try:
+            if self._buf:
+                self._conn.send(self._buf)
+            self._conn.send(None)
+            err, self.t_mcap, self.t_rr = self._conn.recv()
+        except (EOFError, BrokenPipeError, OSError) as exc:
+            err = f"the sink process ended unexpectedly ({exc})"
+        self._proc.join()
+        self._conn.close()
+        if err:
+            raise RuntimeError(f"recording failed in the sink process:\n{err}")
+
+
 def replay(
     log_path,
     *,
@@ -156,22 +267,37 @@ def replay(
         p.fusion_trigger,
     )
 
-    mcap = None
+    n_grid = est.n_cycles_per_m
+    make_mcap = None
     if out_mcap is not None:
         from .mcap_sink import McapSink, PsdLayout
 
         layout = PsdLayout.from_seat_rows(est.n_cycles_per_m, est.output_names, engine.seat_rows)
         period = 1.0 / p.psd_rate_hz if p.psd_rate_hz > 0 else None
-        mcap = McapSink(out_mcap, run_metadata(params, engine, log), psd_layout=layout,
-                        psd_period_s=period)
-    rr_sink = rerun_sink
-    if rr_sink is None and rrd is not None:
+        meta = run_metadata(params, engine, log)
+
+        def make_mcap():
+            return McapSink(out_mcap, meta, psd_layout=layout, psd_period_s=period)
+
+    make_rr = None
+    if rerun_sink is None and rrd is not None:
         from .rerun_sink import RerunSink
 
         # the spectrogram image is re-logged per refresh: about 120 refreshes per replay
         span_s = float(np.ptp(log.speed.log_ns)) * 1e-9 if log.speed.log_ns.size else 0.0
-        rr_sink = RerunSink("save", rrd, seat_rows=engine.seat_rows,
-                            psd_refresh_s=max(1.0, span_s / 120.0))
+
+        def make_rr():
+            return RerunSink("save", rrd, seat_rows=engine.seat_rows,
+                             psd_refresh_s=max(1.0, span_s / 120.0))
+
+    if rerun_sink is not None:  # a live viewer: keep it in this process
+        sinks = _InlineSinks(make_mcap() if make_mcap else None, rerun_sink, n_grid, owns_rr=False)
+    elif make_mcap or make_rr:
+        sinks = _SinkProcess(lambda: (make_mcap() if make_mcap else None,
+                                      make_rr() if make_rr else None), n_grid)
+    else:
+        sinks = None
+    has_mcap = make_mcap is not None
 
     # Receive order: merge both topics by log time (stable: speed first on ties).
     sp, ac = log.speed, log.accel
@@ -189,7 +315,6 @@ def replay(
     ts, vs, as_ = [], [], []
     aw: dict[str, dict[str, list[float]]] = {}
     av: dict[str, list[float]] = {}
-    n_grid = est.n_cycles_per_m
 
     it = order
     bar = None
@@ -198,54 +323,43 @@ def replay(
 
         bar = tqdm(total=order.size, unit="msg", desc=Path(log_path).name, mininterval=0.2)
     clock = time.perf_counter
-    t_pipe = t_mcap = t_rr = 0.0
+    t_pipe = 0.0
     t_start = clock()
     step = 0
-    for j in it:
-        k, i = kind[j], idx[j]
-        ser = sp if k == 0 else ac
-        now = lt[j] * 1e-9
-        t = ser.t_s[i] if use_stamp else now
-        c0 = clock()
-        if mcap is not None:
-            mcap.write_input(ser.topic, ser.msgtype, int(lt[j]), ser.data[i])
-        c1 = clock()
-        m = pipe.on_speed(t, ser.values[i], now) if k == 0 else pipe.on_accel(t, ser.values[i], now)
-        c2 = clock()
-        t_pipe += c2 - c1
-        t_mcap += c1 - c0
-        if m is not None:
-            ts.append(m.t_s)
-            vs.append(m.v_mps)
-            as_.append(math.nan if m.a_mps2 is None else m.a_mps2)
-            for seat, axes in m.a_w.items():
-                d = aw.setdefault(seat, {})
-                for ax, val in axes.items():
-                    d.setdefault(ax, []).append(val)
-                av.setdefault(seat, []).append(m.a_v[seat])
-            if mcap is not None:
-                mcap.write_metrics(m, stamp_ns=int(lt[j]))
-            c3 = clock()
-            if rr_sink is not None:
-                rr_sink.log_metrics(m, n_grid)
-            t_mcap += c3 - c2
-            t_rr += clock() - c3
-        step += 1
-        if bar is not None and step % 256 == 0:
-            bar.update(256)
-    elapsed = time.perf_counter() - t_start
+    try:
+        for j in it:
+            k, i = kind[j], idx[j]
+            ser = sp if k == 0 else ac
+            now = lt[j] * 1e-9
+            t = ser.t_s[i] if use_stamp else now
+            if has_mcap:
+                sinks.input(ser.topic, ser.msgtype, int(lt[j]), ser.data[i])
+            c1 = clock()
+            m = (pipe.on_speed(t, ser.values[i], now) if k == 0
+                 else pipe.on_accel(t, ser.values[i], now))
+            t_pipe += clock() - c1
+            if m is not None:
+                ts.append(m.t_s)
+                vs.append(m.v_mps)
+                as_.append(math.nan if m.a_mps2 is None else m.a_mps2)
+                for seat, axes in m.a_w.items():
+                    d = aw.setdefault(seat, {})
+                    for ax, val in axes.items():
+                        d.setdefault(ax, []).append(val)
+                    av.setdefault(seat, []).append(m.a_v[seat])
+                if sinks is not None:
+                    sinks.metrics(m, int(lt[j]))
+            step += 1
+            if bar is not None and step % 256 == 0:
+                bar.update(256)
+    finally:
+        if sinks is not None:
+            sinks.close()  # finalises the files (also after an error in the loop)
+    elapsed = clock() - t_start
+    t_mcap, t_rr = (sinks.t_mcap, sinks.t_rr) if sinks is not None else (0.0, 0.0)
     if bar is not None:
         bar.update(step % 256)
         bar.close()
-    c0 = clock()
-    if mcap is not None:
-        mcap.close()
-    c1 = clock()
-    if rr_sink is not None and rerun_sink is None:
-        rr_sink.close()
-    t_mcap += c1 - c0
-    t_rr += clock() - c1
-    elapsed += clock() - c0
 
     t_arr = np.asarray(ts)
     a_w = {s: {ax: np.asarray(x) for ax, x in d.items()} for s, d in aw.items()}
