@@ -161,26 +161,30 @@ def _sink_main(conn, make_sinks, n_grid) -> None:
     try:
         mcap, rr = make_sinks()
         sinks = _InlineSinks(mcap, rr, n_grid, owns_rr=True)
-        while True:
-            try:
-                batch = conn.recv()
-            except EOFError:
-                break
-            if batch is None:
-                break
+    except BaseException:  # noqa: BLE001 - reported to the parent
+        err = traceback.format_exc()
+    while True:  # after an error keep draining, so that the parent never blocks on the pipe
+        try:
+            batch = conn.recv()
+        except EOFError:
+            break
+        if batch is None:
+            break
+        if err is not None:
+            continue
+        try:
             for item in batch:
                 if item[0] == 0:
                     sinks.input(*item[1:])
                 else:
                     sinks.metrics(item[1], item[2])
-    except BaseException:  # noqa: BLE001 - reported to the parent
-        err = traceback.format_exc()
-    finally:
-        if sinks is not None:
-            try:
-                sinks.close()
-            except BaseException:  # noqa: BLE001
-                err = err or traceback.format_exc()
+        except BaseException:  # noqa: BLE001
+            err = traceback.format_exc()
+    if sinks is not None:
+        try:
+            sinks.close()
+        except BaseException:  # noqa: BLE001
+            err = err or traceback.format_exc()
     try:
         conn.send((err, 0.0 if sinks is None else sinks.t_mcap, 0.0 if sinks is None else sinks.t_rr))
     except (BrokenPipeError, OSError):
@@ -206,7 +210,10 @@ class _SinkProcess:
     def _push(self, item) -> None:
         self._buf.append(item)
         if len(self._buf) >= self._batch:
-            self._conn.send(self._buf)
+            try:
+                self._conn.send(self._buf)
+            except (BrokenPipeError, OSError):
+                pass  # the child has gone: close() reports it
             self._buf = []
 
     def input(self, topic, msgtype, stamp_ns, data) -> None:
@@ -268,6 +275,9 @@ def replay(
     )
 
     n_grid = est.n_cycles_per_m
+    for target in (out_mcap, rrd):  # fail now, not after the whole log
+        if target is not None and not Path(target).resolve().parent.is_dir():
+            raise FileNotFoundError(f"output folder does not exist: {Path(target).parent}")
     make_mcap = None
     if out_mcap is not None:
         from .mcap_sink import McapSink, PsdLayout

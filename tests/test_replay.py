@@ -71,3 +71,20 @@ def test_cli_malformed(tmp_path, capsys):
     assert main(["replay", str(BAGS / "paper_accel_0_30.mcap"), "--speed-topic", "/x",
                  "--no-progress"]) == 2
     assert "--speed-topic '/x' is not in the log" in capsys.readouterr().err
+
+
+def test_missing_output_folder_is_reported_before_replaying(tmp_path):
+    with pytest.raises(FileNotFoundError, match="output folder"):
+        replay(BAGS / "hard_braking_autoware.mcap", out_mcap=tmp_path / "nope" / "x.mcap")
+
+
+def test_sink_process_error_reaches_the_caller(tmp_path, monkeypatch):
+    """An error inside the recording child process is raised in the parent, with its cause."""
+    from ride_comfort_node import mcap_sink
+
+    def broken(self, *a, **k):
+        raise OSError("disk full (simulated)")
+
+    monkeypatch.setattr(mcap_sink.McapSink, "write_metrics", broken)
+    with pytest.raises(RuntimeError, match="disk full"):
+        replay(BAGS / "hard_braking_autoware.mcap", out_mcap=tmp_path / "x.mcap")
