@@ -203,7 +203,9 @@ class RealForm:
             phi[0, ..., col] = (1.0, 0.0, -1.0)[k] * w[..., 0] ** k
             phi[1, ..., col] = w[..., 0] if k == 1 else 0.0
         h = np.matmul(phi, self.coef)
-        return h[0] + 1j * h[1]
+        out = np.empty(h.shape[1:], dtype=complex)
+        out.real, out.imag = h[0], h[1]
+        return out
 
 
 class SpatialPEM:
