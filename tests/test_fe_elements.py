@@ -106,13 +106,9 @@ def _beam(kind):
     return b, A * L, nsm * L
 
 
-CASES = ["CQUAD4",
-         # found by this test: a single pyfe3d Tria3DSG (as wired in solver.fe.elements) has
-         # a zero-energy field of bending rotations (zero translations, zero mean rotation)
-         # besides the rigid motions; it carries rotary inertia. Left to the elements' owner.
-         pytest.param("CTRIA3", marks=pytest.mark.xfail(
-             strict=True, reason="spurious zero-energy bending-rotation mode of Tria3DSG")),
-         "CHEXA", "CPENTA", "CTETRA", "CBAR", "CBEAM", "CBEAM-PBEAML"]
+# CTRIA3 once failed here (pyfe3d's Tria3DSG had a spurious zero-energy field of bending
+# rotations); it is now the CST + DKT triangle of solver.fe.elements.tria3_matrices.
+CASES = ["CQUAD4", "CTRIA3", "CHEXA", "CPENTA", "CTETRA", "CBAR", "CBEAM", "CBEAM-PBEAML"]
 
 
 def _case(kind):
@@ -264,3 +260,129 @@ def test_conm2_offset_inertia_parallel_axis(tmp_path, cid):
     np.testing.assert_allclose(Mg[3:, 3:], J, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(Mg[:3, 3:], -m * el.skew(r), rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(Mg[3:, :3], m * el.skew(r), rtol=1e-12, atol=1e-12)
+
+
+def _assemble_dense(Ke, conn, n_nodes):
+    n = 6 * n_nodes
+    K = np.zeros((n, n))
+    dofs = (6 * conn[:, :, None] + np.arange(6)).reshape(len(conn), -1)
+    for d, k in zip(dofs, Ke):
+        K[np.ix_(d, d)] += k
+    return K
+
+
+def test_tria_bending_patch_test():
+    """Constant-curvature patch test of the DKT plate on the MacNeal-Harder patch split into
+    triangles: w = a x^2 + b y^2 + c x y (r_x = dw/dy, r_y = -dw/dx) imposed at the four
+    corners is reproduced exactly at the irregular interior nodes, in a general orientation."""
+    a, b, c = 0.3, -0.2, 0.5                    # 1/m
+    xy = _PATCH_XY
+    x, y = xy[:, 0], xy[:, 1]
+    loc = np.zeros((len(xy), 6))
+    loc[:, 2] = a * x**2 + b * y**2 + c * x * y
+    loc[:, 3] = 2 * b * y + c * x
+    loc[:, 4] = -(2 * a * x + c * y)
+    u = np.hstack([loc[:, :3] @ _Q.T, loc[:, 3:] @ _Q.T]).ravel()
+    X = _place(np.column_stack([xy, np.zeros(len(xy))]))
+    conn = np.array([tri for q in _PATCH_QUADS for tri in ((q[0], q[1], q[2]),
+                                                          (q[0], q[2], q[3]))])
+    Ke, _ = el.shell_matrices("tria", X[conn], 0.001, E, NU, RHO)
+    K = _assemble_dense(Ke, conn, len(xy))
+    fixed, free = np.arange(24), np.arange(24, 6 * len(xy))
+    uf = np.linalg.solve(K[np.ix_(free, free)], -K[np.ix_(free, fixed)] @ u[fixed])
+    err = np.abs(uf - u[free]).max() / np.abs(u[free]).max()
+    print(f"\nDKT bending patch test: max relative interior error {err:.1e}")
+    assert err < 1e-9
+
+
+def _ssss_tria_frequencies(n, a=1.0, h=0.01):
+    """First four frequencies (Hz) of a simply supported (w = 0 on the edges) square plate
+    a x a x h (m) meshed with n x n quads split into CTRIA3 (alternating diagonals), in a
+    general orientation, bending DOFs only, consistent mass; and the closed form
+    f_mn = (pi / 2) (m^2 + n^2) / a^2 sqrt(D / (rho h)) for (1,1), (1,2), (2,1), (2,2)."""
+    from scipy.linalg import eigh
+
+    D = E * h**3 / (12 * (1 - NU**2))
+    g = np.linspace(0, a, n + 1)
+    gx, gy = np.meshgrid(g, g)
+    xy = np.column_stack([gx.ravel(), gy.ravel()])
+    tris = []
+    for j in range(n):
+        for i in range(n):
+            p = i + j * (n + 1)
+            q = (p, p + 1, p + n + 2, p + n + 1)
+            if (i + j) % 2:
+                tris += [(q[0], q[1], q[2]), (q[0], q[2], q[3])]
+            else:
+                tris += [(q[0], q[1], q[3]), (q[1], q[2], q[3])]
+    conn = np.array(tris)
+    X = _place(np.column_stack([xy, np.zeros(len(xy))]))
+    Ke, Me = el.shell_matrices("tria", X[conn], h, E, NU, RHO)
+    K = _assemble_dense(Ke, conn, len(xy))
+    M = _assemble_dense(Me, conn, len(xy))
+    # keep w (along the normal) and the two in-plane rotations; w = 0 on the edges
+    Tn = np.zeros((6, 3))
+    Tn[:3, 0] = _Q[:, 2]
+    Tn[3:, 1], Tn[3:, 2] = _Q[:, 0], _Q[:, 1]
+    on_edge = (np.isclose(xy, 0) | np.isclose(xy, a)).any(axis=1)
+    keep = [np.eye(3)[:, 1:] if b else np.eye(3) for b in on_edge]
+    T = np.zeros((6 * len(xy), sum(k.shape[1] for k in keep)))
+    col = 0
+    for i, k in enumerate(keep):
+        T[6 * i:6 * i + 6, col:col + k.shape[1]] = Tn @ k
+        col += k.shape[1]
+    lam = eigh(T.T @ K @ T, T.T @ M @ T, eigvals_only=True, subset_by_index=[0, 3])
+    ref = np.pi / 2 * np.array([2, 5, 5, 8]) / a**2 * np.sqrt(D / (RHO * h))
+    return np.sqrt(lam) / (2 * np.pi), ref
+
+
+def test_tria_simply_supported_plate_frequencies():
+    """SSSS Kirchhoff plate with CTRIA3 (DKT) against the closed form: on 12 x 12 x 2
+    triangles f11 within 1 % and the first four modes within 4 %; halving the mesh size
+    from 6 x 6 divides the f11 error by 3-5 (O(h^2) convergence to the closed form, not to
+    some other limit)."""
+    errs = {}
+    for n in (6, 12):
+        f, ref = _ssss_tria_frequencies(n)
+        errs[n] = f / ref - 1
+        print(f"\nSSSS CTRIA3 {n}x{n}x2: " + ", ".join(
+            f"{x:.3f} Hz (ref {r:.3f}, {100 * e:+.2f} %)" for x, r, e in zip(f, ref, errs[n])))
+    assert abs(errs[12][0]) < 0.01
+    assert np.all(np.abs(errs[12]) < 0.04)
+    assert 3.0 < errs[6][0] / errs[12][0] < 5.0
+
+
+def test_tria_nafems_fv12_free_plate(tmp_path):
+    """NAFEMS FV12 free thin square plate 10 x 10 x 0.05 m (E 200 GPa, nu 0.3, rho 8000)
+    meshed with 12 x 12 quads each split into two CTRIA3, assembled from a BDF. Reference
+    modes 4-9 (thin-plate theory): 1.622, 2.360, 2.922, 4.233, 4.233, 7.416 Hz; tolerance 2 %."""
+    from solver.fe.eigen import solve_modes
+
+    n, L = 12, 10.0
+    b = BDF(debug=None)
+    for j in range(n + 1):
+        for i in range(n + 1):
+            b.add_grid(1 + i + j * (n + 1), [L * i / n, L * j / n, 0.0])
+    eid = 1
+    for j in range(n):
+        for i in range(n):
+            g = 1 + i + j * (n + 1)
+            q = (g, g + 1, g + n + 2, g + n + 1)
+            pair = ((q[0], q[1], q[2]), (q[0], q[2], q[3])) if (i + j) % 2 else \
+                ((q[0], q[1], q[3]), (q[1], q[2], q[3]))
+            for tri in pair:
+                b.add_ctria3(eid, 1, list(tri))
+                eid += 1
+    b.add_pshell(1, mid1=1, t=0.05, mid2=1)
+    b.add_mat1(1, 200e9, None, 0.3, rho=8000.0)
+    path = tmp_path / "fv12_tria.bdf"
+    b.write_bdf(str(path))
+    fe = assemble(path)
+    f = solve_modes(fe.K, fe.M, fmax_hz=8.0).freq_hz
+    assert f.size >= 12
+    assert np.all(f[:6] < 1e-3 * f[6])
+    ref = np.array([1.622, 2.360, 2.922, 4.233, 4.233, 7.416])
+    err = f[6:12] / ref - 1
+    print("\nFV12 CTRIA3: " + ", ".join(f"{x:.4f} Hz (ref {r:.3f}, {100 * e:+.2f} %)"
+                                      for x, r, e in zip(f[6:12], ref, err)))
+    assert np.all(np.abs(err) < 0.02)

@@ -6,9 +6,9 @@ units: stiffness in N/m, N/rad, N·m/rad; mass in kg, kg·m, kg·m²; viscous da
 
 Mass matrices are either ``"consistent"`` (shape-function based) or ``"lumped"``
 (translational mass split equally to the nodes, no rotary inertia, like Nastran's default
-``COUPMASS`` off). Shells come from pyfe3d (``Quad4``: bilinear FSDT shell with Hughes'
-selective shear integration; ``Tria3DSG``: discrete shear gap triangle); beams, solids,
-bushings and concentrated masses are written here.
+``COUPMASS`` off). Shells: CQUAD4 is a MITC4 Reissner–Mindlin shell, CTRIA3 a CST membrane
++ DKT (discrete Kirchhoff) plate; these, beams, solids, bushings and concentrated masses are
+all written here.
 """
 
 from __future__ import annotations
@@ -374,61 +374,17 @@ def solid_matrices(kind, X, E, nu, rho, mass="consistent"):
 def shell_matrices(kind, X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent"):
     """Shell element stiffness and mass, basic system.
 
-    kind "quad" (CQUAD4 -> :func:`mitc4_matrices`) or "tria" (CTRIA3 -> pyfe3d Tria3DSG,
-    discrete-shear-gap triangle); X (e, nn, 3)
-    node positions (m); t thickness (m), E (Pa), nu, rho (kg/m³), nsm (kg/m²), offset
-    (m, ZOFFS) arrays (e,). Transverse shear factor 5/6. Returns K, M (e, 6nn, 6nn).
+    kind "quad" (CQUAD4 -> :func:`mitc4_matrices`) or "tria" (CTRIA3 ->
+    :func:`tria3_matrices`, CST membrane + DKT plate); X (e, nn, 3) node positions (m);
+    t thickness (m), E (Pa), nu, rho (kg/m³), nsm (kg/m²), offset (m, ZOFFS) arrays (e,).
+    Returns K, M (e, 6nn, 6nn).
     """
-    from pyfe3d import DOF, DOUBLE, INT
-    from pyfe3d.shellprop_utils import isotropic_plate
-
     X = np.asarray(X, dtype=float)
-    e, nn, _ = X.shape
     if kind == "quad":
         return mitc4_matrices(X, t, E, nu, rho, nsm, offset, mass)
     if kind == "tria":
-        from pyfe3d import Tria3DSG as Elem
-        from pyfe3d import Tria3DSGData as Data
-        from pyfe3d import Tria3DSGProbe as Probe
-    else:
-        raise ValueError(f"unknown shell kind {kind!r}")
-    if mass not in ("consistent", "lumped"):
-        raise ValueError(f"mass must be 'consistent' or 'lumped', got {mass!r}")
-    mtype = 0 if mass == "consistent" else 1
-    bc = lambda a: np.broadcast_to(np.asarray(a, float), (e,))
-    t, E, nu, rho, nsm, offset = map(bc, (t, E, nu, rho, nsm, offset))
-    data, probe = Data(), Probe()
-    nk, nm = data.KC0_SPARSE_SIZE, data.M_SPARSE_SIZE
-    ndof = DOF * nn
-    Kout = np.zeros((e, ndof, ndof))
-    Mout = np.zeros((e, ndof, ndof))
-    Kr = np.zeros(nk, dtype=INT)
-    Kc = np.zeros(nk, dtype=INT)
-    Mr = np.zeros(nm, dtype=INT)
-    Mc = np.zeros(nm, dtype=INT)
-    props = {}
-    elem = Elem(probe)
-    for attr, k in zip(("c1", "c2", "c3", "c4"), range(nn)):
-        setattr(elem, attr, DOF * k)
-    elem.init_k_KC0 = 0
-    elem.init_k_M = 0
-    for i in range(e):
-        # non-structural mass enters as an equivalent density; pyfe3d integrates rho·t
-        key = (t[i], E[i], nu[i], rho[i] + nsm[i] / t[i], offset[i])
-        prop = props.get(key)
-        if prop is None:
-            prop = props[key] = isotropic_plate(thickness=t[i], E=E[i], nu=nu[i],
-                                                rho=key[3], offset=offset[i])
-        x = np.ascontiguousarray(X[i].ravel(), dtype=DOUBLE)
-        elem.update_rotation_matrix(x)
-        elem.update_probe_xe(x)
-        Kv = np.zeros(nk, dtype=DOUBLE)
-        Mv = np.zeros(nm, dtype=DOUBLE)
-        elem.update_KC0(Kr, Kc, Kv, prop)
-        elem.update_M(Mr, Mc, Mv, prop, mtype)
-        np.add.at(Kout[i], (Kr, Kc), Kv)
-        np.add.at(Mout[i], (Mr, Mc), Mv)
-    return Kout, Mout
+        return tria3_matrices(X, t, E, nu, rho, nsm, offset, mass)
+    raise ValueError(f"unknown shell kind {kind!r} (allowed: 'quad', 'tria')")
 
 
 def _shell_frame(X):
@@ -556,11 +512,152 @@ def mitc4_matrices(X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent",
     return Tt @ K @ T, Tt @ Ml @ T
 
 
-def _offset_blocks(r):
-    """Block-diagonal (e, 24, 24) rigid offsets of the 4 nodes of each element by r (e, 3)."""
+def _offset_blocks(r, n_nodes=4):
+    """Block-diagonal (e, 6n, 6n) rigid offsets of the n nodes of each element by r (e, 3)."""
     e = r.shape[0]
-    out = np.zeros((e, 24, 24))
+    out = np.zeros((e, 6 * n_nodes, 6 * n_nodes))
     ro = rigid_offset(r)
-    for a in range(4):
+    for a in range(n_nodes):
         out[:, 6 * a:6 * a + 6, 6 * a:6 * a + 6] = ro
     return out
+
+
+# --------------------------------------------------------------------------- CTRIA3
+
+def _tria_frame(X):
+    """Local frames of triangles: rows e_x (G1 -> G2, as Nastran's CTRIA3), e_y, e_z (normal,
+    right-handed with the node order), shape (e, 3, 3), and the 2-D local node coordinates
+    about the centroid (e, 3, 2)."""
+    ez = np.cross(X[:, 1] - X[:, 0], X[:, 2] - X[:, 0])
+    nz = np.linalg.norm(ez, axis=1)
+    d12 = np.linalg.norm(X[:, 1] - X[:, 0], axis=1)
+    if np.any(nz <= 1e-12 * np.maximum(d12, 1e-300) ** 2):
+        raise ValueError("CTRIA3 with collinear or coincident grids (zero area)")
+    ez /= nz[:, None]
+    ex = (X[:, 1] - X[:, 0]) / d12[:, None]
+    ey = np.cross(ez, ex)
+    R = np.stack([ex, ey, ez], axis=1)
+    xl = np.einsum("eaj,ekj->eak", X - X.mean(axis=1)[:, None], R[:, :2])
+    return R, xl
+
+
+# DKT quadratic field: corners 0, 1, 2 then mid-sides of the edges (0,1), (1,2), (2,0)
+_TRI_EDGES = ((0, 1), (1, 2), (2, 0))
+
+
+def _dkt_rotation_map(xl):
+    """Map (e, 6, 2, 18) from the 18 local DOFs to the rotations (beta_x, beta_y) at the six
+    nodes of the DKT quadratic field (Batoz, Bathe & Ho 1980).
+
+    beta_x = r_y and beta_y = -r_x at the corners (so that Kirchhoff's beta = -grad w). At the
+    mid-side k of edge (i, j), of length L and unit tangent s: the tangential component is
+    -dw/ds of the cubic w along the edge (Kirchhoff constraint at the mid-side), the normal
+    component is the mean of the corner values (linear along the edge). Together:
+    beta_k = (beta_i + beta_j)/2 - (3/4) s s^T (beta_i + beta_j) - (3 / (2 L)) s (w_j - w_i).
+    """
+    e = xl.shape[0]
+    Bq = np.zeros((e, 6, 2, 18))
+    for a in range(3):
+        Bq[:, a, 0, 6 * a + 4] = 1.0
+        Bq[:, a, 1, 6 * a + 3] = -1.0
+    for k, (i, j) in enumerate(_TRI_EDGES):
+        d = xl[:, j] - xl[:, i]
+        L = np.linalg.norm(d, axis=1)
+        s = d / L[:, None]
+        A = 0.5 * np.eye(2)[None] - 0.75 * np.einsum("ei,ej->eij", s, s)
+        Bq[:, 3 + k] = np.einsum("eij,ejd->eid", A, Bq[:, i] + Bq[:, j])
+        g = (1.5 / L)[:, None] * s
+        Bq[:, 3 + k, :, 6 * j + 2] -= g
+        Bq[:, 3 + k, :, 6 * i + 2] += g
+    return Bq
+
+
+def _quadratic_tri_gradients(lam, dL):
+    """Gradients (e, 6, 2) of the six quadratic triangle shape functions (corner
+    L_i (2 L_i - 1), mid-side 4 L_i L_j on ``_TRI_EDGES``) at area coordinates lam (3,),
+    given the constant gradients of the area coordinates dL (e, 3, 2)."""
+    g = np.empty(dL.shape[:1] + (6, 2))
+    for a in range(3):
+        g[:, a] = (4 * lam[a] - 1) * dL[:, a]
+    for k, (i, j) in enumerate(_TRI_EDGES):
+        g[:, 3 + k] = 4 * (lam[j] * dL[:, i] + lam[i] * dL[:, j])
+    return g
+
+
+def tria3_matrices(X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent", drill=1e-3):
+    """Flat 3-node shell: constant-strain (CST) membrane + discrete Kirchhoff triangle (DKT,
+    Batoz, Bathe & Ho 1980) plate. Basic system, 6 DOFs per node, node by node.
+
+    The DKT interpolates the rotations quadratically and imposes the Kirchhoff constraint
+    at the corners and edge mid-sides, so it has no transverse-shear energy (thin-plate
+    theory, no shear locking), passes the constant-curvature patch test and has exactly
+    the rigid-body zero-energy modes. Curvatures are linear; a 3-point mid-side rule
+    integrates the bending energy exactly.
+
+    X (e, 3, 3) m; t m; E Pa; nu; rho kg/m³; nsm kg/m²; offset m (ZOFFS, rigid offset of the
+    reference plane along the normal). ``drill``: drilling-rotation penalty as a fraction of
+    G·t·A (N·m/rad) on the deviation of each node's r_z from the element mean, the same as
+    :func:`mitc4_matrices`. Consistent mass: linear shape functions, ρt (+nsm) on the
+    translations and ρt³/12 on the two bending rotations (as the CQUAD4); lumped:
+    translations only, A/3 each. Returns K, M (e, 18, 18).
+    """
+    X = np.asarray(X, dtype=float)
+    if X.ndim != 3 or X.shape[1:] != (3, 3):
+        raise ValueError(f"X must have shape (e, 3, 3), got {X.shape}")
+    if mass not in ("consistent", "lumped"):
+        raise ValueError(f"mass must be 'consistent' or 'lumped', got {mass!r}")
+    e = X.shape[0]
+    bc = lambda a: np.broadcast_to(np.asarray(a, float), (e,))
+    t, E, nu, rho, nsm, offset = map(bc, (t, E, nu, rho, nsm, offset))
+    R, xl = _tria_frame(X)
+    x, y = xl[..., 0], xl[..., 1]
+    # area coordinates L_i = (a_i + b_i x + c_i y) / (2A); (i, j, k) cyclic
+    b = np.stack([y[:, 1] - y[:, 2], y[:, 2] - y[:, 0], y[:, 0] - y[:, 1]], axis=1)
+    c = np.stack([x[:, 2] - x[:, 1], x[:, 0] - x[:, 2], x[:, 1] - x[:, 0]], axis=1)
+    area2 = b[:, 1] * c[:, 2] - b[:, 2] * c[:, 1]   # 2A > 0: e_z follows the node order
+    area = 0.5 * area2
+    dL = np.stack([b, c], axis=2) / area2[:, None, None]   # (e, 3, 2)
+    G = E / (2 * (1 + nu))
+    Dm = np.zeros((e, 3, 3))
+    f = E * t / (1 - nu**2)
+    Dm[:, 0, 0] = Dm[:, 1, 1] = f
+    Dm[:, 0, 1] = Dm[:, 1, 0] = f * nu
+    Dm[:, 2, 2] = f * (1 - nu) / 2
+    Db = Dm * (t**2 / 12)[:, None, None]
+
+    Bm = np.zeros((e, 3, 18))
+    for a in range(3):
+        Bm[:, 0, 6 * a] = dL[:, a, 0]
+        Bm[:, 1, 6 * a + 1] = dL[:, a, 1]
+        Bm[:, 2, 6 * a] = dL[:, a, 1]
+        Bm[:, 2, 6 * a + 1] = dL[:, a, 0]
+    K = area[:, None, None] * np.einsum("eki,ekl,elj->eij", Bm, Dm, Bm)
+
+    Bq = _dkt_rotation_map(xl)
+    for lam in ((0.5, 0.5, 0.0), (0.0, 0.5, 0.5), (0.5, 0.0, 0.5)):
+        dN = _quadratic_tri_gradients(np.array(lam), dL)   # (e, 6, 2)
+        # curvatures (d beta_x/dx, d beta_y/dy, d beta_x/dy + d beta_y/dx)
+        Bb = np.stack([np.einsum("ea,ead->ed", dN[..., 0], Bq[:, :, 0]),
+                       np.einsum("ea,ead->ed", dN[..., 1], Bq[:, :, 1]),
+                       np.einsum("ea,ead->ed", dN[..., 1], Bq[:, :, 0])
+                       + np.einsum("ea,ead->ed", dN[..., 0], Bq[:, :, 1])], axis=1)
+        K += (area / 3)[:, None, None] * np.einsum("eki,ekl,elj->eij", Bb, Db, Bb)
+
+    kd = drill * G * t * area
+    idx = np.arange(5, 18, 6)
+    K[:, idx[:, None], idx[None, :]] += kd[:, None, None] * (np.eye(3) - 1 / 3)[None]
+
+    mt = rho * t + nsm
+    Ml = np.zeros((e, 18, 18))
+    if mass == "consistent":
+        nn_ = (np.ones((3, 3)) + np.eye(3)) / 12        # integral of N_a N_b over A, / A
+        for comp, m in ((0, mt), (1, mt), (2, mt), (3, rho * t**3 / 12), (4, rho * t**3 / 12)):
+            Ml[:, comp::6, comp::6] = (m * area)[:, None, None] * nn_[None]
+    else:
+        for comp in (0, 1, 2):
+            Ml[:, np.arange(comp, 18, 6), np.arange(comp, 18, 6)] = (mt * area / 3)[:, None]
+    T = _block_rotation(R, 3)
+    if np.any(offset):
+        T = T @ _offset_blocks(offset[:, None] * R[:, 2], 3)
+    Tt = np.transpose(T, (0, 2, 1))
+    return Tt @ K @ T, Tt @ Ml @ T
