@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import os
+import queue
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -153,85 +155,123 @@ class _InlineSinks:
         self.t_rr += time.perf_counter() - c1
 
 
-def _sink_main(conn, make_sinks, n_grid) -> None:
-    """Child process: build the file sinks, write every batch received, finalise at the end
-    (also when the parent dies: the pipe then reads EOF), report timings or the error."""
+def _decode(batch: dict) -> list:
+    """Metrics of a batch sent by ``_SinkProcess`` (labels follow from a_v, as in the estimator)."""
+    from solver.comfort import comfort_label
+    from solver.estimator import Metrics
+
+    out = []
+    keys, seats = batch["aw_keys"], batch["seats"]
+    for k in range(batch["pos"].size):
+        a_w: dict = {}
+        for (seat, axis), val in zip(keys, batch["aw"][k].tolist()):
+            a_w.setdefault(seat, {})[axis] = val
+        a_v = dict(zip(seats, batch["av"][k].tolist()))
+        a = float(batch["a"][k])
+        out.append(Metrics(float(batch["t"][k]), float(batch["v"][k]), None if math.isnan(a) else a,
+                           a_w, a_v, {s: comfort_label(x) for s, x in a_v.items()}, batch["psd"][k]))
+    return out
+
+
+def _sink_main(feed, result, make_sinks, n_grid, input_at, n_inputs, stamp_at) -> None:
+    """Child process: build the file sinks, write the log's inputs (read from the memory it was
+    forked with) and the metrics batches received, in receive order; finalise at the end (also
+    when the parent dies); report timings or the error."""
     err = None
     sinks = None
+    parent = os.getppid()
     try:
         mcap, rr = make_sinks()
         sinks = _InlineSinks(mcap, rr, n_grid, owns_rr=True)
     except BaseException:  # noqa: BLE001 - reported to the parent
         err = traceback.format_exc()
-    while True:  # after an error keep draining, so that the parent never blocks on the pipe
+    written = 0  # inputs written so far (receive order)
+
+    def inputs_upto(pos: int) -> int:
+        for q in range(written, pos):
+            if sinks.mcap is not None:
+                sinks.input(*input_at(q))
+        return max(written, pos)
+
+    while True:  # after an error keep draining, so that the parent never blocks
         try:
-            batch = conn.recv()
-        except EOFError:
-            break
+            batch = feed.get(timeout=1.0)
+        except queue.Empty:
+            if os.getppid() != parent:  # the parent died: finalise what was recorded
+                break
+            continue
         if batch is None:
             break
         if err is not None:
             continue
         try:
-            for item in batch:
-                if item[0] == 0:
-                    sinks.input(*item[1:])
-                else:
-                    sinks.metrics(item[1], item[2])
+            for pos, m in zip(batch["pos"].tolist(), _decode(batch)):
+                written = inputs_upto(pos + 1)  # the input that produced the state comes first
+                sinks.metrics(m, stamp_at(pos))
         except BaseException:  # noqa: BLE001
             err = traceback.format_exc()
     if sinks is not None:
         try:
+            if err is None:
+                written = inputs_upto(n_inputs)
             sinks.close()
         except BaseException:  # noqa: BLE001
             err = err or traceback.format_exc()
-    try:
-        conn.send((err, 0.0 if sinks is None else sinks.t_mcap, 0.0 if sinks is None else sinks.t_rr))
-    except (BrokenPipeError, OSError):
-        pass
+    result.put((err, 0.0 if sinks is None else sinks.t_mcap, 0.0 if sinks is None else sinks.t_rr))
 
 
 class _SinkProcess:
-    """File sinks (MCAP, .rrd) in a forked child fed in batches over a pipe: the pure-Python
-    writers run on the second core while the estimator runs on this one. A thread does not
-    help here (the GIL: numpy does not release it for arrays this small)."""
+    """File sinks (MCAP, .rrd) in a forked child: the pure-Python writers run on the second
+    core while the estimator runs on this one. The child reads the log's input messages from
+    the memory it was forked with; only the metrics travel, as stacked arrays in batches
+    through a queue whose feeder thread keeps this loop from waiting on the child (a sink
+    *thread* does not help: numpy does not release the GIL for arrays this small)."""
 
-    def __init__(self, make_sinks, n_grid, batch: int = 256):
+    def __init__(self, make_sinks, n_grid, input_at, n_inputs, stamp_at, batch: int = 256):
         ctx = multiprocessing.get_context("fork")
-        self._conn, child = ctx.Pipe()
-        self._proc = ctx.Process(target=_sink_main, args=(child, make_sinks, n_grid),
-                                 name="replay-sinks")
+        self._feed, self._result = ctx.Queue(), ctx.Queue()
+        self._proc = ctx.Process(
+            target=_sink_main, name="replay-sinks",
+            args=(self._feed, self._result, make_sinks, n_grid, input_at, n_inputs, stamp_at))
         self._proc.start()
-        child.close()
-        self._buf: list = []
         self._batch = batch
+        self._rows: list = []
         self.t_mcap = self.t_rr = 0.0
 
-    def _push(self, item) -> None:
-        self._buf.append(item)
-        if len(self._buf) >= self._batch:
-            try:
-                self._conn.send(self._buf)
-            except (BrokenPipeError, OSError):
-                pass  # the child has gone: close() reports it
-            self._buf = []
+    def metrics(self, pos: int, m) -> None:
+        self._rows.append((pos, m))
+        if len(self._rows) >= self._batch:
+            self._send()
 
-    def input(self, topic, msgtype, stamp_ns, data) -> None:
-        self._push((0, topic, msgtype, stamp_ns, data))
-
-    def metrics(self, m, stamp_ns) -> None:
-        self._push((1, m, stamp_ns))
+    def _send(self) -> None:
+        rows, self._rows = self._rows, []
+        first = rows[0][1]
+        keys = [(s, ax) for s, axes in first.a_w.items() for ax in axes]
+        self._feed.put({
+            "pos": np.array([p for p, _ in rows]),
+            "t": np.array([m.t_s for _, m in rows]),
+            "v": np.array([m.v_mps for _, m in rows]),
+            "a": np.array([math.nan if m.a_mps2 is None else m.a_mps2 for _, m in rows]),
+            "aw_keys": keys,
+            "aw": np.array([[m.a_w[s][ax] for s, ax in keys] for _, m in rows]),
+            "seats": list(first.a_v),
+            "av": np.array([[m.a_v[s] for s in first.a_v] for _, m in rows]),
+            "psd": np.stack([m.psd for _, m in rows]),
+        })
 
     def close(self) -> None:
-        try:
-            if self._buf:
-                self._conn.send(self._buf)
-            self._conn.send(None)
-            err, self.t_mcap, self.t_rr = self._conn.recv()
-        except (EOFError, BrokenPipeError, OSError) as exc:
-            err = f"the sink process ended unexpectedly ({exc})"
+        if self._rows:
+            self._send()
+        self._feed.put(None)
+        err = None
+        while err is None:
+            try:
+                err, self.t_mcap, self.t_rr = self._result.get(timeout=1.0)
+                break
+            except queue.Empty:
+                if not self._proc.is_alive():
+                    err = f"the sink process ended unexpectedly (exit code {self._proc.exitcode})"
         self._proc.join()
-        self._conn.close()
         if err:
             raise RuntimeError(f"recording failed in the sink process:\n{err}")
 
@@ -293,21 +333,13 @@ def replay(
     if rerun_sink is None and rrd is not None:
         from .rerun_sink import RerunSink
 
-        # the spectrogram image is re-logged per refresh: about 120 refreshes per replay
+        # the whole spectrogram image is re-logged per refresh: about 60 refreshes per replay
         span_s = float(np.ptp(log.speed.log_ns)) * 1e-9 if log.speed.log_ns.size else 0.0
 
         def make_rr():
             return RerunSink("save", rrd, seat_rows=engine.seat_rows,
-                             psd_refresh_s=max(1.0, span_s / 120.0))
+                             psd_refresh_s=max(1.0, span_s / 60.0))
 
-    if rerun_sink is not None:  # a live viewer: keep it in this process
-        sinks = _InlineSinks(make_mcap() if make_mcap else None, rerun_sink, n_grid, owns_rr=False)
-    elif make_mcap or make_rr:
-        sinks = _SinkProcess(lambda: (make_mcap() if make_mcap else None,
-                                      make_rr() if make_rr else None), n_grid)
-    else:
-        sinks = None
-    has_mcap = make_mcap is not None
 
     # Receive order: merge both topics by log time (stable: speed first on ties).
     sp, ac = log.speed, log.accel
@@ -321,6 +353,22 @@ def replay(
     lt = np.concatenate(logs)
     order = np.lexsort((kind, lt))
     use_stamp = p.use_header_stamp
+
+    def input_at(pos: int):
+        """(topic, msgtype, log time ns, CDR bytes) of the message received pos-th."""
+        j = order[pos]
+        ser = sp if kind[j] == 0 else ac
+        return ser.topic, ser.msgtype, int(lt[j]), ser.data[idx[j]]
+
+    inline = None  # sinks called in this process (a live Rerun viewer)
+    child = None  # file sinks in a forked process
+    if rerun_sink is not None:
+        inline = _InlineSinks(make_mcap() if make_mcap else None, rerun_sink, n_grid, owns_rr=False)
+    elif make_mcap or make_rr:
+        child = _SinkProcess(lambda: (make_mcap() if make_mcap else None,
+                                      make_rr() if make_rr else None),
+                             n_grid, input_at, int(order.size), lambda pos: int(lt[order[pos]]))
+    sinks = inline or child
 
     ts, vs, as_ = [], [], []
     aw: dict[str, dict[str, list[float]]] = {}
@@ -337,13 +385,13 @@ def replay(
     t_start = clock()
     step = 0
     try:
-        for j in it:
+        for pos, j in enumerate(it):
             k, i = kind[j], idx[j]
             ser = sp if k == 0 else ac
             now = lt[j] * 1e-9
             t = ser.t_s[i] if use_stamp else now
-            if has_mcap:
-                sinks.input(ser.topic, ser.msgtype, int(lt[j]), ser.data[i])
+            if inline is not None and inline.mcap is not None:
+                inline.input(*input_at(pos))
             c1 = clock()
             m = (pipe.on_speed(t, ser.values[i], now) if k == 0
                  else pipe.on_accel(t, ser.values[i], now))
@@ -357,8 +405,10 @@ def replay(
                     for ax, val in axes.items():
                         d.setdefault(ax, []).append(val)
                     av.setdefault(seat, []).append(m.a_v[seat])
-                if sinks is not None:
-                    sinks.metrics(m, int(lt[j]))
+                if inline is not None:
+                    inline.metrics(m, int(lt[j]))
+                elif child is not None:
+                    child.metrics(pos, m)
             step += 1
             if bar is not None and step % 256 == 0:
                 bar.update(256)
