@@ -675,8 +675,10 @@ def case_batch(cfg: BenchConfig, ctx: dict) -> list[dict]:
 
 
 def _bag(quick: bool) -> Path | None:
-    p = REPO / "bags" / "paper_accel_0_30.mcap"
-    return p if p.is_file() else None
+    """The 230 s urban stop-and-go log for the full run (start-up costs of the sinks, ~0.4 s,
+    would dominate a 15 s log), the paper's 15 s run for --quick."""
+    p = REPO / "bags" / ("paper_accel_0_30.mcap" if quick else "urban_stop_and_go")
+    return p if p.exists() else None
 
 
 def case_replay(cfg: BenchConfig, ctx: dict) -> list[dict]:
@@ -687,7 +689,7 @@ def case_replay(cfg: BenchConfig, ctx: dict) -> list[dict]:
         return [unavailable("replay", f"ride_comfort_node.replay not importable: {exc}")]
     log = _bag(cfg.quick)
     if log is None:
-        return [unavailable("replay", "bundled drive log bags/paper_accel_0_30.mcap not found")]
+        return [unavailable("replay", "bundled drive log not found in bags/")]
     out = []
     reps = 1 if cfg.quick else 3
     variants = (("off", False, False), ("mcap", True, False), ("rerun", False, True),
