@@ -58,6 +58,16 @@ class Verification:
         }
 
 
+def _pyplot():
+    """matplotlib.pyplot on the file-only Agg backend (no display needed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
 def response_names(model) -> tuple[str, ...]:
     """The paper's nine responses as named in the model (body CG acceleration, deflections, loads)."""
     names = [r.name for r in model.responses]
@@ -124,10 +134,7 @@ def write_figures(v: Verification, out_dir) -> list:
     """PNG figures: RMS curves PEM vs Monte Carlo, and the PSD surfaces G(n, t). Returns paths."""
     from pathlib import Path
 
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -212,10 +219,7 @@ def qs_departure(out_dir=None, n_frequencies: int = 256, road_class: str = "B") 
 def _departure_figure(curves, names, out_dir):
     from pathlib import Path
 
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     fig, axes = plt.subplots(2, len(curves), figsize=(14, 7), sharex=True)
     for c, (label, (prof, qs, exact)) in enumerate(curves.items()):
@@ -255,10 +259,7 @@ def fe_vehicle_run(out_dir=None, road_class: str = "B", n_frequencies: int = 256
     if out_dir is not None:
         from pathlib import Path
 
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = _pyplot()
 
         seats = [s for s in res["evolutionary"].a_v if s.endswith("seat")]
         fig, axes = plt.subplots(1, len(seats), figsize=(6 * len(seats), 4.5), sharey=True)

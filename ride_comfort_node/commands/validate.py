@@ -18,6 +18,14 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _write_json(path, doc) -> int:
+    if path:
+        with open(path, "w") as fh:
+            json.dump(doc, fh, indent=2)
+        print(f"wrote {path}")
+    return 0
+
+
 def run(args) -> int:
     from solver import paper
 
@@ -27,20 +35,14 @@ def run(args) -> int:
         for m, seats in res.items():
             print(f"  {m:17s} " + "  ".join(f"{k} {v:.3f}" for k, v in seats.items()))
         print(f"wrote {args.out}/fe_vehicle_seats.png (paper, its car: driver 0.64, passenger 0.77)")
-        if args.json:
-            with open(args.json, "w") as fh:
-                json.dump(res, fh, indent=2)
-        return 0
+        return _write_json(args.json, res)
     if args.case == "qs-departure":
         res = paper.qs_departure(args.out)
         print("max |sigma_QS - sigma_exact| / sigma_exact over t >= 1 s while moving (road B)")
         for case, errs in res.items():
             print(f"  {case:18s} " + "  ".join(f"{k} {e:6.1%}" for k, e in errs.items()))
         print(f"wrote {args.out}/qs_departure.png")
-        if args.json:
-            with open(args.json, "w") as fh:
-                json.dump(res, fh, indent=2)
-        return 0
+        return _write_json(args.json, res)
     v = paper.run(args.samples, args.road, args.frequencies, args.dt, args.seed)
     s = v.summary()
     lo, hi = v.window_s
@@ -62,8 +64,4 @@ def run(args) -> int:
     print(f"{'monte-carlo':17s} {mc:9.2f} s   (paper: PEM 239 s / MC 2480 s = 0.096, max error 5.32 %)")
     for path in paper.write_figures(v, args.out):
         print(f"wrote {path}")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(s, fh, indent=2)
-        print(f"wrote {args.json}")
-    return 0
+    return _write_json(args.json, s)
