@@ -29,8 +29,13 @@ def schedule(log_ns: list[int], rate: float) -> list[float]:
 
 
 def play(path, *, rate: float = 1.0, loop: bool = False, clock: bool = False,
-         topics=None, ros_args=()) -> int:
-    """Publish the log; returns 0 at the end (or on Ctrl-C). Raises ValueError on bad input."""
+         topics=None, ros_args=(), wait_s: float = 2.0) -> int:
+    """Publish the log; returns 0 at the end (or on Ctrl-C). Raises ValueError on bad input.
+
+    Publishing starts when every topic has a subscriber or after ``wait_s`` seconds (DDS
+    discovery takes a moment: messages published before a subscriber is matched are lost),
+    and the node lingers briefly at the end so that reliable messages in flight arrive.
+    """
     if not rate > 0:
         raise ValueError(f"--rate {rate}: must be > 0")
     report = ReadReport()
@@ -62,6 +67,9 @@ def play(path, *, rate: float = 1.0, loop: bool = False, clock: bool = False,
         from rosgraph_msgs.msg import Clock
 
         clock_pub = node.create_publisher(Clock, "/clock", 10)
+    end = time.monotonic() + max(0.0, wait_s)
+    while time.monotonic() < end and not all(p.get_subscription_count() > 0 for p in pubs.values()):
+        time.sleep(0.05)
     offsets = schedule([m.log_time_ns for m in msgs], rate)
     print(f"playing {len(msgs)} messages on {len(pubs)} topics, {offsets[-1]:.1f} s at rate {rate}")
     try:
@@ -82,6 +90,7 @@ def play(path, *, rate: float = 1.0, loop: bool = False, clock: bool = False,
                 pubs[m.topic].publish(m.data)  # serialized CDR, published as is
             if not loop:
                 break
+        time.sleep(0.5)  # let reliable messages in flight be delivered
     except KeyboardInterrupt:
         pass
     finally:

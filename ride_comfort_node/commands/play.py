@@ -14,6 +14,8 @@ def register(sub) -> None:
     p.add_argument("--clock", action="store_true",
                    help="publish /clock (rosgraph_msgs/Clock) from the log times, for use_sim_time")
     p.add_argument("--topics", nargs="*", help="only these topics (default: all supported)")
+    p.add_argument("--wait", type=float, default=2.0, metavar="S",
+                   help="wait up to S seconds for subscribers before playing (default 2)")
     p.set_defaults(func=run)
 
 
@@ -21,4 +23,4 @@ def run(args: argparse.Namespace) -> int:
     from ride_comfort_node.play import play
 
     return play(args.log, rate=args.rate, loop=args.loop, clock=args.clock, topics=args.topics,
-                ros_args=getattr(args, "ros_args", []))
+                ros_args=getattr(args, "ros_args", []), wait_s=args.wait)

@@ -1,0 +1,66 @@
+"""`ride-comfort play` over real DDS: a bundled log played into ROS reaches the node, and the
+node's metrics follow the offline replay of the same log (the full online chain)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy")
+
+from ros_helpers import RosTestContext, new_domain, ros_env, start_node, stop_process
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
+BAGS = Path(__file__).resolve().parents[1] / "bags"
+
+
+def test_play_into_the_node_matches_offline_replay(tmp_path):
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64
+
+    from ride_comfort_node.params import NodeParams
+    from ride_comfort_node.replay import replay
+
+    log = BAGS / "hard_braking_autoware.mcap"
+    params = {"speed_topic": "/localization/kinematic_state", "speed_type": "nav_msgs/msg/Odometry",
+              "accel_topic": "/localization/acceleration",
+              "accel_type": "geometry_msgs/msg/AccelWithCovarianceStamped",
+              "n_frequencies": 64, "qos_reliability": "reliable", "qos_depth": 1000}
+    domain = new_domain()
+    node = start_node(domain, params, log_path=str(tmp_path / "node.log"))
+    ros = RosTestContext(domain)
+    player = None
+    try:
+        total = ros.collect(Float64, "/ride_comfort/driver_seat/a_w/total")
+        odom = ros.collect(Odometry, "/localization/kinematic_state")
+        clock = ros.collect(Clock, "/clock")
+        assert ros.spin_until(
+            lambda: ros.node.count_publishers("/ride_comfort/driver_seat/a_w/total") > 0, 30.0
+        ), (tmp_path / "node.log").read_text()
+        ros.spin(1.0)
+        player = subprocess.Popen(
+            [sys.executable, "-m", "ride_comfort_node.cli", "play", str(log), "--rate", "3",
+             "--clock"], env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+            text=True)
+        off = replay(log, params=NodeParams(**params).validate())
+        n = off.t_s.size
+        assert ros.spin_until(lambda: len(total) >= n and player.poll() is not None, 60.0), (
+            len(total), n, player.poll())
+        ros.spin(0.5)
+        assert player.returncode == 0, player.stdout.read()
+        assert len(odom) == off.log.speed.t_s.size  # every recorded message was published
+        assert clock, "--clock published no /clock"
+        # same states, same numbers (arrival order of speed vs acceleration with equal stamps can
+        # differ over DDS, which moves the fused acceleration of a state: compare the a_v curve)
+        got = np.array([m.data for m in total])
+        assert got.size == n
+        np.testing.assert_allclose(got, off.a_v["driver_seat"], rtol=1e-4, atol=1e-9)
+        assert np.mean(np.isclose(got, off.a_v["driver_seat"], rtol=1e-12)) > 0.9
+    finally:
+        if player is not None and player.poll() is None:
+            player.kill()
+        ros.close()
+        assert stop_process(node) == 0
