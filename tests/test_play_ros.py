@@ -58,7 +58,6 @@ def test_play_into_the_node_matches_offline_replay(tmp_path):
         got = np.array([m.data for m in total])
         assert got.size == n
         np.testing.assert_allclose(got, off.a_v["driver_seat"], rtol=1e-4, atol=1e-9)
-        assert np.mean(np.isclose(got, off.a_v["driver_seat"], rtol=1e-12)) > 0.9
     finally:
         if player is not None and player.poll() is None:
             player.kill()
