@@ -315,9 +315,13 @@ def replay(
     )
 
     n_grid = est.n_cycles_per_m
-    for target in (out_mcap, rrd):  # fail now, not after the whole log
-        if target is not None and not Path(target).resolve().parent.is_dir():
-            raise FileNotFoundError(f"output folder does not exist: {Path(target).parent}")
+    for target in (out_mcap, rrd):  # create output folders now; fail now, not after the log
+        if target is not None:
+            folder = Path(target).parent
+            try:
+                folder.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise FileNotFoundError(f"cannot create output folder {folder}: {exc}") from None
     make_mcap = None
     if out_mcap is not None:
         from .mcap_sink import McapSink, PsdLayout

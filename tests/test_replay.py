@@ -73,9 +73,13 @@ def test_cli_malformed(tmp_path, capsys):
     assert "--speed-topic '/x' is not in the log" in capsys.readouterr().err
 
 
-def test_missing_output_folder_is_reported_before_replaying(tmp_path):
-    with pytest.raises(FileNotFoundError, match="output folder"):
-        replay(BAGS / "hard_braking_autoware.mcap", out_mcap=tmp_path / "nope" / "x.mcap")
+def test_output_folders_are_created_or_the_error_is_reported_first(tmp_path):
+    res = replay(BAGS / "hard_braking_autoware.mcap", out_mcap=tmp_path / "new" / "x.mcap")
+    assert (tmp_path / "new" / "x.mcap").stat().st_size > 0 and res.t_s.size > 0
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    with pytest.raises(FileNotFoundError, match="cannot create output folder"):
+        replay(BAGS / "hard_braking_autoware.mcap", out_mcap=blocker / "x.mcap")
 
 
 def test_sink_process_error_reaches_the_caller(tmp_path, monkeypatch):
