@@ -20,7 +20,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from solver.fe.generator import (
+from solver.fe.generator import (  # noqa: E402 - after the sys.path set-up
     classify_vehicle_modes,
     density_for_dof,
     generate_vehicle,

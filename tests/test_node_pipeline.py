@@ -41,7 +41,7 @@ def test_bad_samples_never_raise_and_clean_ones_match_estimator(table):
     out = [pipe.on_speed(t, v, now_s=t) for t, v in samples]
     kept = [(i, m) for i, m in enumerate(out) if m is not None]
     assert [i for i, _ in kept] == [0, 3, 6, 8]
-    for (i, m), (t, v) in zip(kept, [(0.0, 10.0), (0.02, 11.0), (0.03, 0.0), (0.05, 13.0)]):
+    for (_i, m), (t, v) in zip(kept, [(0.0, 10.0), (0.02, 11.0), (0.03, 0.0), (0.05, 13.0)]):
         _same(m, ref.update(t, v, None))
     c = pipe.policy.counters
     assert (c["non_finite"], c["negative_speed"], c["duplicate_stamp"], c["time_backwards"],

@@ -206,9 +206,9 @@ def assemble(source, prescribed=(), mass: str | None = None, spc_id: int | None 
     Ks, Bs = _Acc(nd), _Acc(nd)                     # scalar elements, CD components
     grounded: dict[int, tuple[int, float, float]] = {}
     by_type: dict[str, list] = {}
-    for eid, e in model.elements.items():
+    for e in model.elements.values():
         by_type.setdefault(e.type, []).append(e)
-    for eid, e in model.masses.items():
+    for e in model.masses.values():
         by_type.setdefault(e.type, []).append(e)
 
     # ---- scalar springs and dampers

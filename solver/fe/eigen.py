@@ -65,7 +65,7 @@ def factorize(A: sp.spmatrix, method: str = "auto"):
         except Exception as exc:  # not SPD, or the backend is missing
             if method == "cholmod":
                 raise ValueError(f"CHOLMOD factorisation failed ({exc}); K - sigma*M must be "
-                                 "positive definite (use a negative shift) or use 'splu'")
+                                 "positive definite (use a negative shift) or use 'splu'") from exc
     lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A")
     return lu.solve, "splu"
 

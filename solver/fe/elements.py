@@ -152,7 +152,7 @@ def beam_matrices(xa, xb, v, A, I1, I2, J, E, G, rho, nsm=0.0, k1=None, k2=None,
     ey = np.cross(ez, ex)
     R = np.stack([ex, ey, ez], axis=1)  # rows: element axes in basic -> u_el = R u_basic
 
-    def phi(k, I):
+    def phi(k, I):  # noqa: E741 - I is the section inertia, as in the formulas
         if k is None:
             return np.zeros(e)
         kk = bc(k)
