@@ -13,7 +13,9 @@ import importlib
 import os
 import sys
 
-COMMANDS = ("table", "fe", "analyze", "validate", "node", "play", "replay", "report", "bench")
+COMMANDS = (
+    "table", "fe", "analyze", "validate", "node", "play", "replay", "report", "demo", "bench",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

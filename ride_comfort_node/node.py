@@ -38,6 +38,7 @@ stays. Topic/type/QoS parameters are read-only.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import sys
@@ -122,6 +123,7 @@ class RideComfortNode(Node):
         self._state_pub = self.create_publisher(Float64MultiArray, "~/state", out_qos)
         self._diag_pub = self.create_publisher(diag_msg_type(), "/diagnostics", 10)
         self._load_engine()
+        self._mcap, self._rerun = self._open_recording()
         in_qos = (QoSProfile(depth=p.qos_depth, reliability=ReliabilityPolicy.RELIABLE)
                   if p.qos_reliability == "reliable" else
                   QoSProfile(depth=p.qos_depth, reliability=qos_profile_sensor_data.reliability,
@@ -158,6 +160,51 @@ class RideComfortNode(Node):
                                      self._pub(f"~/{token}/psd", Float64MultiArray))
         n = est.n_cycles_per_m
         self._grid_pub.publish(multiarray(n, [("n", len(n))]))
+
+    def _open_recording(self):
+        """The MCAP and Rerun sinks asked for by the parameters (None when off or impossible:
+        a recording that cannot be opened is an error in the log, not a reason to stop)."""
+        p, e = self.params, self.engine
+        if not (p.record_mcap or p.rerun):
+            return None, None
+        if e is None:
+            self.get_logger().error("recording needs an estimator (no table loaded): off")
+            return None, None
+        from ride_comfort_node import recording
+
+        self._rec_layout = (e.estimator.output_names, e.estimator.n_cycles_per_m.size)
+        inputs = {"speed_topic": self.resolve_topic_name(p.speed_topic), "speed_type": p.speed_type,
+                  "accel_topic": self.resolve_topic_name(p.accel_topic) if p.accel_topic else "",
+                  "accel_type": p.accel_type if p.accel_topic else ""}
+        sinks = []
+        for enabled, make in ((p.record_mcap, lambda: recording.mcap_sink(p.record_mcap, p, e, inputs)),
+                              (p.rerun, lambda: recording.rerun_sink(p.rerun, e, p.rerun_path or None,
+                                                                     p.rerun_url or None))):
+            sink = None
+            if enabled:
+                try:
+                    sink = make()
+                except Exception as exc:  # noqa: BLE001 - the node keeps running without it
+                    self.get_logger().error(f"recording off: {type(exc).__name__}: {exc}")
+            sinks.append(sink)
+        return tuple(sinks)
+
+    def close_recording(self) -> None:
+        """Finalise the recordings (called at shutdown)."""
+        for sink in (self._mcap, self._rerun):
+            if sink is not None:
+                sink.close()
+        self._mcap = self._rerun = None
+
+    def _record_input(self, topic: str, msgtype: str, msg) -> None:
+        if self._mcap is None:
+            return
+        try:
+            self._mcap.write_input(self.resolve_topic_name(topic), msgtype,
+                                   self.get_clock().now().nanoseconds, msg)
+        except Exception as exc:  # noqa: BLE001 - a recording problem never stops the node
+            self.pipeline.policy.counters["record_errors"] += 1
+            self.get_logger().error(f"recording input failed: {exc}", throttle_duration_sec=5.0)
 
     def _pub(self, topic: str, msg_type):
         if topic not in self._pubs:
@@ -212,11 +259,13 @@ class RideComfortNode(Node):
         return (stamp if (stamp is not None and self.params.use_header_stamp) else now), value, now
 
     def _on_speed(self, msg) -> None:
+        self._record_input(self.params.speed_topic, self._speed_in.name, msg)
         got = self._stamp(self._speed_in, msg)
         if got is not None:
             self._publish_metrics(self.pipeline.on_speed(*got))
 
     def _on_accel(self, msg) -> None:
+        self._record_input(self.params.accel_topic, self._accel_in.name, msg)
         got = self._stamp(self._accel_in, msg)
         if got is not None:
             self._publish_metrics(self.pipeline.on_accel(*got))
@@ -237,6 +286,21 @@ class RideComfortNode(Node):
         proc = self.pipeline.stats.proc_s[-1] if self.pipeline.stats.proc_s else math.nan
         a = math.nan if m.a_mps2 is None else m.a_mps2
         self._state_pub.publish(multiarray([m.t_s, m.v_mps, a, proc], [("field", 4)]))
+        if self._mcap is not None or self._rerun is not None:
+            self._record_metrics(m)
+
+    def _record_metrics(self, m) -> None:
+        est = self.engine.estimator
+        if (est.output_names, est.n_cycles_per_m.size) != self._rec_layout:
+            m = dataclasses.replace(m, psd=None)  # the engine changed: the PSD layout recorded no longer fits
+        try:
+            if self._mcap is not None:
+                self._mcap.write_metrics(m, stamp_ns=self.get_clock().now().nanoseconds)
+            if self._rerun is not None:
+                self._rerun.log_metrics(m, est.n_cycles_per_m)
+        except Exception as exc:  # noqa: BLE001 - a recording problem never stops the node
+            self.pipeline.policy.counters["record_errors"] += 1
+            self.get_logger().error(f"recording failed: {exc}", throttle_duration_sec=5.0)
 
     def _publish_psd(self) -> None:
         m = self.last_metrics
@@ -320,6 +384,7 @@ def main(args: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        node.close_recording()  # a normal stop always finalises the recording
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)

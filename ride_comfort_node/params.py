@@ -29,6 +29,7 @@ COHERENCES = ("isotropic", "independent", "identical", "ammon_bormann")
 ROAD_CLASSES = tuple("ABCDEFGH")
 RELIABILITIES = ("best_effort", "reliable")
 FUSION_TRIGGERS = ("speed", "any")
+RERUN_MODES = ("", "save", "spawn", "connect", "serve")
 
 
 @dataclass
@@ -74,6 +75,11 @@ class NodeParams:
     diagnostics_rate_hz: float = 1.0
     stale_timeout_s: float = 1.0  # WARN when no valid speed for this long
     max_lag_s: float = 0.1  # WARN when receive time - stamp exceeds this (falling behind)
+    # --- recording (start-up only) -----------------------------------------------------------
+    record_mcap: str = ""  # ROS 2 MCAP file of inputs, metrics, PSD and metadata; "" = off
+    rerun: str = ""  # "" = off | save (rerun_path .rrd) | spawn | connect (rerun_url) | serve
+    rerun_path: str = ""
+    rerun_url: str = ""
 
     def __post_init__(self) -> None:
         # [""] is how a ROS params file spells an empty string array
@@ -86,6 +92,9 @@ class NodeParams:
         _choice("method", self.method, METHODS)
         _choice("qos_reliability", self.qos_reliability, RELIABILITIES)
         _choice("fusion_trigger", self.fusion_trigger, FUSION_TRIGGERS)
+        _choice("rerun", self.rerun, RERUN_MODES)
+        if self.rerun == "save" and not self.rerun_path:
+            raise ValueError("rerun: 'save' needs rerun_path (an .rrd file)")
         _choice("imu_gravity_compensation", self.imu_gravity_compensation, IMU_GRAVITY_MODES)
         _choice("speed_type", normalise_type(self.speed_type), tuple(SPEED_TYPES))
         _choice("accel_type", normalise_type(self.accel_type), tuple(ACCEL_TYPES))
@@ -145,7 +154,7 @@ class NodeParams:
 
 READ_ONLY = frozenset({
     "speed_topic", "speed_type", "accel_topic", "accel_type", "qos_reliability", "qos_depth",
-    "output_qos_depth", "use_header_stamp",
+    "output_qos_depth", "use_header_stamp", "record_mcap", "rerun", "rerun_path", "rerun_url",
 })
 ESTIMATOR_KEYS = frozenset({
     "table_path", "road_class", "gd_n0_m3", "waviness", "n_min_cycles_per_m",

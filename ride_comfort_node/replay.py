@@ -102,26 +102,6 @@ def summarise(t_s, a_w: dict[str, dict[str, np.ndarray]], a_v: dict[str, np.ndar
     return out
 
 
-def run_metadata(params, engine, log: DriveLog) -> dict:
-    """Metadata recorded with a run: table provenance, road, band, method, inputs."""
-    return {
-        "table_source": engine.table_source,
-        "table_provenance": engine.provenance,
-        "road_class": params.road_class,
-        "gd_n0_m3": params.gd_n0,
-        "waviness": params.waviness,
-        "band_cycles_per_m": [params.n_min_cycles_per_m, params.n_max_cycles_per_m],
-        "coherence": params.coherence,
-        "method": params.method,
-        "n_frequencies": params.n_frequencies,
-        "outputs": list(engine.estimator.output_names),
-        "input_log": str(log.path),
-        "speed_topic": log.speed.topic,
-        "accel_topic": log.accel.topic if log.accel is not None else "",
-        "fusion_trigger": params.fusion_trigger,
-    }
-
-
 class _InlineSinks:
     """The recording sinks called in this process (live Rerun modes), timed."""
 
@@ -322,28 +302,22 @@ def replay(
                 folder.mkdir(parents=True, exist_ok=True)
             except OSError as exc:
                 raise FileNotFoundError(f"cannot create output folder {folder}: {exc}") from None
-    make_mcap = None
-    if out_mcap is not None:
-        from .mcap_sink import McapSink, PsdLayout
+    from . import recording
 
-        layout = PsdLayout.from_seat_rows(est.n_cycles_per_m, est.output_names, engine.seat_rows)
-        period = 1.0 / p.psd_rate_hz if p.psd_rate_hz > 0 else None
-        meta = run_metadata(params, engine, log)
+    make_mcap = make_rr = None
+    if out_mcap is not None:
+        inputs = {"input_log": str(log.path), "speed_topic": log.speed.topic,
+                  "accel_topic": log.accel.topic if log.accel is not None else ""}
 
         def make_mcap():
-            return McapSink(out_mcap, meta, psd_layout=layout, psd_period_s=period)
+            return recording.mcap_sink(out_mcap, params, engine, inputs)
 
-    make_rr = None
     if rerun_sink is None and rrd is not None:
-        from .rerun_sink import RerunSink
-
         # the whole spectrogram image is re-logged per refresh: about 60 refreshes per replay
         span_s = float(np.ptp(log.speed.log_ns)) * 1e-9 if log.speed.log_ns.size else 0.0
 
         def make_rr():
-            return RerunSink("save", rrd, seat_rows=engine.seat_rows,
-                             psd_refresh_s=max(1.0, span_s / 60.0))
-
+            return recording.rerun_sink("save", engine, rrd, psd_refresh_s=max(1.0, span_s / 60.0))
 
     # Receive order: merge both topics by log time (stable: speed first on ties).
     sp, ac = log.speed, log.accel

@@ -40,9 +40,9 @@ def run(args: argparse.Namespace) -> int:
     engine = build_estimator(params)
     sink = None
     if args.rerun:
-        from ride_comfort_node.rerun_sink import RerunSink
+        from ride_comfort_node.recording import rerun_sink
 
-        sink = RerunSink(args.rerun, url=args.rerun_url, seat_rows=engine.seat_rows)
+        sink = rerun_sink(args.rerun, engine, url=args.rerun_url)
     try:
         res = replay(args.log, speed_topic=args.speed_topic, accel_topic=args.accel_topic,
                      params=params, engine=engine, out_mcap=args.out_mcap, rrd=args.rrd,

@@ -51,3 +51,10 @@ ride_comfort:
     diagnostics_rate_hz: 1.0
     stale_timeout_s: 1.0        # WARN when no valid speed for this long
     max_lag_s: 0.1              # WARN when receive time - stamp exceeds this (falling behind)
+    # --- recording (start-up only) ------------------------------------------------------------
+    record_mcap: ""             # ROS 2 MCAP of inputs, metrics, PSD, metadata; "" = off.
+                                # Finalised at Ctrl-C/SIGTERM; readable up to its last chunk
+                                # if the process is killed.
+    rerun: ""                   # "" = off | save | spawn | connect | serve (Rerun view)
+    rerun_path: ""              # .rrd file for rerun: save
+    rerun_url: ""               # viewer address for rerun: connect (default local viewer)
