@@ -68,6 +68,18 @@ def _pyplot():
     return plt
 
 
+def _save(plt, fig, out_dir, name: str):
+    """Write a figure as out_dir/name (PNG, folders created) and close it; returns the path."""
+    from pathlib import Path
+
+    fig.tight_layout()
+    path = Path(out_dir) / name
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def response_names(model) -> tuple[str, ...]:
     """The paper's nine responses as named in the model (body CG acceleration, deflections, loads)."""
     names = [r.name for r in model.responses]
@@ -217,7 +229,6 @@ def qs_departure(out_dir=None, n_frequencies: int = 256, road_class: str = "B") 
 
 
 def _departure_figure(curves, names, out_dir):
-    from pathlib import Path
 
     plt = _pyplot()
 
@@ -234,12 +245,7 @@ def _departure_figure(curves, names, out_dir):
     axes[0, 0].set_ylabel("RMS / max exact RMS")
     axes[1, 0].set_ylabel("(QS − exact) / exact, %")
     axes[0, 0].legend(fontsize=7)
-    fig.tight_layout()
-    path = Path(out_dir) / "qs_departure.png"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, out_dir, "qs_departure.png")
 
 
 def fe_vehicle_run(out_dir=None, road_class: str = "B", n_frequencies: int = 256) -> dict:
@@ -257,7 +263,6 @@ def fe_vehicle_run(out_dir=None, road_class: str = "B", n_frequencies: int = 256
     res = {m: pem.transient_psd(table, road, prof, n, m) for m in pem.METHODS}
     out = {m: {seat: float(av[-1]) for seat, av in r.a_v.items()} for m, r in res.items()}
     if out_dir is not None:
-        from pathlib import Path
 
         plt = _pyplot()
 
@@ -275,9 +280,5 @@ def fe_vehicle_run(out_dir=None, road_class: str = "B", n_frequencies: int = 256
             ax.grid(alpha=0.3)
         np.atleast_1d(axes)[0].set_ylabel("weighted RMS (m/s²)")
         np.atleast_1d(axes)[0].legend(fontsize=7)
-        fig.tight_layout()
-        path = Path(out_dir) / "fe_vehicle_seats.png"
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        _save(plt, fig, out_dir, "fe_vehicle_seats.png")
     return out

@@ -48,8 +48,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import io
-import os
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -60,7 +58,13 @@ from ..models import LinearModel
 from .assemble import FEModel, assemble
 from .constraints import Reduction
 from .eigen import Modes
-from .reduce import file_sha256, load_declaration, prescribed_dofs, reduced_model
+from .reduce import (
+    file_sha256,
+    load_declaration,
+    prescribed_dofs,
+    read_declaration,
+    reduced_model,
+)
 
 __all__ = ["OP2Modes", "model_from_op2", "read_op2_modes", "table_from_op2"]
 
@@ -283,16 +287,7 @@ def _load_op2_declaration(source, with_bdf: bool) -> dict:
         return load_declaration(source)
     # reduce.load_declaration insists on road_grid/grounded_elements: check a copy whose
     # contacts carry a placeholder, keep the original contacts
-    if isinstance(source, (str, os.PathLike)):
-        p = Path(source)
-        if not p.is_file():
-            raise FileNotFoundError(f"declaration {str(p)!r} not found")
-        try:
-            doc = tomllib.loads(p.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise ValueError(f"{p}: invalid TOML: {exc}") from None
-    else:
-        doc = dict(source)
+    doc = read_declaration(source)
     contacts = doc.get("contacts", [])
     for k, c in enumerate(contacts):
         if "road_grid" in c or "grounded_elements" in c:

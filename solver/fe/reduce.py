@@ -83,18 +83,22 @@ def sidecar_path(bdf_path) -> Path:
                             f"{p.with_suffix('.toml').name}) next to {p}")
 
 
+def read_declaration(source) -> dict:
+    """The declaration as a dict: a path to a TOML file (read) or a mapping (copied)."""
+    if not isinstance(source, (str, os.PathLike)):
+        return dict(source)
+    path = Path(source)
+    if not path.is_file():
+        raise FileNotFoundError(f"declaration {str(path)!r} not found")
+    try:
+        return tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: invalid TOML: {exc}") from None
+
+
 def load_declaration(source) -> dict:
     """Read and check a declaration (path to TOML, or dict); returns a dict."""
-    if isinstance(source, (str, os.PathLike)):
-        path = Path(source)
-        if not path.is_file():
-            raise FileNotFoundError(f"declaration {str(path)!r} not found")
-        try:
-            doc = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise ValueError(f"{path}: invalid TOML: {exc}") from None
-    else:
-        doc = dict(source)
+    doc = read_declaration(source)
     if doc.get("format", "ride-comfort-fe") != "ride-comfort-fe":
         raise ValueError(f"declaration format must be 'ride-comfort-fe', got {doc.get('format')!r}")
     if doc.get("version", 1) != 1:
