@@ -23,6 +23,7 @@ from .pem import (
     spatial_grid,
     table_response,
     trapezoid_weights,
+    valid_speed_mps,
 )
 
 
@@ -85,6 +86,7 @@ class Estimator:
         )
         if not names:
             raise ValueError("the table has no weighted seat acceleration outputs; name outputs")
+        self.max_speed_mps = valid_speed_mps(table, road, config.method)
         h = table_response(table, names)
         for k in names:
             if meta[k].get("quantity") != "acceleration" or not meta[k].get("weighting"):
@@ -115,6 +117,9 @@ class Estimator:
             raise ValueError(f"speed must be >= 0 m/s (reversing is outside the method), got {v}")
         if a_mps2 is not None and not np.isfinite(a_mps2):
             raise ValueError(f"acceleration must be finite, got {a_mps2}")
+        if v > self.max_speed_mps:
+            raise ValueError(f"speed {v} m/s is above {self.max_speed_mps:.2f} m/s, the table's "
+                             "frequency grid limit")
         if last_t_s is not None and t <= last_t_s:
             raise ValueError(f"time stamp {t} s is not after the previous one {last_t_s} s")
 

@@ -56,20 +56,37 @@ class PoleResidue:
 
 
 def table_response(table, outputs=None) -> PoleResidue:
-    """The pole–residue form of a table's outputs (all, or those named in ``outputs``)."""
+    """The pole–residue form of a table's outputs (all, or those named in ``outputs``).
+
+    A tabulated table gives its fitted rational model (``TabulatedTable.rational``), valid on
+    its frequency grid only: see ``valid_speed_mps``.
+    """
     names = [o["name"] for o in table.outputs]
     pick = list(range(len(names))) if outputs is None else [_index(names, o) for o in outputs]
-    if not hasattr(table, "poles"):
-        raise ValueError(
-            f"{type(table).__name__} has no poles: the PEM engine needs a pole-residue table "
-            "(tabulated FRFs can only be evaluated with frf(f))"
-        )
+    if hasattr(table, "rational"):
+        poles, residues, direct = table.rational()
+    else:
+        poles, residues, direct = table.poles, table.residues, table.direct
     return PoleResidue(
-        poles=np.asarray(table.poles, dtype=complex),
-        residues=np.asarray(table.residues, dtype=complex)[:, pick, :],
-        direct=np.asarray(table.direct, dtype=complex)[:, pick, :],
+        poles=np.asarray(poles, dtype=complex),
+        residues=np.asarray(residues, dtype=complex)[:, pick, :],
+        direct=np.asarray(direct, dtype=complex)[:, pick, :],
         names=tuple(names[i] for i in pick),
     )
+
+
+def valid_speed_mps(table, road, method: str) -> float:
+    """Highest speed, m/s, at which the table covers f = v·n_max (inf for pole–residue tables).
+
+    Tabulated tables hold a frequency grid: their fitted model is valid on it only, and only
+    for the quasi-stationary form (ValueError for the evolutionary one).
+    """
+    if not hasattr(table, "f_hz"):
+        return np.inf
+    if method != "quasi-stationary":
+        raise ValueError("a tabulated FRF table supports method 'quasi-stationary' only (its "
+                         "fitted poles need not be the system's); build a pole-residue table")
+    return float(table.f_hz[-1]) / road.n_max
 
 
 def _index(names, name):
@@ -427,6 +444,10 @@ def transient_psd(
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     n = spatial_grid(road) if n_cycles_per_m is None else np.asarray(n_cycles_per_m, float)
     x = road_inputs(road, n, table)
+    v_max = valid_speed_mps(table, road, method)
+    if profile.v_mps.max() > v_max:
+        raise ValueError(f"speed {profile.v_mps.max():.2f} m/s exceeds {v_max:.2f} m/s, where "
+                         f"f = v·n_max leaves the table's frequency grid")
     h = table_response(table, outputs)
     meta = {o["name"]: o for o in table.outputs}
     psd = run_profile(SpatialPEM(h, n, x), profile, method, max_substep_s)

@@ -365,6 +365,18 @@ class TabulatedTable(_TableBase):
                              f"[{f.min()}, {f.max()}]")
         return self._fitted()(f)
 
+    def rational(self):
+        """The fitted model as (poles (r,), residues (r, O, I), direct (3, O, I)), complex:
+        H(s) = Σ R_r/(s − λ_r) + D0 + D1·s, valid on the grid [f_hz[0], f_hz[-1]] only (the
+        poles of a fit on positive frequencies need not pair up, so use it for steady-state,
+        quasi-stationary evaluation)."""
+        fit = self._fitted()
+        r = fit.poles.size
+        o, i = fit.shape
+        direct = np.zeros((3, o, i), dtype=complex)
+        direct[0], direct[1] = fit.coef[r].reshape(o, i), fit.coef[r + 1].reshape(o, i)
+        return fit.poles.copy(), fit.coef[:r].reshape(r, o, i), direct
+
     def select(self, names: list[str]) -> TabulatedTable:
         """Copy keeping only the named outputs, in that order."""
         idx = self._indices(list(names))

@@ -224,3 +224,38 @@ def test_real_form_equals_pole_residue_sum(car):
     odd = pem.PoleResidue(h.poles, h.residues * 1j ** np.arange(h.poles.size)[:, None, None],
                           h.direct, h.names)
     assert pem.RealForm.from_pole_residue(odd) is None
+
+
+def test_tabulated_table_runs_quasi_stationary_within_its_grid(car, road):
+    """Measured-style FRFs (the 7-DOF car's direct FRF on a 0-60 Hz grid, every 0.25 Hz) as a
+    table: the online estimator on it gives the seat a_w of the direct FRF integrated by quad."""
+    from solver.table import TabulatedTable
+
+    model, _ = car
+    names = ["driver_seat.z", "driver_seat.x", "driver_seat.y"]
+    sub = model.select(names)
+    grid = np.linspace(0.0, 60.0, 241)
+    tab = TabulatedTable(sub.input_names, sub.input_positions_m,
+                         [r.metadata() for r in sub.responses], {"source": "test"},
+                         f_hz=grid, H=sub.direct_frf(grid))
+    v = 15.0
+    est = Estimator(tab, road, EstimatorConfig(n_frequencies=2048))
+    got = est.update(0.0, v).a_w["driver_seat"]
+    w = {"z": weighting("Wk"), "x": weighting("Wd"), "y": weighting("Wd")}
+
+    def g(n, k):
+        h = sub.direct_frf(np.atleast_1d(v * n))
+        s = road.input_psd_matrix(np.atleast_1d(n), model.wheelbase_m, model.track_m)
+        gy = np.einsum("noi,nij,noj->no", h, s, h.conj()).real[0, k]
+        return gy * abs(w["zxy"[k]].freqresp(np.atleast_1d(v * n))[0]) ** 2
+
+    for k, ax in enumerate("zxy"):
+        ref = np.sqrt(quad(lambda u, k=k: g(np.exp(u), k) * np.exp(u), np.log(road.n_min),
+                           np.log(road.n_max), limit=400, epsrel=1e-9,
+                           points=np.log([1.0 / v, 1.6 / v, 11.0 / v]))[0])
+        assert got[ax] == pytest.approx(ref, rel=1e-4), ax
+    # beyond the grid (f = v·n_max > 60 Hz) the table has no data: a clear error, no extrapolation
+    with pytest.raises(ValueError, match="frequency grid"):
+        est.update(1.0, 25.0)
+    with pytest.raises(ValueError, match="quasi-stationary"):
+        Estimator(tab, road, EstimatorConfig(method="evolutionary"))
