@@ -172,3 +172,33 @@ def test_cli_build_and_info(tmp_path, capsys):
     assert len(info["modes"]) == 1 and info["band_hz"] == [0.1, 5.0]
     assert info["provenance"]["method"]["residual"] is True
     assert main(["table", "info", str(tmp_path / "missing.npz")]) == 2
+
+
+def test_table_import_cli_from_measured_style_frfs(tmp_path):
+    """`ride-comfort table import`: grid FRFs + metadata in, a loadable table out whose FRF
+    between grid points follows the model the data came from."""
+    import numpy as np
+
+    from ride_comfort_node.cli import main
+    from solver import table as tbl
+    from solver.models import load_model
+
+    m = load_model("full_car_7dof").select(["driver_seat.z", "body_cg.z"])
+    grid = np.linspace(0.0, 40.0, 161)
+    np.savez(tmp_path / "frf.npz", f_hz=grid, H=m.direct_frf(grid))
+    outs = "\n".join(
+        f'[[outputs]]\nname = "{r.name}"\nquantity = "{r.quantity}"\nunit = "{r.unit}"\n'
+        f'location = "{r.location}"\naxis = "{r.axis}"\nweighting = "{r.weighting or ""}"\n'
+        f"factor = {r.factor}\n" for r in m.responses)
+    pos = ", ".join(f"[{x}, {y}]" for x, y in m.input_positions_m)
+    (tmp_path / "meta.toml").write_text(
+        f"inputs = {m.input_names!r}\ninput_positions_m = [{pos}]\n".replace("'", '"') + outs)
+    assert main(["table", "import", str(tmp_path / "frf.npz"), "--meta",
+                 str(tmp_path / "meta.toml"), "-o", str(tmp_path / "t.npz")]) == 0
+    t = tbl.load(tmp_path / "t.npz")
+    f = np.linspace(0.1, 40.0, 997)  # mostly between grid points
+    ref = m.direct_frf(f)
+    assert np.abs(t.frf(f) - ref).max() < 1e-5 * np.abs(ref).max()
+    (tmp_path / "bad.npz").write_bytes(b"not a zip")
+    assert main(["table", "import", str(tmp_path / "bad.npz"), "--meta",
+                 str(tmp_path / "meta.toml"), "-o", str(tmp_path / "u.npz")]) == 2

@@ -2,6 +2,7 @@
 
     ride-comfort table build MODEL -o TABLE [--band 0.1 15] [--modes N] [--no-residual]
                              [--damping physical|modal] [--zeta Z]
+    ride-comfort table import FRF.npz --meta META.toml -o TABLE [--fit-poles N]
     ride-comfort table info TABLE [--json]
 
 MODEL is a TOML model file or a built-in name (quarter_car, full_car_7dof).
@@ -32,6 +33,17 @@ def register(subparsers) -> None:
     b.add_argument("--zeta", type=float, default=None,
                    help="with --damping modal: one damping ratio for all modes")
     b.set_defaults(func=run)
+    m = sub.add_parser("import", help="a tabulated table from measured/computed FRFs on a grid")
+    m.add_argument("frf", help=".npz with f_hz (F,) in Hz and H (F, outputs, inputs) complex, "
+                               "per m of road elevation")
+    m.add_argument("--meta", required=True,
+                   help="TOML: inputs = [names], input_positions_m = [[x, y], ...], and one "
+                        "[[outputs]] table per output (name, quantity, unit, location, axis, "
+                        "weighting, factor)")
+    m.add_argument("-o", "--output", required=True, help="table file to write (.npz)")
+    m.add_argument("--fit-poles", type=int, default=None, metavar="N",
+                   help="poles of the rational fit (default: smallest reaching 1e-6)")
+    m.set_defaults(func=run)
     i = sub.add_parser("info", help="print a table's inputs, outputs, modes and provenance")
     i.add_argument("table", help="table file (.npz)")
     i.add_argument("--json", action="store_true", help="machine-readable output")
@@ -86,6 +98,40 @@ def _print_human(info: dict) -> None:
         print(f"  parameters: {json.dumps(info['provenance']['parameters'], sort_keys=True)}")
 
 
+def _import(args) -> int:
+    """Read FRFs on a grid and their metadata, fit, report the fit errors, write the table."""
+    import hashlib
+    import tomllib
+    from pathlib import Path
+
+    import numpy as np
+
+    from solver.table import TabulatedTable
+
+    try:
+        with np.load(args.frf, allow_pickle=False) as z:
+            f_hz, H = np.asarray(z["f_hz"], dtype=float), np.asarray(z["H"], dtype=complex)
+    except KeyError as exc:
+        raise ValueError(f"{args.frf}: needs arrays f_hz and H ({exc})") from None
+    except (OSError, ValueError, EOFError) as exc:
+        raise ValueError(f"{args.frf}: not a readable .npz of FRFs ({exc})") from None
+    meta = tomllib.loads(Path(args.meta).read_text())
+    missing = {"inputs", "input_positions_m", "outputs"} - set(meta)
+    if missing:
+        raise ValueError(f"{args.meta}: missing {sorted(missing)}")
+    prov = {"source": "tabulated FRF import", "frf_file": Path(args.frf).name,
+            "frf_sha256": hashlib.sha256(Path(args.frf).read_bytes()).hexdigest()}
+    table = TabulatedTable(list(meta["inputs"]), np.asarray(meta["input_positions_m"], float),
+                           list(meta["outputs"]), prov, f_hz=f_hz, H=H, fit_poles=args.fit_poles)
+    table.frf(f_hz[:1])  # fit now, so that its errors can be reported
+    table.save(args.output)
+    print(f"wrote {args.output}: {H.shape[1]} outputs x {H.shape[2]} inputs on {f_hz.size} "
+          f"frequencies {f_hz[0]:g}-{f_hz[-1]:g} Hz; fit RMS misfit {table.fit_rms_error:.1e}, "
+          f"hold-out (interpolation) error {table.holdout_error():.1e}; quasi-stationary use up "
+          f"to v = {f_hz[-1]:g} Hz / n_max")
+    return 0
+
+
 def run(args) -> int:
     from solver import table as tbl
 
@@ -104,6 +150,8 @@ def run(args) -> int:
               f"modes, {table.n_out} outputs x {table.n_in} inputs; reduction error 0.1-100 Hz "
               f"(peak-normalised) max {err[worst]:.2e} ({worst})")
         return 0
+    if args.table_command == "import":
+        return _import(args)
     info = _describe(tbl.load(args.table))
     if args.json:
         print(json.dumps(info, indent=2))
