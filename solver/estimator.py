@@ -108,7 +108,7 @@ class Estimator:
         self._last = None  # (t, v, a, s)
         self._z = None
 
-    def check(self, t_s: float, v_mps: float, a_mps2: float | None, last_t_s: float | None) -> None:
+    def _check(self, t_s: float, v_mps: float, a_mps2: float | None, last_t_s: float | None) -> None:
         """Raise ValueError unless (t, v, a) is a valid state after a state at ``last_t_s``."""
         t, v = float(t_s), float(v_mps)
         if not (np.isfinite(t) and np.isfinite(v)):
@@ -125,7 +125,7 @@ class Estimator:
 
     def update(self, t_s: float, v_mps: float, a_mps2: float | None = None) -> Metrics:
         """Metrics at a new state; raises ValueError on NaN/inf, negative speed or t not increasing."""
-        self.check(t_s, v_mps, a_mps2, None if self._last is None else self._last[0])
+        self._check(t_s, v_mps, a_mps2, None if self._last is None else self._last[0])
         t, v = float(t_s), float(v_mps)
         return self._metrics(t, v, a_mps2, self._psd(t, v, a_mps2))
 
