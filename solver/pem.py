@@ -5,9 +5,10 @@ road input x̃_j(n)·e^{i2πn s(t)} gives the transient spatial PSD G_y(n, t) = 
 With the table in pole–residue form H(s) = Σ_r R_r/(s − λ_r) + D0 + D1 s + D2 s² every pseudo
 response has the same structure
 
-    ỹ(n, o, j) = Σ_r P[n, r, o, j] · g[n, r] + (polynomial terms)·w,   P = R·X (speed-free),
+    ỹ(n, o, j) = Σ_i H̃(n, o, i) · X(n, i, j),   H̃(n) = Σ_r g[n, r] · R_r + (polynomial terms)·w,
 
-with w = e^{i2πn s(t)} and g the state of the scalar mode equation g' = λ_r g + w:
+with X the road's pseudo-excitations, w = e^{i2πn s(t)} and g the state of the scalar mode
+equation g' = λ_r g + w (one state per pole and spatial frequency, whatever the inputs):
 
 * ``quasi-stationary`` (the paper's form): g is the steady state at the current speed,
   g = w / (i2πv(t)n − λ_r);
@@ -16,6 +17,8 @@ with w = e^{i2πn s(t)} and g the state of the scalar mode equation g' = λ_r g 
 
 ISO 2631-1 weighting is applied by forming W(s)·H(s) in pole–residue form, i.e. by appending
 the weighting filter's states as extra poles, so weighted results are exact in both forms.
+Per state the work is one matrix product g·R over all n (BLAS-3) and N small H̃·X products;
+the quasi-stationary g·R runs on real coefficients (``RealForm``, conjugate pairs).
 """
 
 from __future__ import annotations
