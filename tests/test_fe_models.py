@@ -184,12 +184,14 @@ def _first(modes, label):
 
 def test_design_check_vehicle_modes(vehicle_modes):
     """Design targets of the generated vehicle (checks of the design, not verification):
-    body bounce/pitch/roll 1-1.6 Hz, seat bounce 3-5 Hz, powertrain 4-15 Hz,
+    body bounce 1.0-1.3 Hz, pitch 1.3-1.6 Hz and above bounce (rear ride rate above the
+    front one, "flat ride"), roll 1.2-1.8 Hz, seat bounce 3-5 Hz, powertrain 4-15 Hz,
     wheel hop 10-13 Hz, first torsion and first vertical bending 20-35 Hz."""
-    for label, lo, hi in (("bounce", 1.0, 1.6), ("pitch", 1.0, 1.6), ("roll", 1.0, 1.6),
+    for label, lo, hi in (("bounce", 1.0, 1.3), ("pitch", 1.3, 1.6), ("roll", 1.2, 1.8),
                           ("seat", 3.0, 5.0), ("powertrain", 4.0, 15.0),
                           ("wheel_hop", 10.0, 13.0), ("bending", 20.0, 35.0)):
         assert lo <= _first(vehicle_modes, label) <= hi, label
+    assert _first(vehicle_modes, "bounce") < _first(vehicle_modes, "pitch")
     # the main torsion mode (largest global twist) must be in the band
     tors = [m for m in vehicle_modes if m["label"] == "torsion"]
     main = max(tors, key=lambda m: m["score"]["global"])

@@ -326,7 +326,7 @@ class VehicleSpec:
     bending_factor: dict = field(default_factory=lambda: {
         "floor": 16.0, "roof": 16.0, "side": 6.0, "pillar": 1.0, "bulkhead": 16.0})
     nsm_kg_m2: dict = field(default_factory=lambda: {
-        "floor": 12.0, "roof": 2.0, "side": 0.0, "pillar": 0.0, "bulkhead": 3.0})
+        "floor": 6.0, "roof": 2.0, "side": 0.0, "pillar": 0.0, "bulkhead": 3.0})
     sections_m: dict = field(default_factory=lambda: {
         "sill": (0.08, 0.10, 1.2e-3, 1.2e-3),
         "sill_top": (0.05, 0.05, 1.2e-3, 1.2e-3),
@@ -341,11 +341,16 @@ class VehicleSpec:
     beam_nsm_kg_m: dict = field(default_factory=lambda: {
         "sill": 15.0, "rail": 10.0, "tunnel": 15.0, "cross": 3.0, "pillar": 6.0,
         "roof_rail": 5.0, "belt": 4.0})
+    # placed so the sprung pitch radius of gyration squared is about 0.85 a b (dynamic index
+    # < 1): with the rear ride rate above the front one, bounce is then the lowest body mode
+    # and pitch lies above it, as in a usual "flat ride" passenger car
     masses: tuple = (
         ("fuel_tank", 1.10, 0.0, 0.30, 45.0),
-        ("front_end_battery_radiator", 4.50, 0.0, 0.30, 40.0),
+        ("front_end_battery_radiator", 3.80, 0.0, 0.30, 40.0),
         ("instrument_panel_hvac", 3.25, 0.0, 0.85, 35.0),
-        ("rear_bumper_spare_wheel", 0.0, 0.0, 0.30, 30.0),
+        ("rear_bumper_spare_wheel", 0.90, 0.0, 0.30, 30.0),
+        ("rear_seat_bench", 1.60, 0.0, 0.30, 30.0),
+        ("centre_console_carpet", 2.50, 0.0, 0.30, 30.0),
     )
     e_pa: float = 2.1e11
     nu: float = 0.3
@@ -359,7 +364,7 @@ class VehicleSpec:
     mount_c_ns_m: tuple = (400.0, 400.0, 700.0)
     # corners
     unsprung_kg: tuple = (40.0, 45.0)                         # per wheel, front and rear
-    ride_hz: tuple = (1.15, 1.30)                              # front, rear ride frequency
+    ride_hz: tuple = (1.10, 1.35)                              # front, rear ride frequency
     suspension_zeta: float = 0.30
     suspension_k_xy_n_m: tuple = (5.0e5, 1.0e6)
     suspension_k_rot_n_m_rad: float = 1.0e6
