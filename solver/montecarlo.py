@@ -11,6 +11,7 @@ accelerations are integrated with the same step. The ensemble RMS per time is th
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,6 +19,9 @@ from scipy.linalg import expm
 
 from .profile import SpeedProfile
 from .road import realise_tracks
+
+
+__all__ = ["MonteCarloResult", "TimeSeries", "simulate", "simulate_time_series"]
 
 
 @dataclass
@@ -166,7 +170,7 @@ def simulate(
         _x_grid, q = realise_tracks(road, length, dx_m, model.track_m, b, rng)
         pos_m = s[None, :] - lag[:, None] + lag.max() + dx_m  # (4, steps+1), ≥ 0 on the grid
         u = _sample(q, side, pos_m, dx_m)  # (b, 4, steps+1)
-        y2 = _integrate(step, C, D, Dd, K, Fk, u, dt_s, at, A.shape[0])
+        y2 = _integrate(step, C, D, Dd, K, Fk, u, dt_s, at, A.shape[0]) ** 2
         sum2 += y2.sum(axis=0)
         sum4 += (y2**2).sum(axis=0)
         done += b
@@ -177,6 +181,117 @@ def simulate(
         rel = np.where(mean2 > 0, 0.5 * np.sqrt(var2) / mean2, 0.0)
     return MonteCarloResult(profile.t_s.copy(), tuple(names), tuple(w is not None for w in wlist),
                             sigma, rel, n_samples, dt_s, seed)
+
+
+@dataclass
+class TimeSeries:
+    """Responses of individual road realisations along a drive (no ensemble averaging).
+
+    t_s (T,) times, s; v_mps (T,) speed, m/s; s_m (T,) travelled distance of the leading
+    axle, m; ``names`` (O,) response names; ``y`` (b, T, O) the responses of b independent
+    realisations in their units (unweighted unless ``weighted``); ``gd_n0_m3`` (T,) the
+    road's G_d(n0) under the leading axle, m^3; ``dt_s`` the integration step; ``seed``.
+    """
+
+    t_s: np.ndarray
+    v_mps: np.ndarray
+    s_m: np.ndarray
+    names: tuple[str, ...]
+    y: np.ndarray
+    gd_n0_m3: np.ndarray
+    dt_s: float
+    seed: int
+
+
+def simulate_time_series(
+    model,
+    road,
+    profile: SpeedProfile,
+    n_samples: int = 1,
+    dt_s: float = 1e-3,
+    seed: int = 0,
+    outputs=None,
+    weighted: bool = False,
+    every: int = 1,
+    dx_m: float = 0.02,
+    roughness_scale: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> TimeSeries:
+    """Response time histories of the full model on independent random roads.
+
+    The same integration as :func:`simulate` (exact first-order-hold steps of the full
+    state space from static equilibrium, rear wheels a wheelbase behind), but the responses
+    of each realisation are returned every ``every`` steps instead of their ensemble RMS:
+    this is the synthetic "measured" signal (e.g. an IMU's vertical acceleration) for
+    identification tests. The profile is resampled at ``dt_s`` by linear interpolation.
+
+    Parameters
+    ----------
+    model : solver.models.LinearModel (full, unreduced).
+    road : solver.road.Road, the road's spectrum shape and level.
+    profile : speed history, m/s.
+    n_samples : number of independent realisations b.
+    dt_s : integration step, s.
+    seed : seed of the realisations.
+    outputs : response names (default all).
+    weighted : apply the responses' ISO 2631-1 weightings (default: plain responses).
+    every : keep one sample in ``every`` steps (output rate 1/(every·dt_s) Hz).
+    dx_m : spatial step of the realised road, m.
+    roughness_scale : optional function of the road coordinate x (m, along the drive from
+        the leading axle's start) giving the factor on G_d: the elevations are multiplied by
+        its square root, so a step in it is a change of road class along the drive.
+    """
+    from .weighting import weighting as get_weighting
+
+    names = [r.name for r in model.responses] if outputs is None else list(outputs)
+    model = model.select(names)
+    wlist = [
+        get_weighting(r.weighting) if weighted and r.quantity == "acceleration" and r.weighting
+        else None
+        for r in model.responses
+    ]
+    A, B, Bd, C, D, Dd = _cascade(model.state_space(), wlist)
+    every = int(every)
+    if every < 1:
+        raise ValueError(f"every must be an integer >= 1, got {every}")
+    t_end = float(profile.t_s[-1] - profile.t_s[0])
+    steps = int(np.ceil(t_end / dt_s - 1e-9))
+    t = profile.t_s[0] + dt_s * np.arange(steps + 1)
+    v = np.interp(t, profile.t_s, profile.v_mps)
+    if v.max() * road.n_max * dt_s > 0.2:
+        raise ValueError(f"dt_s = {dt_s} s does not resolve v·n_max = {v.max() * road.n_max:.1f} Hz")
+    s = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * dt_s)])
+    at = np.arange(0, steps + 1, every)
+    pos = model.input_positions_m[:, 0]
+    lag = pos.max() - pos
+    side = np.where(model.input_positions_m[:, 1] > 0, 0, 1)
+    span = s[-1] + lag.max() + 2 * dx_m
+    length = max(4.0 * span, 400.0)
+    Phi, G, Gd = _foh(A, B, Bd, dt_s)
+    step = np.hstack([Phi, G - Gd / dt_s, Gd / dt_s])
+    K = np.asarray(model.dense()[2])
+    Fk = model.input_matrices()[0]
+    rng = np.random.default_rng(seed)
+    pos_m = s[None, :] - lag[:, None] + lag.max() + dx_m
+    scale = np.ones(s.size) if roughness_scale is None else None
+    if roughness_scale is not None:
+        x_road = s[None, :] - lag[:, None]  # road coordinate under each contact, m
+        factor = np.asarray(roughness_scale(np.maximum(x_road, 0.0)), dtype=float)
+        if factor.shape != x_road.shape or not np.all(np.isfinite(factor) & (factor > 0)):
+            raise ValueError("roughness_scale must return finite factors > 0, one per position")
+        amp = np.sqrt(factor)
+    ys = []
+    done = 0
+    while done < n_samples:
+        b = min(250, n_samples - done)
+        _x_grid, q = realise_tracks(road, length, dx_m, model.track_m, b, rng)
+        u = _sample(q, side, pos_m, dx_m)
+        if roughness_scale is not None:
+            u *= amp[None]
+        ys.append(_integrate(step, C, D, Dd, K, Fk, u, dt_s, at, A.shape[0]))
+        done += b
+    gd_front = road.gd_n0_m3 * (scale if scale is not None else factor[int(np.argmin(lag))])
+    return TimeSeries(t[at], v[at], s[at], tuple(names), np.concatenate(ys, axis=0),
+                      gd_front[at], dt_s, seed)
 
 
 def _sample(q, side, pos_m, dx_m):
@@ -191,7 +306,7 @@ def _sample(q, side, pos_m, dx_m):
 
 
 def _integrate(step, C, D, Dd, K, Fk, u, dt_s, at, n_state):
-    """Squared outputs (b, len(at), O) of one batch, starting in static equilibrium on the road."""
+    """Outputs (b, len(at), O) of one batch, starting in static equilibrium on the road."""
     b, m, T = u.shape
     nd = K.shape[0]
     x = np.zeros((n_state, b))
@@ -201,16 +316,16 @@ def _integrate(step, C, D, Dd, K, Fk, u, dt_s, at, n_state):
     want = np.zeros(T, dtype=bool)
     want[at] = True
     rows = {k: i for i, k in enumerate(at)}
-    y2 = np.empty((b, at.size, C.shape[0]))
+    y_out = np.empty((b, at.size, C.shape[0]))
     stack = np.empty((n_state + 2 * m, b))
     for k in range(T):
         if want[k]:
             y = C @ x + D @ u[:, :, k].T + Dd @ du[:, :, k].T
-            y2[:, rows[k]] = (y**2).T
+            y_out[:, rows[k]] = y.T
         if k == T - 1:
             break
         stack[:n_state] = x
         stack[n_state:n_state + m] = u[:, :, k].T
         stack[n_state + m:] = u[:, :, k + 1].T
         x = step @ stack
-    return y2
+    return y_out
