@@ -20,7 +20,6 @@ from scipy.linalg import expm
 from .profile import SpeedProfile
 from .road import realise_tracks
 
-
 __all__ = ["MonteCarloResult", "TimeSeries", "simulate", "simulate_time_series"]
 
 

@@ -43,8 +43,14 @@ import numpy as np
 import scipy.signal
 import scipy.stats
 
-from .pem import apply_weightings, road_inputs, spatial_grid, substeps, table_response
-from .pem import trapezoid_weights
+from .pem import (
+    apply_weightings,
+    road_inputs,
+    spatial_grid,
+    substeps,
+    table_response,
+    trapezoid_weights,
+)
 from .road import ISO8608_GD_N0, Road
 from .weighting import Weighting
 
