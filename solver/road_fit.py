@@ -442,14 +442,23 @@ def fit_profile(profile: TwoTrackProfile, segment_m: float | None = None, band=N
     m = counts[keep].astype(float)
     X = np.column_stack([np.ones_like(ln_n), -ln_n])
     sw = np.sqrt(m)
-    coef, *_ = np.linalg.lstsq(X * sw[:, None], ln_g * sw, rcond=None)
-    resid = ln_g - X @ coef
+    u = np.log(n_b / N0_CYCLES_PER_M)
+    jensen = np.zeros_like(ln_g)
+    for _ in range(3):
+        coef, *_ = np.linalg.lstsq(X * sw[:, None], (ln_g - jensen) * sw, rcond=None)
+        # a band's mean of G over its bins exceeds G at the bins' mean ln n (convexity of
+        # n^-w): ln mean(e^{-w u}) + w mean(u), recomputed with the current w
+        ew = np.bincount(idx, weights=np.exp(-coef[1] * u), minlength=edges.size - 1)[keep]
+        jensen = np.log(ew / counts[keep]) + coef[1] * ln_n
+    resid = ln_g - jensen - X @ coef
     dof = ln_g.size - 2
     s2 = float((m * resid) @ resid) / dof  # variance of ln for a single-bin band
     cov = s2 * np.linalg.inv(X.T @ (X * m[:, None]))
-    # E[ln of a band mean] lies below ln of the true mean by about half its variance
-    # (s2/m, lognormal); the weighted mean of that bias goes back on the intercept.
-    ln_g0 = float(coef[0]) + 0.5 * s2 * float(np.sum(m * (1.0 / m)) / np.sum(m))
+    # E[ln of a band mean] lies below ln of the true mean by about half its variance,
+    # b = -s2/(2m) per band (lognormal); remove what that bias does to the fitted line.
+    xtwx = X.T @ (X * m[:, None])
+    coef = coef - np.linalg.solve(xtwx, X.T @ (m * (-0.5 * s2 / m)))
+    ln_g0 = float(coef[0])
     se_g, se_w = float(math.sqrt(cov[0, 0])), float(math.sqrt(cov[1, 1]))
     t = float(scipy.stats.t.ppf(0.5 * (1 + level), dof))
     g0 = math.exp(ln_g0)
