@@ -15,7 +15,7 @@ import sys
 
 COMMANDS = (
     "table", "fe", "analyze", "validate", "node", "play", "replay", "report", "demo", "bench",
-    "sim", "road",
+    "sim",
 )
 
 
