@@ -23,15 +23,13 @@ Structural damping (GE, PARAM G) is not converted to viscous damping.
 from __future__ import annotations
 
 import os
-import re
-from collections import Counter
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
 
 from .constraints import Constraint, Reduction, build_transformation, rbe2_rows, rbe3_rows
+from .deck import Deck, deck_from_model, read_deck
 from .families import FAMILIES, ElementBatch, GatherContext, coord_beta, family_cards
 from .scatter import SparseAccumulator, chunks, rotate_to_cd
 
@@ -103,36 +101,15 @@ def dof_index(grid_ids: np.ndarray, grid: int, component: int) -> int:
 
 
 def read_model(path: str | os.PathLike):
-    """Read a BDF with pyNastran (cross-referenced). Files with no executive/case control
-    (no ``BEGIN BULK``) are read as bulk data only."""
-    from pyNastran.bdf.bdf import read_bdf
-
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"BDF file {str(path)!r} not found")
-    text = path.read_text(errors="replace")
-    punch = re.search(r"^\s*BEGIN\s+BULK", text, re.IGNORECASE | re.MULTILINE) is None
-    return read_bdf(str(path), xref=True, punch=punch, debug=None)
+    """Read a BDF (cross-referenced pyNastran model) through :func:`solver.fe.deck.read_deck`:
+    INCLUDEs expanded, cards without effect on normal modes ignored."""
+    return read_deck(path, SUPPORTED_CARDS).model
 
 
-def _check_cards(model) -> Counter:
-    counts = Counter({k: v for k, v in model.card_count.items() if v})
-    bad = {k: v for k, v in counts.items() if k not in SUPPORTED_CARDS}
-    if bad:
-        listing = ", ".join(f"{k} ({v})" for k, v in sorted(bad.items()))
-        raise ValueError(f"unsupported bulk data cards: {listing}")
-    return counts
-
-
-def _param(model, name, default):
-    p = model.params.get(name)
-    return default if p is None else p.values[0]
-
-
-def _mass_option(model, mass: str | None) -> str:
+def _mass_option(deck: Deck, mass: str | None) -> str:
     """The mass formulation: ``mass`` if given, else PARAM COUPMASS (> 0 consistent)."""
     if mass is None:
-        coup = _param(model, "COUPMASS", None)
+        coup = deck.params.coupmass
         mass = "consistent" if coup is None or int(coup) > 0 else "lumped"
     if mass not in ("consistent", "lumped"):
         raise ValueError(f"mass must be 'consistent' or 'lumped', got {mass!r}")
@@ -279,24 +256,32 @@ def _reduction(nd, cons, fixed, pres, K_all, M_all, autospc: bool):
 
 
 def assemble(source, prescribed=(), mass: str | None = None, spc_id: int | None = None,
-             autospc: bool = True, progress: bool = False) -> FEModel:
+             autospc: bool | None = None, progress: bool = False) -> FEModel:
     """Assemble K, M, B and eliminate constraints.
 
     Parameters
     ----------
-    source : BDF path or a pyNastran ``BDF`` object.
+    source : BDF path, a :class:`~solver.fe.deck.Deck` or a pyNastran ``BDF`` object.
     prescribed : iterable of (grid id, component) road-input DOFs: kept as inputs, not fixed
         (they may or may not be SPC'd in the BDF).
     mass : "consistent" | "lumped" | None (PARAM COUPMASS if present, else consistent).
-    spc_id : SPC set to apply; None = the case control's SPC, else the only set present.
+    spc_id : SPC set to apply; None = the first subcase's SPC, else the only set present.
     autospc : fix free DOFs with zero stiffness and zero mass (e.g. solid-element grid
-        rotations), as Nastran's AUTOSPC.
+        rotations), as Nastran's AUTOSPC; None = PARAM AUTOSPC (default YES).
     progress : tqdm bar over the elements.
     """
-    model = read_model(source) if isinstance(source, (str, os.PathLike)) else source
-    counts = _check_cards(model)
-    mass = _mass_option(model, mass)
-    wtmass = float(_param(model, "WTMASS", 1.0))
+    if isinstance(source, Deck):
+        deck = source
+    elif isinstance(source, (str, os.PathLike)):
+        deck = read_deck(source, SUPPORTED_CARDS)
+    else:
+        deck = deck_from_model(source, SUPPORTED_CARDS)
+    model = deck.model
+    counts = deck.cards
+    mass = _mass_option(deck, mass)
+    wtmass = deck.params.wtmass
+    autospc = deck.params.autospc if autospc is None else autospc
+    spc_id = deck.case.spc if spc_id is None else spc_id
     ctx = _grids(model)
     nd = 6 * ctx.grid_ids.size
     batches = gather_batches(ctx)
@@ -314,7 +299,7 @@ def assemble(source, prescribed=(), mass: str | None = None, spc_id: int | None 
     info = {"cards": dict(sorted(counts.items())), "n_grids": int(ctx.grid_ids.size),
             "n_dof_g": int(nd), "n_dof_free": int(Tf.shape[1]),
             "n_dependent": int(red.dependent.size), "n_spc": int(red.fixed.size),
-            "n_autospc": n_auto, "mass": mass, "wtmass": wtmass}
+            "n_autospc": n_auto, "mass": mass, "wtmass": wtmass, "ignored": deck.ignored}
     return FEModel(
         K=(Tf.T @ K_all @ Tf).tocsr(), M=(Tf.T @ M_all @ Tf).tocsr(),
         B=(Tf.T @ B_all @ Tf).tocsr(), K_fp=(Tf.T @ K_all @ Tp).tocsr(),
@@ -331,13 +316,6 @@ def _diag_ttat(T, A):
 
 def _spc_dofs(model, grid_ids, spc_id) -> list[int]:
     ids = sorted(model.spcs) + sorted(model.spcadds)
-    if spc_id is None:
-        cc = getattr(model, "case_control_deck", None)
-        if cc is not None:
-            for sc in cc.subcases.values():
-                if "SPC" in sc.params:
-                    spc_id = int(sc.get_parameter("SPC")[0])
-                    break
     if spc_id is None:
         if not ids:
             return []
