@@ -20,6 +20,7 @@ COUPMASS, AUTOSPC (SOL 103 default YES), GRDPNT; the others are listed as ignore
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
 import re
@@ -60,7 +61,8 @@ IGNORED_CARDS = frozenset(c for v in _IGNORED_BY_KIND.values() for c in v.split(
 _EIGEN_CARDS = frozenset(["EIGRL", "EIGR"])
 HONOURED_PARAMS = frozenset(["WTMASS", "COUPMASS", "AUTOSPC", "GRDPNT"])
 
-_INCLUDE = re.compile(r"^\s*INCLUDE\b\s*(.*)$", re.IGNORECASE)
+_INCLUDE = re.compile(r"^\s*INCLUDE\s+(?!=)(.*)$", re.IGNORECASE)
+_DECKLIKE = re.compile(r"^\s*(BEGIN\s+BULK|GRID\*?[\s,]+\d)", re.IGNORECASE | re.MULTILINE)
 
 
 @dataclass
@@ -204,13 +206,19 @@ def _first_line(exc: BaseException) -> str:
 def _parse(text: str, path: Path):
     from pyNastran.bdf.bdf import BDF
 
-    punch = re.search(r"^\s*BEGIN\s+BULK", text, re.IGNORECASE | re.MULTILINE) is None
+    bulk = re.search(r"^\s*BEGIN\s+BULK.*$", text, re.IGNORECASE | re.MULTILINE)
+    punch = bulk is None
+    if bulk is not None and re.search(r"^\s*CEND\b", text[:bulk.start()],
+                                      re.IGNORECASE | re.MULTILINE) is None:
+        text, punch = text[bulk.end():], True   # BEGIN BULK without executive/case control
     model = BDF(debug=None, log=_quiet_log())
     model.disable_cards(sorted(IGNORED_CARDS))
     crash = Path.cwd() / "pyNastran_crash.bdf"   # pyNastran writes it on some errors
     had_crash = crash.exists()
     try:
-        model.read_bdf(io.StringIO(text), xref=False, punch=punch, read_includes=False)
+        with contextlib.redirect_stdout(io.StringIO()):  # pyNastran prints some problems
+            model.read_bdf(io.StringIO(text), validate=False, xref=False, punch=punch,
+                           read_includes=False)
     except Exception as exc:  # pyNastran raises many kinds, with multi-line messages
         raise DeckError(f"{path.name}: {_first_line(exc)}") from exc
     finally:
@@ -231,6 +239,8 @@ def read_deck(path: str | os.PathLike, supported=None) -> Deck:
     """
     path = Path(path)
     text, files = expand_includes(path)
+    if _DECKLIKE.search(text) is None:
+        raise DeckError(f"{str(path)!r} is not a Nastran deck: no BEGIN BULK and no GRID card")
     model = _parse(text, path)
     return deck_from_model(model, supported, path=path, files=files, xref=True)
 

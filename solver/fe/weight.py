@@ -66,7 +66,9 @@ class WeightSummary:
     def lines(self) -> list[str]:
         """Printed summary, in the order of Nastran's OUTPUT FROM GRID POINT WEIGHT
         GENERATOR."""
-        f = "{:13.6e}".format
+        def f(x):
+            return f"{x + 0.0:13.6e}"  # + 0.0: no "-0.000000e+00"
+
         out = [f"weight summary (PARAM GRDPNT {self.reference_grid}, reference point "
                f"{' '.join(f(x) for x in self.reference_point)}; input units"
                + (f", mass / WTMASS {self.wtmass:g}" if self.wtmass != 1.0 else "") + ")"]

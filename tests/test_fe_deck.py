@@ -1,0 +1,215 @@
+"""Deck reading as Nastran SOL 103 reads it (solver.fe.deck, solver.fe.weight, solver.fe.sol103).
+
+References: Euler-Bernoulli cantilever frequencies; the same deck in SI units; hand sums of
+lumped masses (parallel-axis theorem); the exact list of non-structural cards in each deck.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ride_comfort_node.cli import main
+from solver.fe.assemble import assemble
+from solver.fe.deck import DeckError, expand_includes, ignored_summary, read_deck
+from solver.fe.sol103 import requested_band, solve_requested_modes
+from solver.fe.weight import weight_summary
+
+DATA = Path(__file__).parent / "data" / "fe"
+HM = DATA / "vendor" / "hypermesh" / "main.bdf"
+FEMAP_IN = DATA / "vendor" / "femap" / "femap_inch.bdf"
+FEMAP_SI = DATA / "vendor" / "femap" / "femap_si.bdf"
+MSC_MASS = DATA / "vendor" / "msc" / "masses_grdpnt.bdf"
+
+
+def test_hypermesh_deck_nested_includes_and_ignored_cards():
+    """HyperMesh export: large-field GRID* in a nested INCLUDE (resolved relative to the
+    including file), loads, MAT4, design and set cards; each ignored card listed once."""
+    deck = read_deck(HM)
+    assert [f.name for f in deck.files] == ["main.bdf", "hm_nodes.bdf", "hm_nodes_outer.bdf",
+                                            "hm_elements.bdf"]
+    assert sorted(deck.model.nodes) == list(range(1, 22)) + [999]
+    expected = {"DCONSTR", "DESVAR", "DOPTPRM", "DRESP1", "DVPREL1", "FORCE", "GRAV", "LOAD",
+                "MAT4", "MOMENT", "PLOTEL", "SET1", "TABLED1", "TEMPD", "USET",
+                "PARAM POST", "PARAM PRGPST"}
+    assert set(deck.ignored) == expected
+    line = ignored_summary(deck)
+    assert line.startswith("ignored (no effect on normal modes): ")
+    assert line.count("FORCE") == 1 and "DRESP1 (2)" in line
+    # first subcase: SPC 1 (clamp all six), METHOD(STRUCTURE) = 10 -> EIGRL 10, ND 4
+    assert deck.case.subcase == 1 and deck.case.spc == 1 and deck.case.method == 10
+    assert deck.eigen.nd == 4 and deck.eigen.v2_hz is None
+
+
+def test_hypermesh_cantilever_against_euler_bernoulli():
+    """20 CBAR cantilever, L 1 m, 20 x 40 mm steel: the first bending frequency in each plane
+    against Euler-Bernoulli (β1 L = 1.8751) within 0.3 %; ND = 4 roots returned."""
+    deck = read_deck(HM)
+    fe = assemble(deck)
+    modes = solve_requested_modes(fe.K, fe.M, requested_band(deck.eigen))
+    assert modes.freq_hz.size == 4
+    E, rho, A, L = 2.1e11, 7850.0, 8.0e-4, 1.0
+    ref = [1.8751**2 / (2 * np.pi * L**2) * np.sqrt(E * inertia / (rho * A))
+           for inertia in (2.6667e-8, 1.0667e-7)]
+    assert np.allclose(modes.freq_hz[:2], ref, rtol=3e-3)
+    # the second bending mode of the weak plane: (4.6941 / 1.8751)^2 times the first
+    assert modes.freq_hz[2] == pytest.approx(ref[0] * (4.6941 / 1.8751) ** 2, rel=3e-3)
+
+
+def test_hypermesh_weight_summary_is_the_arm():
+    """PARAM GRDPNT 0: mass ρ A L, CG at mid-length, inertia m L²/12 about the CG."""
+    deck = read_deck(HM)
+    fe = assemble(deck)
+    w = weight_summary(fe.M_all, fe.xyz, fe.beta, fe.grid_ids, deck.params.grdpnt)
+    m = 7850.0 * 8.0e-4 * 1.0
+    assert np.allclose(w.mass, m, rtol=1e-12)
+    assert np.allclose(w.center_of_gravity, [0.5, 0.0, 0.0], atol=1e-12)
+    assert w.I_S[1, 1] == pytest.approx(m / 12, rel=2e-3)   # + section term m h²/12 ≤ 0.2 %
+    assert w.I_S[2, 2] == pytest.approx(m / 12, rel=2e-3)
+
+
+def test_wtmass_deck_equals_si_deck():
+    """Femap inch-lbf-s deck (weight density, CONM2 weight, PARAM WTMASS) against the same
+    plate written in SI with every value converted: equal frequencies; the weight summary in
+    input units (lbf) is the hand sum of plate and CONM2 weights."""
+    d_in, d_si = read_deck(FEMAP_IN), read_deck(FEMAP_SI)
+    assert d_in.params.wtmass == pytest.approx(0.0025901)
+    assert {"MAT4", "FORCE", "PLOAD4", "TEMP", "PARAM K6ROT"} <= set(d_in.ignored)
+    f = []
+    for d in (d_in, d_si):
+        fe = assemble(d)
+        f.append(solve_requested_modes(fe.K, fe.M, requested_band(d.eigen)).freq_hz)
+    assert f[0].size == 6
+    assert np.allclose(f[0], f[1], rtol=1e-7)
+    fe = assemble(d_in)
+    w = weight_summary(fe.M_all, fe.xyz, fe.beta, fe.grid_ids, 0, d_in.params.wtmass)
+    plate_w, conm_w = 0.1 * 10.0 * 10.0 * 0.1, 2.0              # lbf
+    assert np.allclose(w.mass, plate_w + conm_w, rtol=1e-10)
+    cg = (plate_w * np.array([5.0, 5.0, 0.0]) + conm_w * np.array([10.0, 10.0, 1.0])) / 3.0
+    assert np.allclose(w.center_of_gravity, cg, atol=1e-10)
+
+
+def _conm2_hand_sums():
+    """Mass, CG and inertia about the CG of masses_grdpnt.bdf computed from its card values."""
+    rot = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # rows: CORD2R 5 axes
+
+    def tensor(i11, i21, i22, i31, i32, i33):
+        return np.array([[i11, -i21, -i31], [-i21, i22, -i32], [-i31, -i32, i33]])
+
+    items = [  # mass, CG in basic, inertia tensor about own CG in basic
+        (2.0, np.array([0.0, 0.0, 0.0]) + [0.1, 0.0, 0.0], tensor(.3, .05, .4, 0, 0, .5)),
+        (3.0, np.array([1.0, 2.0, 0.0]) + rot.T @ [0.2, 0.0, 0.0],
+         rot.T @ tensor(.6, 0, .7, 0, 0, .8) @ rot),
+        (1.5, np.array([0.5, 1.0, 1.2]), tensor(.1, 0, .1, 0, 0, .1)),
+    ]
+    m = sum(it[0] for it in items)
+    cg = sum(it[0] * it[1] for it in items) / m
+    inertia = sum(it[2] + it[0] * ((it[1] - cg) @ (it[1] - cg) * np.eye(3)
+                                   - np.outer(it[1] - cg, it[1] - cg)) for it in items)
+    return m, cg, inertia
+
+
+def test_grdpnt_against_hand_sums():
+    """MSC/Patran deck: CONM2 with CID 0, a rotated CID and CID -1, a grid in a rotated CD,
+    PARAM WTMASS .5 and GRDPNT 3: Nastran's GPWG quantities in input units."""
+    deck = read_deck(MSC_MASS)
+    assert deck.params.grdpnt == 3 and deck.params.wtmass == 0.5
+    assert deck.params.autospc is False
+    fe = assemble(deck)
+    assert fe.info["n_autospc"] == 0 and fe.info["wtmass"] == 0.5
+    w = weight_summary(fe.M_all, fe.xyz, fe.beta, fe.grid_ids, 3, deck.params.wtmass)
+    m, cg, inertia = _conm2_hand_sums()
+    ref = np.array([0.0, 1.0, 1.0])
+    assert np.allclose(w.reference_point, ref)
+    assert np.allclose(w.S, np.eye(3))
+    assert np.allclose(w.mass, m, rtol=1e-12)
+    assert np.allclose(w.center_of_gravity, cg, atol=1e-12)
+    off = cg - ref  # per-direction CGs relative to the reference point, diagonal 0
+    assert np.allclose(w.cg, np.where(np.eye(3) > 0, 0.0, off[None, :]), atol=1e-12)
+    assert np.allclose(w.I_S, inertia, atol=1e-12)
+    assert np.allclose(np.sort(w.I_Q), np.linalg.eigvalsh(inertia), atol=1e-12)
+
+
+def test_cli_modes_prints_weight_and_json(capsys):
+    assert main(["fe", "modes", str(MSC_MASS)]) == 0
+    out = capsys.readouterr().out
+    assert "weight summary (PARAM GRDPNT 3" in out
+    assert "ignored (no effect on normal modes): FORCE (1), PARAM POST, PARAM PRTMAXIM, " \
+           "PLOTEL (1)" in out
+    assert main(["fe", "modes", str(MSC_MASS), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    m, cg, _ = _conm2_hand_sums()
+    assert np.allclose(doc["weight"]["mass"], m)
+    assert np.allclose(doc["weight"]["center_of_gravity"], cg)
+    assert len(doc["modes"]) == 6                                 # EIGRL ND 6
+    assert doc["info"]["ignored"]["FORCE"] == 1
+
+
+def test_eigrl_band_and_override(tmp_path):
+    """EIGRL V1 drops modes below it; --fmax overrides the deck's band."""
+    deck = read_deck(MSC_MASS)
+    fe = assemble(deck)
+    all6 = solve_requested_modes(fe.K, fe.M, requested_band(deck.eigen)).freq_hz
+    text = MSC_MASS.read_text().replace("EIGRL    1                       6       0",
+                                        "EIGRL    1      8.      16.")
+    p = tmp_path / "band.bdf"
+    p.write_text(text)
+    d2 = read_deck(p)
+    f = solve_requested_modes(fe.K, fe.M, requested_band(d2.eigen)).freq_hz
+    assert np.allclose(f, all6[(all6 >= 8.0) & (all6 <= 16.0)])
+    band = requested_band(d2.eigen, fmax_hz=7.0)
+    assert band.source == "command line"
+    assert np.allclose(solve_requested_modes(fe.K, fe.M, band).freq_hz, all6[all6 <= 7.0])
+
+
+@pytest.mark.parametrize("name, words", [
+    ("missing_include.bdf", ["INCLUDE 'parts/door_inner.bdf'", "line 6", "not found"]),
+    ("missing_material.bdf", ["PSHELL 3", "material 7"]),
+    ("undefined_cd.bdf", ["GRID 2", "CD 9"]),
+    ("unsupported_card.bdf", ["unsupported", "CGAP (1)", "PGAP (1)"]),
+    ("missing_method.bdf", ["METHOD = 4"]),
+])
+def test_errors_are_one_line_exit_2(name, words, capsys):
+    assert main(["fe", "modes", str(DATA / "errors" / name)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    for w in words:
+        assert w in err
+
+
+def test_not_a_deck(tmp_path, capsys):
+    (tmp_path / "x.op2").write_bytes(b"\x00\x01binary")
+    (tmp_path / "notes.txt").write_text("some notes\nnothing here\n")
+    for f, word in (("x.op2", "binary"), ("notes.txt", "not a Nastran deck")):
+        assert main(["fe", "modes", str(tmp_path / f)]) == 2
+        err = capsys.readouterr().err
+        assert word in err and err.count("\n") == 1
+
+
+def test_include_resolution_order_and_cycle(tmp_path):
+    """A nested relative INCLUDE is found next to the including file first, then next to
+    the main deck; a quoted name may continue on the next line; a file including itself is
+    an error, not a hang."""
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "main.bdf").write_text("BEGIN BULK\nINCLUDE 'sub/a.bdf'\nENDDATA\n")
+    (tmp_path / "sub" / "a.bdf").write_text("INCLUDE 'b.bdf'\nINCLUDE 'to\n    p.bdf'\n")
+    (tmp_path / "sub" / "b.bdf").write_text("GRID,1,,0.,0.,0.\n")
+    (tmp_path / "top.bdf").write_text("GRID,2,,1.,0.,0.\n")
+    text, files = expand_includes(tmp_path / "main.bdf")
+    assert [f.name for f in files] == ["main.bdf", "a.bdf", "b.bdf", "top.bdf"]
+    assert "GRID,1" in text and "GRID,2" in text
+    (tmp_path / "sub" / "b.bdf").write_text("INCLUDE '../sub/a.bdf'\n")
+    with pytest.raises(DeckError, match="includes itself"):
+        expand_includes(tmp_path / "main.bdf")
+
+
+def test_deck_read_from_another_folder(tmp_path, monkeypatch):
+    """INCLUDE paths do not depend on the working directory."""
+    dst = tmp_path / "hm"
+    shutil.copytree(HM.parent, dst)
+    monkeypatch.chdir(tmp_path.parent)
+    assert len(read_deck(dst / "main.bdf").model.nodes) == 22
