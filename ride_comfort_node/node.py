@@ -391,5 +391,11 @@ def main(args: list[str] | None = None) -> int:
     return 0
 
 
-if __name__ == "__main__":
+def console_main() -> None:
+    """The ``ride_comfort_node`` executable (``ros2 run ride_comfort_node ride_comfort_node``,
+    the launch files): the process arguments go to rclpy."""
     sys.exit(main(sys.argv[1:]))
+
+
+if __name__ == "__main__":
+    console_main()

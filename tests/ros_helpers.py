@@ -73,6 +73,19 @@ class RosTestContext:
             raise TimeoutError("set_parameters did not answer")
         return fut.result().results
 
+    def get_parameters(self, node_name: str, names: list[str], timeout_s: float = 10.0) -> dict:
+        """Call ``<node>/get_parameters`` (the parameter service, no ros2 CLI); name -> value."""
+        from rcl_interfaces.srv import GetParameters
+        from rclpy.parameter import parameter_value_to_python
+
+        client = self.node.create_client(GetParameters, f"{node_name}/get_parameters")
+        if not self.spin_until(client.service_is_ready, timeout_s):
+            raise TimeoutError(f"{node_name}/get_parameters not available")
+        fut = client.call_async(GetParameters.Request(names=list(names)))
+        if not self.spin_until(fut.done, timeout_s):
+            raise TimeoutError("get_parameters did not answer")
+        return {n: parameter_value_to_python(v) for n, v in zip(names, fut.result().values)}
+
     def close(self) -> None:
         self.executor.shutdown()
         self.node.destroy_node()

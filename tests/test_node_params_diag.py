@@ -40,8 +40,13 @@ def test_invalid_values_rejected_with_reason(change, match):
 
 def test_example_params_file_matches_defaults():
     with open(PARAMS_YAML) as f:
-        doc = yaml.safe_load(f)["ride_comfort"]["ros__parameters"]
-    assert set(doc) == set(defaults())
+        top = yaml.safe_load(f)
+    assert list(top) == ["/**"]  # keyed for every node name and namespace (launch may rename)
+    doc = top["/**"]["ros__parameters"]
+    assert list(doc) == list(defaults())
+    for name, default in defaults().items():
+        if name != "outputs":  # ROS rejects an integer for a double: same YAML type as default
+            assert type(doc[name]) is type(default), (name, doc[name])
     p = NodeParams(**doc).validate()
     assert p == NodeParams()
 

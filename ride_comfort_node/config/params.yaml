@@ -1,12 +1,23 @@
-# Example parameters of the ride-comfort node.
-#   ride-comfort node --ros-args --params-file ride_comfort_node/config/params.yaml
-# Values shown are the defaults. Floating-point parameters need a decimal point (50.0, not 50):
-# ROS rejects an integer for a double parameter. Topics, types and QoS are read-only (start-up);
-# the others can be changed at run time (`ros2 param set /ride_comfort ...`) and are validated
-# as a whole: an invalid value is rejected with the reason. Changing an engine parameter
-# (table, road, band, coherence, outputs, method, grid) rebuilds the estimator: the transient
-# history restarts.
-ride_comfort:
+# Parameters of the ride-comfort node. Values shown are the defaults.
+# Keyed "/**": every node name and namespace (the node is alone in its process, so this reaches
+# it whatever name or namespace a launch file gives it; "/ride_comfort:" works for the default).
+#
+# Setting parameters (none of this needs the ros2 CLI, which the PyPI wheels do not have):
+#   this file    ride-comfort node --ros-args --params-file params.yaml
+#                ros2 run ride_comfort_node ride_comfort_node --ros-args --params-file params.yaml
+#                ros2 launch ride_comfort_node ride_comfort.launch.py params_file:=params.yaml
+#   one value    ... --ros-args -p road_class:=C -p psd_rate_hz:=2.0  (after --params-file: wins)
+#   at run time  the node's parameter services <node>/set_parameters, get_parameters,
+#                list_parameters, describe_parameters (rcl_interfaces/srv), from any ROS client
+#                library (README, "Parameters without the ros2 CLI", has the rclpy lines);
+#                with a system ROS: ros2 param set /ride_comfort road_class C
+#
+# Floating-point parameters need a decimal point (50.0, not 50): ROS rejects an integer for a
+# double parameter. Topics, types and QoS are read-only (start-up); the others can be changed
+# at run time and are validated as a whole: an invalid value is rejected with the reason.
+# Changing an engine parameter (table, road, band, coherence, outputs, method, grid) rebuilds
+# the estimator: the transient history restarts.
+/**:
   ros__parameters:
     # --- engine ---------------------------------------------------------------------------
     table_path: ""              # reduced modal FRF table (.npz); "" = bundled table, else the
