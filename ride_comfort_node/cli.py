@@ -15,7 +15,7 @@ import sys
 
 COMMANDS = (
     "table", "fe", "analyze", "validate", "node", "play", "replay", "report", "demo", "bench",
-    "sim",
+    "sim", "fleet",
 )
 
 
@@ -45,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
         argv, ros_args = argv[:i], argv[i:]
     args = build_parser().parse_args(argv)
     args.ros_args = ros_args
-    if args.command in ("node", "replay", "play"):
+    if args.command in ("node", "replay", "play", "fleet"):
         # their matrix products are small: a second BLAS thread only adds scheduling delay
         # on a busy machine (measured by `bench`); set before numpy is first imported
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
