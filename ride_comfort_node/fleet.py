@@ -132,27 +132,17 @@ def _band_slug(label: str) -> str:
 # --------------------------------------------------------------------------- inputs
 
 
-def _is_bag_folder(p: Path) -> bool:
-    return p.is_dir() and ((p / "metadata.yaml").exists() or any(p.glob("*.mcap")))
-
-
 def _logs_under(folder: Path) -> Iterator[Path]:
-    """Drive logs below a folder: rosbag2 folders (not descended into) and bare .mcap files."""
+    """Drive logs below a folder, in name order: rosbag2 folders (not descended into) and bare
+    .mcap files; other folders are searched."""
     if (folder / "metadata.yaml").exists():
         yield folder
         return
-    for root, dirs, files in os.walk(folder):
-        r = Path(root)
-        keep = []
-        for d in sorted(dirs):
-            if (r / d / "metadata.yaml").exists():
-                yield r / d
-            else:
-                keep.append(d)
-        dirs[:] = keep
-        for f in sorted(files):
-            if f.endswith(".mcap"):
-                yield r / f
+    for entry in sorted(folder.iterdir()):
+        if entry.is_dir():
+            yield from _logs_under(entry)
+        elif entry.suffix == ".mcap" and entry.is_file():
+            yield entry
 
 
 def expand_logs(patterns: Iterable[str]) -> list[Path]:
@@ -439,14 +429,51 @@ class FleetRun:
     errors: int = 0  # of which error rows
     retried: int = 0  # task attempts lost (worker died, task failed) and resubmitted
     states: int = 0
-    elapsed_s: float = 0.0
+    elapsed_s: float = 0.0  # whole call after the driver's engine build (cluster start included)
+    startup_s: float = 0.0  # of which: cluster start / connection, before the first task
     interrupted: bool = False
     rows_in_output: int = 0
     workers: list[str] = field(default_factory=list)
 
 
 class _Interrupt(Exception):
-    pass
+    """Ctrl-C or SIGTERM asked the driver to stop."""
+
+
+class _StopSignals:
+    """SIGINT / SIGTERM raise ``_Interrupt`` in the driver, deferred while ``critical``
+    (a row group being written, the output being closed) so that the file stays whole."""
+
+    def __init__(self):
+        self.critical = False
+        self.pending = False
+        self._old: dict = {}
+
+    def __enter__(self) -> _StopSignals:
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum, frame) -> None:
+        if self.critical:
+            self.pending = True
+        else:
+            raise _Interrupt()
+
+    def __exit__(self, *exc) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+
+    def guarded(self, fn, *args) -> None:
+        """Call ``fn(*args)`` with signals deferred; raise ``_Interrupt`` after it if one came."""
+        self.critical = True
+        try:
+            fn(*args)
+        finally:
+            self.critical = False
+        if self.pending:
+            raise _Interrupt()
 
 
 def _client(workers: int | None, scheduler: str | None):
@@ -457,14 +484,14 @@ def _client(workers: int | None, scheduler: str | None):
         raise FleetError("the fleet command needs Dask: pip install -e '.[fleet]'") from None
     if scheduler:
         try:
-            return Client(scheduler, timeout="20s"), None
+            return Client(scheduler, timeout="20s", set_as_default=False), None
         except Exception as exc:  # noqa: BLE001
             raise FleetError(f"cannot connect to the scheduler {scheduler}: {exc}") from None
     n = workers or max(1, os.cpu_count() or 1)
     # one thread per worker process: the estimator is numpy-bound and holds the GIL
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                            dashboard_address=None, memory_limit="4GiB")
-    return Client(cluster), cluster
+    return Client(cluster, set_as_default=False), cluster
 
 
 def _base_columns(cfg: FleetConfig, engine) -> dict:
@@ -528,38 +555,32 @@ def run_fleet(
         writer.add_table(kept)
     own_client = None  # (client, cluster or None) this call opened and closes
     t0 = time.perf_counter()
-    old_handler = None
-
-    def on_term(signum, frame):
-        raise _Interrupt()
-
-    if threading.current_thread() is threading.main_thread():
-        old_handler = signal.signal(signal.SIGTERM, on_term)
     bar = None
-    try:
-        if client is None:
-            own_client = _client(workers, scheduler)
-            client = own_client[0]
-        run.workers = sorted(client.scheduler_info().get("workers", {}))
-        if progress:
-            from tqdm import tqdm
+    with _StopSignals() as stop:
+        try:
+            if client is None:
+                own_client = _client(workers, scheduler)
+                client = own_client[0]
+            run.workers = sorted(client.scheduler_info().get("workers", {}))
+            run.startup_s = time.perf_counter() - t0
+            if progress:
+                from tqdm import tqdm
 
-            # skipped logs advance the bar too, so the total is known before hashing
-            bar = tqdm(total=len(paths), unit="log", desc="fleet", mininterval=0.5)
-        _drive(client, _pending(paths, done_keys), cfg, base, retries, window, writer, run,
-               bar, on_row, t0)
-    except (KeyboardInterrupt, _Interrupt):
-        run.interrupted = True
-    finally:
-        if bar is not None:
-            bar.close()
-        writer.close()
-        run.rows_in_output = writer.rows
-        run.elapsed_s = time.perf_counter() - t0
-        if old_handler is not None:
-            signal.signal(signal.SIGTERM, old_handler)
-        if own_client is not None:
-            _shutdown(*own_client)
+                # skipped logs advance the bar too, so the total is known before hashing
+                bar = tqdm(total=len(paths), unit="log", desc="fleet", mininterval=0.5)
+            _drive(client, _pending(paths, done_keys), cfg, base, retries, window,
+                   lambda row: stop.guarded(writer.add, row), run, bar, on_row)
+        except (KeyboardInterrupt, _Interrupt):
+            run.interrupted = True
+        finally:
+            stop.critical = True  # a second Ctrl-C must not cut the output short
+            if bar is not None:
+                bar.close()
+            writer.close()
+            run.rows_in_output = writer.rows
+            if own_client is not None:
+                _shutdown(*own_client)
+            run.elapsed_s = time.perf_counter() - t0
     return run
 
 
@@ -584,13 +605,14 @@ def _pending(paths: list[Path], done_keys: set) -> Iterator[tuple]:
         yield (p, None, None) if digest in done_keys else (p, digest, None)
 
 
-def _drive(client, todo, cfg, base, retries, window, writer, run, bar, on_row, t0) -> None:
-    """Keep ``window`` tasks in flight; write each row as its task completes."""
+def _drive(client, todo, cfg, base, retries, window, write, run, bar, on_row) -> None:
+    """Keep ``window`` tasks in flight; ``write`` each row as its task completes."""
     from distributed import as_completed
 
+    t0 = time.perf_counter()  # states/s counts from the first submission
     nthreads = sum(client.nthreads().values()) or 1
     window = window or 4 * nthreads
-    ac = as_completed()
+    ac = as_completed(loop=client.loop)  # this client's loop (others may exist)
     meta: dict[str, tuple[Path, str, int]] = {}  # future key -> (path, digest, attempt)
     n = 0
 
@@ -610,7 +632,7 @@ def _drive(client, todo, cfg, base, retries, window, writer, run, bar, on_row, t
             bar.update(1)
 
     def emit(row: dict) -> None:
-        writer.add(row)
+        write(row)
         run.done += 1
         run.errors += row.get("error") is not None
         run.states += int(row.get("states") or 0)
