@@ -17,6 +17,7 @@ Cases (``--only`` selects by group name or by case-name prefix):
 ``replay``     offline replay of a bundled drive log, MCAP and Rerun logging on/off
 ``latency``    publish -> metric latency of the node over real DDS at 100 Hz and 1 kHz
 ``build``      table build: lumped models, FE generator at three mesh densities
+``fleet``      ``ride-comfort fleet`` on 1000 logs: 2 local workers vs 1, overhead per log
 
 A case whose code is missing or fails is recorded with ``status`` "not available" or
 "error" and the reason; no figure is ever filled in for it.
@@ -42,7 +43,7 @@ import numpy as np
 
 FORMAT = "ride-comfort-bench"
 VERSION = 1
-GROUPS = ("gemm", "estimator", "frf", "batch", "replay", "latency", "build")
+GROUPS = ("gemm", "estimator", "frf", "batch", "replay", "latency", "build", "fleet")
 REPO = Path(__file__).resolve().parents[1]
 
 #: flops per elementary complex operation, the usual convention (a complex multiply-add is
@@ -860,6 +861,13 @@ def case_build(cfg: BenchConfig, ctx: dict) -> list[dict]:
     return out
 
 
+def case_fleet(cfg: BenchConfig, ctx: dict) -> list[dict]:
+    """``ride-comfort fleet``: 2 local workers vs 1, overhead per log (fleet_bench)."""
+    from ride_comfort_node.fleet_bench import case_fleet as run
+
+    return run(cfg, ctx)
+
+
 CASES = {
     "gemm": case_gemm,
     "estimator": case_estimator,
@@ -868,6 +876,7 @@ CASES = {
     "replay": case_replay,
     "latency": case_latency,
     "build": case_build,
+    "fleet": case_fleet,
 }
 
 
@@ -944,6 +953,14 @@ def _note(e: dict) -> str:
     if g == "replay":
         return (f"{m['states_per_s']:,.0f} states/s, {m['x_real_time_loop']:,.0f}x real time "
                 f"(loop), {m['x_real_time_end_to_end']:,.0f}x end to end")
+    if g == "fleet":
+        if "speedup" in m:
+            return (f"speedup {m['speedup']:.2f}x over 1 worker (target ≥ 1.8: "
+                    f"{'met' if e['meets_target'] else 'NOT met'}), {m['logs_per_s']:.1f} logs/s")
+        if "logs_per_s" in m:
+            return f"{e['params']['logs']} logs, {m['logs_per_s']:.1f} logs/s, {m['states_per_s']:,.0f} states/s"
+        return (f"overhead {e['ratio_to_baseline']:.2%} of the urban replay (target ≤ 5 %: "
+                f"{'met' if e['meets_target'] else 'NOT met'})")
     if g == "latency":
         return (f"received {m['received']}/{m['published']}, drops "
                 f"{m['drop_fraction']:.2%}, max {_fmt_s(m['max_s'])}")

@@ -66,9 +66,19 @@ __all__ = [
     "summary_columns",
 ]
 
-#: row-group flush policy of the output: whichever comes first
-FLUSH_ROWS = 64
-FLUSH_INTERVAL_S = 2.0
+#: row-group flush policy of the output: whichever comes first (rows, seconds)
+FLUSH_ROWS = 256
+FLUSH_INTERVAL_S = 10.0
+#: Dask settings for the embedded cluster's workers. The defaults wake a worker's event loop
+#: every 10-20 ms (stack profiler, loop-blocking tick, system monitor); on a busy machine each
+#: wake-up takes the GIL from the replay and a worker ran the same logs 2x slower than one
+#: process (measured); these keep the loop nearly idle while a log replays.
+QUIET_WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
 
 
 class FleetError(ValueError):
@@ -361,10 +371,10 @@ def row_schema(layout: Layout):
 class _RowWriter:
     """Rows appended to ``<out>.partial`` in row groups; ``close`` renames it over ``out``."""
 
-    def __init__(self, out: Path, schema):
+    def __init__(self, out: Path, schema, flush_s: float = FLUSH_INTERVAL_S):
         import pyarrow.parquet as pq
 
-        self.out, self.schema = out, schema
+        self.out, self.schema, self.flush_s = out, schema, flush_s
         self.tmp = out.with_name(out.name + ".partial")
         self._w = pq.ParquetWriter(self.tmp, schema, compression="zstd")
         self._buf: list[dict] = []
@@ -373,7 +383,7 @@ class _RowWriter:
 
     def add(self, row: dict) -> None:
         self._buf.append(row)
-        if len(self._buf) >= FLUSH_ROWS or time.monotonic() - self._last > FLUSH_INTERVAL_S:
+        if len(self._buf) >= FLUSH_ROWS or time.monotonic() - self._last >= self.flush_s:
             self.flush()
 
     def add_table(self, table) -> None:
@@ -487,10 +497,13 @@ def _client(workers: int | None, scheduler: str | None):
             return Client(scheduler, timeout="20s", set_as_default=False), None
         except Exception as exc:  # noqa: BLE001
             raise FleetError(f"cannot connect to the scheduler {scheduler}: {exc}") from None
+    import dask
+
     n = workers or max(1, os.cpu_count() or 1)
     # one thread per worker process: the estimator is numpy-bound and holds the GIL
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=None, memory_limit="4GiB")
+    with dask.config.set(QUIET_WORKER_CONFIG):  # the nannies pass it on to their workers
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=None, memory_limit="4GiB")
     return Client(cluster, set_as_default=False), cluster
 
 
@@ -515,6 +528,7 @@ def run_fleet(
     window: int | None = None,
     progress: bool = False,
     on_row: Callable[[dict], None] | None = None,
+    flush_s: float = FLUSH_INTERVAL_S,
 ) -> FleetRun:
     """Replay drive logs on Dask and append one row per log to the Parquet file ``out``.
 
@@ -527,6 +541,8 @@ def run_fleet(
         log gets an error row.
     window : tasks in flight (default 4 per worker thread): bounds the driver's memory.
     on_row : called with each row after it is written (progress hooks, tests).
+    flush_s : a row group is written at least this often (s) while rows come in, and every
+        ``FLUSH_ROWS`` rows.
     Returns a :class:`FleetRun`; Ctrl-C / SIGTERM end the run early with a valid output.
     """
     from .params import build_estimator
@@ -550,7 +566,7 @@ def run_fleet(
     if cfg.series_dir:
         Path(cfg.series_dir).mkdir(parents=True, exist_ok=True)
 
-    writer = _RowWriter(out, schema)
+    writer = _RowWriter(out, schema, flush_s)
     if kept is not None and kept.num_rows:
         writer.add_table(kept)
     own_client = None  # (client, cluster or None) this call opened and closes
@@ -562,6 +578,7 @@ def run_fleet(
                 own_client = _client(workers, scheduler)
                 client = own_client[0]
             run.workers = sorted(client.scheduler_info().get("workers", {}))
+            _warm_up(client, cfg)
             run.startup_s = time.perf_counter() - t0
             if progress:
                 from tqdm import tqdm
@@ -582,6 +599,20 @@ def run_fleet(
                 _shutdown(*own_client)
             run.elapsed_s = time.perf_counter() - t0
     return run
+
+
+def _warm_up(client, cfg: FleetConfig) -> None:
+    """Build the engine on every worker now, in parallel (a worker that joins later builds it
+    in its first task); a worker that cannot is left to its tasks, whose rows say why."""
+    try:
+        client.run(_engine_ready, cfg)
+    except Exception:  # noqa: BLE001 - the per-log rows carry any error
+        pass
+
+
+def _engine_ready(cfg: FleetConfig) -> bool:
+    _engine(cfg)
+    return True
 
 
 def _shutdown(client, cluster) -> None:

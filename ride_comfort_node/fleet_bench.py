@@ -136,34 +136,46 @@ def case_fleet(cfg, ctx: dict) -> list[dict]:
             logs = simulated_fleet(tmp / "logs", n, duration)
             source = "simulated drive cycles (fleet_bench.write_simulated_log)"
         t_gen = time.perf_counter() - c0
-        walls = {}
-        for workers in (1, 2):
-            res = run_fleet(logs, tmp / f"out_{workers}.parquet", FleetConfig(), workers=workers)
-            walls[workers] = res
-        direct = _direct(logs)
+        # ABBA over two halves of the logs: load drift on a shared machine cancels out
+        half = [logs[: n // 2], logs[n // 2:]]
+        runs: dict[int, list] = {1: [], 2: []}
+        direct = _direct(half[0])  # the direct replays bracket the fleet runs, one half each
+        for k, workers in enumerate((1, 2, 2, 1)):
+            part = half[k % 2] if k < 2 else half[(k + 1) % 2]
+            res = run_fleet(part, tmp / f"out_{k}.parquet", FleetConfig(), workers=workers)
+            runs[workers].append(res)
+        direct += _direct(half[1])
         urban = _urban_replay()
-    r1, r2 = walls[1], walls[2]
-    speedup = r1.elapsed_s / r2.elapsed_s
-    params = {"logs": n, "log_duration_s": duration, "source": source,
-              "generate_s": t_gen, "states": r1.states, "errors": r1.errors + r2.errors}
-    out.append(entry("fleet/1-worker", median_s=r1.elapsed_s, p99_s=r1.elapsed_s, n=1,
-                     params=params, metrics={"states_per_s": r1.states / r1.elapsed_s,
-                                             "logs_per_s": n / r1.elapsed_s}))
-    out.append(entry("fleet/2-workers", median_s=r2.elapsed_s, p99_s=r2.elapsed_s, n=1,
-                     baseline="fleet/1-worker", ratio_to_baseline=r2.elapsed_s / r1.elapsed_s,
+    compute = {w: sum(r.elapsed_s - r.startup_s for r in rs) for w, rs in runs.items()}
+    wall = {w: sum(r.elapsed_s for r in rs) for w, rs in runs.items()}
+    states = {w: sum(r.states for r in rs) for w, rs in runs.items()}
+    errors = sum(r.errors for rs in runs.values() for r in rs)
+    speedup = compute[1] / compute[2]
+    params = {"logs": n, "log_duration_s": duration, "source": source, "generate_s": t_gen,
+              "states": states[1], "errors": errors,
+              "note": "each worker count runs every log once (two halves, order 1-2-2-1); time "
+                      "from the first task to the last row; cluster start-up excluded "
+                      "(start-up s: " + ", ".join(f"{w} worker(s) {sum(r.startup_s for r in rs):.1f}"
+                                                  for w, rs in runs.items()) + ")"}
+    out.append(entry("fleet/1-worker", median_s=compute[1], p99_s=compute[1], n=1,
+                     params=params, metrics={"states_per_s": states[1] / compute[1],
+                                             "logs_per_s": n / compute[1],
+                                             "wall_with_startup_s": wall[1]}))
+    out.append(entry("fleet/2-workers", median_s=compute[2], p99_s=compute[2], n=1,
+                     baseline="fleet/1-worker", ratio_to_baseline=compute[2] / compute[1],
                      target_ratio=1 / 1.8, meets_target=bool(speedup >= 1.8), params=params,
-                     metrics={"speedup": speedup, "states_per_s": r2.states / r2.elapsed_s,
-                              "logs_per_s": n / r2.elapsed_s}))
-    overhead = (r1.elapsed_s - direct) / n
+                     metrics={"speedup": speedup, "states_per_s": states[2] / compute[2],
+                              "logs_per_s": n / compute[2], "wall_with_startup_s": wall[2]}))
+    overhead = (compute[1] - direct) / n
     if urban is not None:
         ratio = overhead / urban
         out.append(entry("fleet/overhead-per-log", median_s=overhead, p99_s=overhead, n=1,
                          baseline="replay of the urban log", ratio_to_baseline=ratio,
                          target_ratio=0.05, meets_target=bool(ratio <= 0.05),
                          params={"direct_replay_of_all_logs_s": direct,
-                                 "fleet_1_worker_s": r1.elapsed_s, "urban_replay_s": urban,
-                                 "note": "(fleet with 1 worker - the same logs replayed in one "
-                                         "process) / logs; includes cluster start-up"}))
+                                 "fleet_1_worker_s": compute[1], "urban_replay_s": urban,
+                                 "note": "(fleet with 1 worker - the same logs replayed one "
+                                         "after another in one process) / logs"}))
     return out
 
 

@@ -105,10 +105,16 @@ def logs(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def client():
+    """Two single-threaded workers in this process (no start-up of processes: the worker
+    processes are covered by the `dask worker` test and the CLI test's embedded cluster)."""
+    import dask
     from distributed import Client, LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as c:
+    from ride_comfort_node.fleet import QUIET_WORKER_CONFIG
+
+    with dask.config.set(QUIET_WORKER_CONFIG), \
+            LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                         dashboard_address=None) as cluster, Client(cluster) as c:
         yield c
 
 
@@ -288,8 +294,12 @@ def test_resume_skips_done_logs_and_retries_errors(logs, local_run, client, tmp_
 
 
 def _start(cmd, log: Path):
-    fh = open(log, "w")
-    return subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True)
+    # the README's cluster recipe: quiet worker event loops (see fleet.QUIET_WORKER_CONFIG)
+    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False",
+           "DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL": "1s"}
+    with open(log, "w") as fh:
+        return subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env,
+                                start_new_session=True)
 
 
 def _wait_file(path: Path, timeout: float = 60.0) -> None:
@@ -380,7 +390,7 @@ def test_sigint_leaves_a_valid_parquet_and_resume_completes(logs, client, tmp_pa
     out = tmp_path / "results.parquet"
     partial = out.with_name(out.name + ".partial")
     cmd = [sys.executable, "-m", "ride_comfort_node.cli", "fleet", str(tmp_path / "in"),
-           "--out", str(out), "--workers", "1", "--no-progress"]
+           "--out", str(out), "--workers", "1", "--no-progress", "--flush-seconds", "0"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         end = time.monotonic() + 120

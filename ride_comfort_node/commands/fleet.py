@@ -30,6 +30,9 @@ def register(sub) -> None:
                    help="also write each log's time series as a Parquet dataset partitioned by log")
     p.add_argument("--retries", type=int, default=2,
                    help="resubmissions of a log whose task was lost (default 2)")
+    p.add_argument("--flush-seconds", type=float, default=10.0,
+                   help="write a Parquet row group at least this often (default 10 s; also "
+                        "every 256 rows)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -49,6 +52,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise FleetError(f"--workers {args.workers}: must be >= 1")
+    if not args.flush_seconds >= 0:
+        raise FleetError(f"--flush-seconds {args.flush_seconds}: must be >= 0")
     if args.workers is not None and args.scheduler:
         raise FleetError("--workers and --scheduler exclude each other (the scheduler's "
                          "workers are used)")
@@ -57,7 +62,8 @@ def run(args: argparse.Namespace) -> int:
                       accel_topic=args.accel_topic, series_dir=args.series)
     logs = expand_logs(args.logs)
     res = run_fleet(logs, args.out, cfg, workers=args.workers, scheduler=args.scheduler,
-                    retries=args.retries, progress=not args.no_progress)
+                    retries=args.retries, progress=not args.no_progress,
+                    flush_s=args.flush_seconds)
     rate = res.states / res.elapsed_s if res.elapsed_s > 0 else 0.0
     print(f"{res.done} log(s) replayed ({res.errors} with an error), {res.skipped} already in "
           f"{res.out}, {res.retried} attempt(s) resubmitted; {res.states} states in "
