@@ -93,11 +93,11 @@ def _plot_aw(cols, ok, seats, out: Path) -> Path:
     import matplotlib.pyplot as plt
 
     keys = [k for k in cols if k.endswith("_mps2") and ".max_a_w_" in k]
-    fig, ax = plt.subplots(figsize=(max(6.0, 1.0 * len(keys)), 3.8))
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.5 * len(keys)), 3.8))
     data = [cols[k][ok][np.isfinite(cols[k][ok])] for k in keys]
     ax.boxplot(data, showfliers=True)
     ax.set_xticks(range(1, len(keys) + 1),
-                  [k.replace(".max_a_w_", "\n").replace("_mps2", "") for k in keys])
+                  [k.replace(".max_a_w_", "\n").replace("_mps2", "") for k in keys], fontsize=8)
     ax.set_ylabel("max a_w over each log, m/s²")
     ax.set_title(f"weighted RMS acceleration per seat and axis ({int(ok.sum())} logs)")
     return _save(fig, out / "a_w_distribution.png")
