@@ -111,7 +111,7 @@ def _sumo_fleet(folder: Path, n: int, duration_s: float) -> list[Path] | None:
     cmd = [sys.executable, "-m", "ride_comfort_node.cli", "sim", "sumo", "--out", str(folder),
            "--vehicles", str(n), "--duration", str(duration_s), "--seed", "1"]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
-    logs = sorted(folder.rglob("*.mcap"))
+    logs = sorted(folder.glob("*.mcap"))
     return logs if done.returncode == 0 and logs else None
 
 
@@ -125,7 +125,7 @@ def case_fleet(cfg, ctx: dict) -> list[dict]:
     except ImportError as exc:
         return [unavailable("fleet", f"Dask not installed (the fleet extra): {exc}")]
     n = 40 if cfg.quick else 1000
-    duration = 30.0
+    duration = 60.0  # SUMO: departures over the first half, so logs of up to 60 s
     out = []
     with tempfile.TemporaryDirectory(prefix="rc-bench-fleet-") as tmp:
         tmp = Path(tmp)
@@ -133,9 +133,10 @@ def case_fleet(cfg, ctx: dict) -> list[dict]:
         logs = _sumo_fleet(tmp / "sumo", n, duration)
         source = "SUMO (ride-comfort sim sumo --out)"
         if logs is None:
-            logs = simulated_fleet(tmp / "logs", n, duration)
+            logs = simulated_fleet(tmp / "logs", n, duration / 2)
             source = "simulated drive cycles (fleet_bench.write_simulated_log)"
         t_gen = time.perf_counter() - c0
+        n = len(logs)  # SUMO writes no log for a trip that had not departed
         # ABBA over two halves of the logs: load drift on a shared machine cancels out
         half = [logs[: n // 2], logs[n // 2:]]
         runs: dict[int, list] = {1: [], 2: []}

@@ -100,7 +100,20 @@ def logs(tmp_path_factory):
     flipped[int(0.4 * len(data))] ^= 0xFF  # inside the zstd chunk
     (bad / "flipped.mcap").write_bytes(bytes(flipped))
     _no_speed_log(bad / "no_speed.mcap")
-    return {"root": root, "good": sorted(good.glob("*.mcap")), "bad": sorted(bad.glob("*.mcap"))}
+    _sumo_logs(good / "sumo")
+    return {"root": root, "good": sorted(good.rglob("*.mcap")), "bad": sorted(bad.glob("*.mcap"))}
+
+
+def _sumo_logs(folder: Path) -> None:
+    """A few SUMO vehicles (Odometry + Imu at 10 Hz), when the `sim` extra is installed."""
+    try:
+        import libsumo  # noqa: F401
+    except ImportError:
+        return
+    from ride_comfort_node.cli import main
+
+    assert main(["sim", "sumo", "--out", str(folder), "--vehicles", "4", "--duration", "40",
+                 "--grid", "3", "--seed", "3"]) == 0
 
 
 @pytest.fixture(scope="module")
@@ -123,7 +136,7 @@ def local_run(logs, client, tmp_path_factory):
     out = tmp_path_factory.mktemp("fleet_out")
     cfg = FleetConfig(series_dir=str(out / "series"))
     run = run_fleet(logs["good"] + logs["bad"], out / "results.parquet", cfg, client=client)
-    rows = {Path(r["path"]).name: r for r in pq.read_table(out / "results.parquet").to_pylist()}
+    rows = {_name(r["path"]): r for r in pq.read_table(out / "results.parquet").to_pylist()}
     return {"run": run, "rows": rows, "out": out, "cfg": cfg}
 
 
@@ -132,6 +145,11 @@ def engine():
     from ride_comfort_node.params import build_estimator
 
     return build_estimator(FleetConfig().params())
+
+
+def _name(path: str) -> str:
+    p = Path(path)
+    return f"sumo/{p.name}" if p.parent.name == "sumo" else p.name
 
 
 def _close(a, b, rel=1e-9):
@@ -189,7 +207,7 @@ def test_rows_equal_direct_replay(logs, local_run, engine):
     params = FleetConfig().params()
     assert local_run["run"].done == len(logs["good"]) + len(logs["bad"])
     for log in logs["good"]:
-        row = rows[log.name]
+        row = rows[_name(str(log))]
         assert row["error"] is None, row["error"]
         res = replay(log, params=params, engine=engine)
         assert row["states"] == res.t_s.size > 0
@@ -361,7 +379,7 @@ def test_dask_scheduler_and_workers_kill_one_mid_run(logs, local_run, tmp_path):
             th.join(5)
         assert "rows" in killed and killed["rows"] < len(all_logs), "no worker killed mid-run"
         assert procs[1].wait(10) == -signal.SIGKILL
-        rows = {Path(r["path"]).name: r for r in pq.read_table(tmp_path / "cluster.parquet").to_pylist()}
+        rows = {_name(r["path"]): r for r in pq.read_table(tmp_path / "cluster.parquet").to_pylist()}
         assert len(rows) == run.done == len(all_logs)
         skip = {"wall_time_s", "attempts", "path", "settings"}
         for name, ref in local_run["rows"].items():
