@@ -8,12 +8,11 @@ Nastran's g-set. Element matrices are formed family by family in batches of arra
 vectorised kernel), rotated to CD where a grid's CD is not basic and scattered chunk by
 chunk into CSR (:mod:`solver.fe.scatter`); no per-element Python objects are built.
 
-Supported cards: GRID, CORD1R/CORD2R (CD and CP; CP may also be CORD1C/2C/1S/2S), CONM2,
-CELAS1/CELAS2/PELAS, CDAMP1/CDAMP2/PDAMP, CBUSH/PBUSH (K, B), CBAR/PBAR/PBARL,
-CBEAM/PBEAM/PBEAML (BOX, TUBE, BAR, ROD, I), CQUAD4/CTRIA3/PSHELL, CHEXA/CPENTA/CTETRA
-(linear)/PSOLID, MAT1, RBE2, RBE3, SPC/SPC1/SPCADD, PARAM (WTMASS and COUPMASS honoured,
-others ignored), EIGRL/EIGR (ignored: the cut-off is given to the eigensolver). Any other card
-raises ValueError listing each unsupported card with its count.
+Supported cards: :data:`SUPPORTED_CARDS` (grids and coordinate systems of every type for CP
+and CD, the element families' cards of :mod:`solver.fe.families`, MAT1, RBE2, RBE3,
+SPC/SPC1/SPCADD, PARAM). The deck is read by :func:`solver.fe.deck.read_deck`: cards that
+cannot change normal modes are ignored and listed, any other card raises a one-line
+:class:`~solver.fe.deck.DeckError` listing each unsupported card with its count.
 
 Mass: ``mass="consistent"`` (default unless PARAM COUPMASS ≤ 0 says lumped) or
 ``"lumped"``; PARAM WTMASS multiplies every mass term (structural and CONM2).
@@ -29,6 +28,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .constraints import Constraint, Reduction, build_transformation, rbe2_rows, rbe3_rows
+from .coords import coord_axes
 from .deck import Deck, deck_from_model, read_deck
 from .families import FAMILIES, ElementBatch, GatherContext, coord_beta, family_cards
 from .scatter import SparseAccumulator, chunks, rotate_to_cd
@@ -127,8 +127,12 @@ def _grids(model) -> GatherContext:
     cds = np.array([model.nodes[g].cd or 0 for g in grid_ids], dtype=int)
     beta = np.empty((grid_ids.size, 3, 3))
     for cd in np.unique(cds):
-        first = grid_ids[np.argmax(cds == cd)]
-        beta[cds == cd] = coord_beta(model, int(cd), f"GRID {first} CD")
+        sel = cds == cd
+        first = grid_ids[np.argmax(sel)]
+        if cd and model.coords[int(cd)].type[-1] in "CS":   # axes depend on the point
+            beta[sel] = coord_axes(model.coords[int(cd)], xyz[sel])
+        else:
+            beta[sel] = coord_beta(model, int(cd), f"GRID {first} CD")
     return GatherContext(model, grid_ids, xyz, beta)
 
 

@@ -371,19 +371,21 @@ def solid_matrices(kind, X, E, nu, rho, mass="consistent"):
 
 # --------------------------------------------------------------------------- shells
 
-def shell_matrices(kind, X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent"):
+def shell_matrices(kind, X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent",
+                   laminate=None):
     """Shell element stiffness and mass, basic system.
 
     kind "quad" (CQUAD4 -> :func:`mitc4_matrices`) or "tria" (CTRIA3 ->
     :func:`tria3_matrices`, CST membrane + DKT plate); X (e, nn, 3) node positions (m);
-    t thickness (m), E (Pa), nu, rho (kg/m³), nsm (kg/m²), offset (m, ZOFFS) arrays (e,).
+    t thickness (m), E (Pa), nu, rho (kg/m³), nsm (kg/m²), offset (m, ZOFFS) arrays (e,);
+    ``laminate`` a dict of laminate arrays (see :func:`mitc4_matrices`) or None.
     Returns K, M (e, 6nn, 6nn).
     """
     X = np.asarray(X, dtype=float)
     if kind == "quad":
-        return mitc4_matrices(X, t, E, nu, rho, nsm, offset, mass)
+        return mitc4_matrices(X, t, E, nu, rho, nsm, offset, mass, laminate=laminate)
     if kind == "tria":
-        return tria3_matrices(X, t, E, nu, rho, nsm, offset, mass)
+        return tria3_matrices(X, t, E, nu, rho, nsm, offset, mass, laminate=laminate)
     raise ValueError(f"unknown shell kind {kind!r} (allowed: 'quad', 'tria')")
 
 
@@ -413,7 +415,7 @@ def _q4_shape(xi, eta):
 
 
 def mitc4_matrices(X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent",
-                   drill=1e-3, kappa=5 / 6):
+                   drill=1e-3, kappa=5 / 6, laminate=None):
     """Flat 4-node shell: bilinear membrane (2×2 Gauss) + Reissner–Mindlin plate with the
     MITC4 assumed transverse shear strains (Bathe & Dvorkin 1985), free of shear locking
     and of spurious zero-energy modes. Basic system, 6 DOFs per node.
@@ -423,6 +425,10 @@ def mitc4_matrices(X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent",
     G·t·A (N·m/rad), acting on the deviation of each node's r_z from the element mean (like
     Nastran's K6ROT, it only removes the singularity). Consistent mass: ρt (+nsm) on the
     translations and ρt³/12 on the two bending rotations; lumped: translations only, A/4 each.
+    ``laminate``: None (homogeneous, from t, E, nu) or a dict of arrays in the element axes
+    (:mod:`solver.fe.laminate`): "A", "B", "D" (e, 3, 3), "H" (e, 2, 2), "mt" (e,) mass per
+    area (kg/m², nsm included) and "mr" (e,) rotary inertia per area (kg); E, nu then only
+    set the drilling penalty through A66.
     Returns K, M (e, 24, 24).
     """
     X = np.asarray(X, dtype=float)
@@ -437,7 +443,15 @@ def mitc4_matrices(X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent",
     Dm[:, 0, 1] = Dm[:, 1, 0] = f * nu
     Dm[:, 2, 2] = f * (1 - nu) / 2
     Db = Dm * (t**2 / 12)[:, None, None]
-    ds = kappa * G * t
+    Hs = (kappa * G * t)[:, None, None] * np.eye(2)
+    Bc = None
+    mt = rho * t + nsm
+    mr = rho * t**3 / 12
+    gt = G * t
+    if laminate is not None:
+        Dm, Bc, Db, Hs = (np.asarray(laminate[k], float) for k in ("A", "B", "D", "H"))
+        mt, mr = np.asarray(laminate["mt"], float), np.asarray(laminate["mr"], float)
+        gt = Dm[:, 2, 2]
     gp = np.array([-1, 1]) / np.sqrt(3)
 
     def jac(xi, eta):
@@ -462,8 +476,6 @@ def mitc4_matrices(X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent",
     K = np.zeros((e, 24, 24))
     Ml = np.zeros((e, 24, 24))
     area = np.zeros(e)
-    mt = rho * t + nsm
-    mr = rho * t**3 / 12
     for xi in gp:
         for eta in gp:
             n, _ = _q4_shape(xi, eta)
@@ -490,7 +502,10 @@ def mitc4_matrices(X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent",
             K += detJ[:, None, None] * (
                 np.einsum("eki,ekl,elj->eij", Bm, Dm, Bm)
                 + np.einsum("eki,ekl,elj->eij", Bb, Db, Bb)
-                + ds[:, None, None] * np.einsum("eki,ekj->eij", Bs, Bs))
+                + np.einsum("eki,ekl,elj->eij", Bs, Hs, Bs))
+            if Bc is not None:
+                c = np.einsum("eki,ekl,elj->eij", Bm, Bc, Bb)
+                K += detJ[:, None, None] * (c + np.transpose(c, (0, 2, 1)))
             area += detJ
             if mass == "consistent":
                 nn_ = np.outer(n, n)
@@ -501,7 +516,7 @@ def mitc4_matrices(X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent",
             Ml[:, np.arange(c, 24, 6), np.arange(c, 24, 6)] = (mt * area / 4)[:, None]
     elif mass != "consistent":
         raise ValueError(f"mass must be 'consistent' or 'lumped', got {mass!r}")
-    kd = drill * G * t * area
+    kd = drill * gt * area
     P = np.eye(4) - 0.25
     idx = np.arange(5, 24, 6)
     K[:, idx[:, None], idx[None, :]] += kd[:, None, None] * P[None]
@@ -584,7 +599,8 @@ def _quadratic_tri_gradients(lam, dL):
     return g
 
 
-def tria3_matrices(X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent", drill=1e-3):
+def tria3_matrices(X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent", drill=1e-3,
+                   laminate=None):
     """Flat 3-node shell: constant-strain (CST) membrane + discrete Kirchhoff triangle (DKT,
     Batoz, Bathe & Ho 1980) plate. Basic system, 6 DOFs per node, node by node.
 
@@ -599,7 +615,8 @@ def tria3_matrices(X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent", dri
     G·t·A (N·m/rad) on the deviation of each node's r_z from the element mean, the same as
     :func:`mitc4_matrices`. Consistent mass: linear shape functions, ρt (+nsm) on the
     translations and ρt³/12 on the two bending rotations (as the CQUAD4); lumped:
-    translations only, A/3 each. Returns K, M (e, 18, 18).
+    translations only, A/3 each. ``laminate``: as :func:`mitc4_matrices` (its "H" is not
+    used: the DKT has no transverse shear). Returns K, M (e, 18, 18).
     """
     X = np.asarray(X, dtype=float)
     if X.ndim != 3 or X.shape[1:] != (3, 3):
@@ -624,6 +641,12 @@ def tria3_matrices(X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent", dri
     Dm[:, 0, 1] = Dm[:, 1, 0] = f * nu
     Dm[:, 2, 2] = f * (1 - nu) / 2
     Db = Dm * (t**2 / 12)[:, None, None]
+    Bc = None
+    mt, mr, gt = rho * t + nsm, rho * t**3 / 12, G * t
+    if laminate is not None:
+        Dm, Bc, Db = (np.asarray(laminate[k], float) for k in ("A", "B", "D"))
+        mt, mr = np.asarray(laminate["mt"], float), np.asarray(laminate["mr"], float)
+        gt = Dm[:, 2, 2]
 
     Bm = np.zeros((e, 3, 18))
     for a in range(3):
@@ -642,16 +665,18 @@ def tria3_matrices(X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent", dri
                        np.einsum("ea,ead->ed", dN[..., 1], Bq[:, :, 0])
                        + np.einsum("ea,ead->ed", dN[..., 0], Bq[:, :, 1])], axis=1)
         K += (area / 3)[:, None, None] * np.einsum("eki,ekl,elj->eij", Bb, Db, Bb)
+        if Bc is not None:
+            cpl = np.einsum("eki,ekl,elj->eij", Bm, Bc, Bb)
+            K += (area / 3)[:, None, None] * (cpl + np.transpose(cpl, (0, 2, 1)))
 
-    kd = drill * G * t * area
+    kd = drill * gt * area
     idx = np.arange(5, 18, 6)
     K[:, idx[:, None], idx[None, :]] += kd[:, None, None] * (np.eye(3) - 1 / 3)[None]
 
-    mt = rho * t + nsm
     Ml = np.zeros((e, 18, 18))
     if mass == "consistent":
         nn_ = (np.ones((3, 3)) + np.eye(3)) / 12        # integral of N_a N_b over A, / A
-        for comp, m in ((0, mt), (1, mt), (2, mt), (3, rho * t**3 / 12), (4, rho * t**3 / 12)):
+        for comp, m in ((0, mt), (1, mt), (2, mt), (3, mr), (4, mr)):
             Ml[:, comp::6, comp::6] = (m * area)[:, None, None] * nn_[None]
     else:
         for comp in (0, 1, 2):

@@ -412,6 +412,12 @@ def _pshell(p, etype, eid) -> tuple[float, float, float, float, float]:
 def _gather_shell(ctx: GatherContext, cards, family: str, nn: int) -> list[ElementBatch]:
     if not cards:
         return []
+    lam = [e for e in cards if e.pid_ref.type in ("PCOMP", "PCOMPG")]
+    if lam:  # laminates: their own batch (A, B, D, H arrays), see solver.fe.families_more
+        from .families_more import gather_laminate_shells
+
+        rest = [e for e in cards if e.pid_ref.type not in ("PCOMP", "PCOMPG")]
+        return _gather_shell(ctx, rest, family, nn) + gather_laminate_shells(ctx, lam, family)
     etype = cards[0].type
     n = len(cards)
     nodes = ctx.index(np.array([e.nodes for e in cards]), etype)
@@ -432,8 +438,11 @@ def _gather_shell(ctx: GatherContext, cards, family: str, nn: int) -> list[Eleme
 
 def _shell_kernel(kind):
     def matrices(X, props, mass):
+        lam = None
+        if "A" in props:  # a PCOMP batch
+            lam = {k: props[k] for k in ("A", "B", "D", "H", "mt", "mr")}
         K, M = el.shell_matrices(kind, X, props["t"], props["E"], props["nu"], props["rho"],
-                                 props["nsm"], props["offset"], mass)
+                                 props["nsm"], props["offset"], mass, laminate=lam)
         return {"K": K, "M": M}
 
     matrices.__doc__ = f"Shell kernel :func:`solver.fe.elements.shell_matrices` ({kind!r})."
@@ -496,6 +505,20 @@ FAMILIES: tuple[Family, ...] = (
 )
 
 
+def _more_families() -> tuple:
+    # rods, scalar masses, CONM1 (solver.fe.families_more imports this module's classes,
+    # which are defined above, so the import is done here, after them)
+    from .families_more import MORE_FAMILIES
+
+    return MORE_FAMILIES
+
+
+FAMILIES = FAMILIES + _more_families()
+#: shells also read these property cards (laminates), through the CQUAD4/CTRIA3 families
+_EXTRA_PROPERTY_CARDS = ("PCOMP", "PCOMPG", "MAT8", "MAT2")
+
+
 def family_cards() -> frozenset[str]:
     """Element and property cards read by the registered families."""
-    return frozenset(c for f in FAMILIES for c in f.cards + f.property_cards)
+    return frozenset(c for f in FAMILIES for c in f.cards + f.property_cards) | \
+        frozenset(_EXTRA_PROPERTY_CARDS)

@@ -1,0 +1,187 @@
+"""More element families for the registry of :mod:`solver.fe.families`: rods, scalar
+masses, CONM1, and the laminate (PCOMP/PCOMPG) data of the shells.
+
+Each family is a gather function (pyNastran cards -> :class:`~solver.fe.families.ElementBatch`
+arrays, properties looked up once per id) and a batched kernel from
+:mod:`solver.fe.elements_rod`, :mod:`solver.fe.elements_mass` or :mod:`solver.fe.laminate`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import elements_mass as em
+from . import elements_rod as er
+from .families import ElementBatch, Family, GatherContext, mat1
+from .laminate import Ply, laminate, q_isotropic, q_orthotropic
+from .scatter import node_dofs
+
+__all__ = ["MORE_FAMILIES", "pcomp_laminate"]
+
+
+# --------------------------------------------------------------------------- rods
+
+def _rod_section(e) -> tuple[float, float, float, object]:
+    """(A m², J m⁴, NSM kg/m, material card) of a CROD/CTUBE's property or a CONROD."""
+    if e.type == "CONROD":
+        return float(e.A or 0.0), float(e.j or 0.0), float(e.nsm or 0.0), e.mid_ref
+    p = e.pid_ref
+    if p.type == "PROD":
+        return float(p.A or 0.0), float(p.j or 0.0), float(p.nsm or 0.0), p.mid_ref
+    if p.type == "PTUBE":
+        od2 = getattr(p, "OD2", None)
+        if od2 is not None and abs(float(od2) - float(p.OD1)) > 1e-12 * abs(float(p.OD1)):
+            raise ValueError(f"PTUBE {p.pid}: tapered tubes (OD2 != OD1) are not supported")
+        A, J = er.tube_section(float(p.OD1), None if p.t is None else float(p.t))
+        return float(A), float(J), float(p.nsm or 0.0), p.mid_ref
+    raise ValueError(f"{e.type} {e.eid}: property {p.pid} is {p.type}, "
+                     "not PROD/PTUBE")
+
+
+def _gather_rod(ctx: GatherContext, cards) -> list[ElementBatch]:
+    if not cards:
+        return []
+    nodes = ctx.index(np.array([e.nodes[:2] for e in cards]), "CROD/CONROD/CTUBE")
+    EA, GJ, mpl = (np.zeros(len(cards)) for _ in range(3))
+    cache: dict = {}
+    for k, e in enumerate(cards):
+        key = ("CONROD", e.eid) if e.type == "CONROD" else (e.type, e.pid)
+        if key not in cache:
+            A, J, nsm, mat = _rod_section(e)
+            E, G, _, rho = mat1(mat, e.eid)
+            cache[key] = (E * A, G * J, rho * A + nsm)
+        EA[k], GJ[k], mpl[k] = cache[key]
+    return [ElementBatch("rod", np.array([e.eid for e in cards]), nodes, node_dofs(nodes),
+                         {"EA": EA, "GJ": GJ, "mpl": mpl})]
+
+
+def _rod_kernel(X, props, mass):
+    K, M = er.rod_matrices(X, props["EA"], props["GJ"], props["mpl"], mass)
+    return {"K": K, "M": M}
+
+
+# --------------------------------------------------------------------------- CMASS1/2
+
+def _gather_cmass(ctx: GatherContext, cards) -> list[ElementBatch]:
+    """CMASS1 (PMASS) / CMASS2: scalar mass on one or between two (grid, component)."""
+    two, one = [], []
+    for e in cards:
+        m = float(e.pid_ref.mass) if e.type == "CMASS1" else float(e.mass)
+        ends = []
+        for g, c in zip(e.nodes, (e.c1, e.c2)):
+            if g in (None, 0):
+                continue
+            if not c or int(c) == 0:
+                raise ValueError(f"{e.type} {e.eid}: grid {g} needs a component 1..6")
+            ends.append((g, int(c) - 1))
+        if not ends:
+            raise ValueError(f"{e.type} {e.eid}: no grid")
+        (two if len(ends) == 2 else one).append((e.eid, ends, m))
+    out = []
+    for rows in (two, one):
+        if rows:
+            grids = np.array([[g for g, _ in r[1]] for r in rows])
+            comps = np.array([[c for _, c in r[1]] for r in rows])
+            nodes = ctx.index(grids, "CMASS")
+            out.append(ElementBatch("cmass", np.array([r[0] for r in rows]), nodes,
+                                    6 * nodes + comps,
+                                    {"m": np.array([r[2] for r in rows])}, "cd"))
+    return out
+
+
+def _cmass_kernel(X, props, mass):
+    return {"M": em.scalar_mass_matrices(props["m"], X.shape[1] == 2)}
+
+
+# --------------------------------------------------------------------------- CONM1
+
+def _gather_conm1(ctx: GatherContext, cards) -> list[ElementBatch]:
+    if not cards:
+        return []
+    nodes = ctx.index(np.array([[e.nid] for e in cards]), "CONM1")
+    M6 = np.array([np.asarray(e.mass_matrix, dtype=float) for e in cards])
+    M6 = np.tril(M6) + np.transpose(np.tril(M6, -1), (0, 2, 1))   # the card is the lower half
+    R = np.array([ctx.coord_beta(e.cid, f"CONM1 {e.eid} CID") for e in cards])
+    return [ElementBatch("conm1", np.array([e.eid for e in cards]), nodes, node_dofs(nodes),
+                         {"M6": M6, "R": R})]
+
+
+def _conm1_kernel(X, props, mass):
+    return {"M": em.conm1_matrices(props["M6"], props["R"])}
+
+
+# --------------------------------------------------------------------------- PCOMP
+
+def _ply(mat, t, theta, what) -> Ply:
+    if mat.type == "MAT8":
+        Q, Gs = q_orthotropic(float(mat.e11), float(mat.e22), float(mat.nu12),
+                              float(mat.g12), None if not mat.g1z else float(mat.g1z),
+                              None if not mat.g2z else float(mat.g2z))
+    elif mat.type == "MAT1":
+        E, G, nu, _ = mat1(mat, what)
+        Q, Gs = q_isotropic(E, nu, G)
+    elif mat.type == "MAT2":
+        Q = np.array([[mat.G11, mat.G12, mat.G13], [mat.G12, mat.G22, mat.G23],
+                      [mat.G13, mat.G23, mat.G33]], dtype=float)
+        Gs = float(mat.G33) * np.eye(2)   # assumption: MAT2 carries no transverse shear
+    else:
+        raise ValueError(f"{what}: ply material {mat.mid} is {mat.type}; MAT1, MAT2 or "
+                         "MAT8 needed")
+    return Ply(Q, Gs, float(t), float(theta), float(mat.rho or 0.0))
+
+
+def pcomp_laminate(p, theta_offset_deg: float = 0.0) -> dict:
+    """Laminate arrays ("A", "B", "D", "H", "mt", "mr") of a PCOMP/PCOMPG (LAM blank or SYM:
+    pyNastran expands the symmetric half), ``theta_offset_deg`` the element's material
+    angle."""
+    lam = (p.lam or "").strip().upper()
+    if lam not in ("", "SYM"):
+        raise ValueError(f"{p.type} {p.pid}: LAM {lam} is not supported (blank or SYM)")
+    refs = {int(m.mid): m for m in p.mids_ref}
+    plies = [_ply(refs[int(mid)], t, th or 0.0, f"{p.type} {p.pid} ply {k + 1}")
+             for k, (mid, t, th) in enumerate(zip(p.get_material_ids(), p.get_thicknesses(),
+                                                  p.get_thetas()))]
+    z0 = None if p.z0 is None else float(p.z0)
+    lm = laminate(plies, z0, theta_offset_deg=theta_offset_deg)
+    return {"A": lm.A, "B": lm.B, "D": lm.D, "H": lm.H, "t": lm.thickness,
+            "mt": lm.mass_per_area + float(p.nsm or 0.0), "mr": lm.rotary}
+
+
+MORE_FAMILIES: tuple = (
+    Family("rod", ("CROD", "CONROD", "CTUBE"), _gather_rod, _rod_kernel, ("PROD", "PTUBE")),
+    Family("cmass", ("CMASS1", "CMASS2"), _gather_cmass, _cmass_kernel, ("PMASS",)),
+    Family("conm1", ("CONM1",), _gather_conm1, _conm1_kernel),
+)
+
+
+# --------------------------------------------------------------------------- PCOMP shells
+
+LAMINATE_PROPERTIES = ("PCOMP", "PCOMPG")
+
+
+def gather_laminate_shells(ctx: GatherContext, cards, family: str) -> list[ElementBatch]:
+    """CQUAD4/CTRIA3 on PCOMP/PCOMPG: the laminate's A, B, D, H in each element's material
+    axes (element x rotated by the card's THETA), looked up once per (property, angle)."""
+    if not cards:
+        return []
+    etype = cards[0].type
+    n = len(cards)
+    nodes = ctx.index(np.array([e.nodes for e in cards]), etype)
+    cache: dict = {}
+    keys = ("A", "B", "D", "H", "mt", "mr", "t")
+    props = {k: [] for k in keys}
+    for e in cards:
+        tm = getattr(e, "theta_mcid", 0.0)
+        if isinstance(tm, int) and tm > 0 or not isinstance(tm, (int, float)):
+            raise ValueError(f"{etype} {e.eid}: a material coordinate system (MCID {tm}) "
+                             "with a PCOMP is not supported; give THETA")
+        key = (e.pid, float(tm or 0.0))
+        if key not in cache:
+            cache[key] = pcomp_laminate(e.pid_ref, float(tm or 0.0))
+        for k in keys:
+            props[k].append(cache[key][k])
+    out = {k: np.array(v, dtype=float) for k, v in props.items()}
+    out.update(E=np.ones(n), nu=np.zeros(n), rho=np.zeros(n), nsm=np.zeros(n),
+               offset=np.array([float(e.zoffset or 0.0) for e in cards]))
+    return [ElementBatch(family, np.array([e.eid for e in cards]), nodes, node_dofs(nodes),
+                         out)]

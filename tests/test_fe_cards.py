@@ -1,0 +1,152 @@
+"""Structural cards added for real vehicle decks (rods, scalar masses, CONM1, PCOMP, curvilinear
+CD/CP), each against a closed form or the same model written another way.
+
+References: rod axial modes f_n = (2n − 1)/(4L)·√(E/ρ); rod with a tip mass β tan β = ρAL/M;
+torsion of a massless shaft with a tip inertia √(GJ/(L I))/2π; spring-mass closed forms;
+Navier's solution of a simply supported specially orthotropic plate; the ring of
+tests/data/fe/vendor/msc/coords in cylindrical, spherical and rectangular systems.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from solver.fe.assemble import assemble
+from solver.fe.deck import read_deck
+from solver.fe.eigen import solve_modes
+from solver.fe.laminate import Ply, laminate, q_orthotropic
+from solver.fe.sol103 import requested_band, solve_requested_modes
+
+DATA = Path(__file__).parent / "data" / "fe" / "vendor"
+
+
+def _nearest(f, ref):
+    f = np.asarray(f)
+    return f[np.argmin(np.abs(f - ref))]
+
+
+def test_simcenter_rods_against_closed_forms():
+    """Simcenter-style deck (mN-mm-kg-s): CROD/PROD clamped-free axial modes 1-3, CONROD with
+    a tip CONM2 (β tan β = ρAL/M), CTUBE/PTUBE torsion with a tip inertia."""
+    deck = read_deck(DATA / "simcenter" / "rods_mn_mm.dat")
+    assert {"PARAM K6ROT", "PARAM UNITSYS", "FORCE"} <= set(deck.ignored)
+    fe = assemble(deck)
+    f = solve_requested_modes(fe.K, fe.M, requested_band(deck.eigen)).freq_hz
+    E, nu, rho, L = 2.1e8, 0.3, 7.85e-6, 1000.0
+    c = np.sqrt(E / rho)
+    for n in (1, 2, 3):                      # CROD bar, 40 elements, consistent mass
+        ref = (2 * n - 1) * c / (4 * L)
+        assert _nearest(f, ref) == pytest.approx(ref, rel=2e-3)
+    alpha = rho * 50.0 * L / 0.2             # CONROD A = 50 mm², tip 0.2 kg
+    beta = brentq(lambda b: b * np.tan(b) - alpha, 1e-6, np.pi / 2 - 1e-9)
+    ref = beta * c / (2 * np.pi * L)
+    assert _nearest(f, ref) == pytest.approx(ref, rel=1e-3)
+    od, t = 40.0, 3.0                        # CTUBE: J of the tube, tip inertia 250 kg mm²
+    J = np.pi * (od**4 - (od - 2 * t) ** 4) / 32
+    ref = np.sqrt(E / (2 * (1 + nu)) * J / L / 250.0) / (2 * np.pi)
+    assert _nearest(f, ref) == pytest.approx(ref, rel=1e-9)
+
+
+def _write(tmp_path, name, text):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_cmass_scalar_masses(tmp_path):
+    """CMASS2 grounded on a CELAS2: √(k/m)/2π; CMASS1/PMASS between two grounded springs
+    (relative-motion mass): √(k/(2m))/2π, the only finite mode."""
+    k, m = 4.0e4, 2.5
+    p = _write(tmp_path, "cm.bdf", f"""BEGIN BULK
+GRID,1,,0.,0.,0.,,12456
+GRID,2,,1.,0.,0.,,12456
+GRID,3,,2.,0.,0.,,12456
+CELAS2,1,{k},1,3
+CMASS2,2,{m},1,3
+CELAS2,3,{k},2,3
+CELAS2,4,{k},3,3
+CMASS1,5,7,2,3,3,3
+PMASS,7,{m}
+ENDDATA
+""")
+    fe = assemble(p)
+    f = solve_modes(fe.K, fe.M, fmax_hz=1e3).freq_hz
+    assert np.allclose(np.sort(f), np.sort([np.sqrt(k / m), np.sqrt(k / (2 * m))])
+                       / (2 * np.pi), rtol=1e-10)
+
+
+def test_conm1_equals_conm2_in_a_rotated_system(tmp_path):
+    """A CONM1 holding the 6×6 matrix of a CONM2 (mass, offset, inertia) written out by hand
+    in a rotated CID gives the CONM2's frequencies on the same six-spring mount."""
+    m, d, inertia = 3.0, np.array([0.1, -0.2, 0.05]), np.diag([0.4, 0.5, 0.6])
+    S = np.array([[0, -d[2], d[1]], [d[2], 0, -d[0]], [-d[1], d[0], 0]])   # S a = d × a
+    M6 = np.zeros((6, 6))
+    M6[:3, :3] = m * np.eye(3)
+    M6[:3, 3:] = -m * S
+    M6[3:, :3] = m * S
+    M6[3:, 3:] = inertia - m * S @ S
+    low = [M6[i, j] for i in range(6) for j in range(i + 1)]
+    head = """BEGIN BULK
+CORD2R,4,,0.,0.,0.,0.,0.,1.,
+,0.,1.,0.
+GRID,1,,0.,0.,0.
+GRID,2,,0.,0.,0.
+CBUSH,10,1,1,2,,,,0
+PBUSH,1,K,1.e4,2.e4,3.e4,4.e3,5.e3,6.e3
+SPC1,1,123456,2
+"""
+    conm2 = head + (f"CONM2,20,1,4,{m},{d[0]},{d[1]},{d[2]},\n"
+                    f",{inertia[0, 0]},0.,{inertia[1, 1]},0.,0.,{inertia[2, 2]}\nENDDATA\n")
+    fields = ",".join(repr(float(x)) for x in low)
+    cells = fields.split(",")
+    rows = [cells[:5], cells[5:13], cells[13:21]]
+    conm1 = head + "CONM1,20,1,4," + ",".join(rows[0]) + "\n," + ",".join(rows[1]) + \
+        "\n," + ",".join(rows[2]) + "\nENDDATA\n"
+    f = [solve_modes(*(lambda fe: (fe.K, fe.M))(assemble(_write(tmp_path, n, t))),
+                     fmax_hz=1e3).freq_hz for n, t in (("c2.bdf", conm2), ("c1.bdf", conm1))]
+    assert f[0].size == 6
+    assert np.allclose(f[0], f[1], rtol=1e-10)
+
+
+@pytest.mark.parametrize("system", ["cyl", "sph"])
+def test_curvilinear_cp_cd_equal_rectangular(system):
+    """The ring in cylindrical/spherical CP and CD (positions, CBAR orientation vectors and
+    SPC directions in that system) has the frequencies of the rectangular twin."""
+    ref = read_deck(DATA / "msc" / "coords" / "ring_rect.bdf")
+    cur = read_deck(DATA / "msc" / "coords" / f"ring_{system}.bdf")
+    f = []
+    for d in (ref, cur):
+        fe = assemble(d)
+        f.append(solve_requested_modes(fe.K, fe.M, requested_band(d.eigen)).freq_hz)
+    assert f[0].size == 10 and f[0][0] > 1.0
+    assert np.allclose(f[0], f[1], rtol=1e-8)
+    fe = assemble(cur)
+    assert np.allclose(fe.xyz, assemble(ref).xyz, atol=1e-9)
+
+
+def _navier(D, rho_h, a, b, m, n):
+    w2 = np.pi**4 * (D[0, 0] * (m / a) ** 4 + 2 * (D[0, 1] + 2 * D[2, 2]) * (m * n / (a * b)) ** 2
+                     + D[1, 1] * (n / b) ** 4) / rho_h
+    return np.sqrt(w2) / (2 * np.pi)
+
+
+def test_pcomp_cross_ply_plate_against_navier():
+    """HyperMesh-style PCOMP/MAT8 [0/90]s square plate, simply supported (CQUAD4 16×16):
+    the lowest modes against Navier's solution with D from lamination theory (D16 = 0)."""
+    assert "PARAM POST" in read_deck(DATA / "hypermesh" / "pcomp_plate.bdf").ignored
+    deck = read_deck(DATA / "hypermesh" / "pcomp_plate.bdf")
+    fe = assemble(deck)
+    f = solve_requested_modes(fe.K, fe.M, requested_band(deck.eigen)).freq_hz
+    Q, Gs = q_orthotropic(140e9, 10e9, 0.3, 5e9, 5e9, 3.5e9)
+    lm = laminate([Ply(Q, Gs, 0.25e-3, a, 1600.0) for a in (0, 90, 90, 0)])
+    a = b = 0.5
+    ref = sorted(_navier(lm.D, lm.mass_per_area, a, b, m, n) for m in (1, 2, 3)
+                 for n in (1, 2, 3))[:4]
+    # MITC4 converges O(h²) from above: +0.5, +1.5, +1.9, +4.0 % at 16×16 and +0.11, +0.37,
+    # +0.44, +0.97 % at 32×32 (measured with make_pcomp.py, N = 32)
+    err = np.asarray(f[:4]) / ref - 1
+    assert np.all(err > 0) and np.all(err < [0.01, 0.02, 0.025, 0.045])
