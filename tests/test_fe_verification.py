@@ -253,7 +253,7 @@ def test_solid_bar_axial_modes(tmp_path, kind):
 
 def test_unsupported_cards_are_listed(tmp_path):
     path = tmp_path / "bad.bdf"
-    path.write_text("GRID,1,,0.,0.,0.\nGRID,2,,1.,0.,0.\nCROD,1,1,1,2\nCROD,2,1,1,2\n"
-                    "PROD,1,1,1.\nMAT1,1,1e9,,0.3\nENDDATA\n")
-    with pytest.raises(ValueError, match=r"CROD \(2\).*PROD \(1\)"):
+    path.write_text("GRID,1,,0.,0.,0.\nGRID,2,,1.,0.,0.\nCGAP,1,1,1,2,0.,0.,1.\n"
+                    "CGAP,2,1,1,2,0.,0.,1.\nPGAP,1,0.,,1.e6\nMAT1,1,1e9,,0.3\nENDDATA\n")
+    with pytest.raises(ValueError, match=r"CGAP \(2\).*PGAP \(1\)"):
         assemble(path)
