@@ -1,9 +1,10 @@
 """Online ride-comfort estimator: one vehicle state (t, v[, a]) in, seat comfort metrics out.
 
 ROS-free; the node, the replay tool and the benchmarks all use it, so the same numbers come
-out online and offline. Per state it evaluates the weighted transient spatial PSD of the
-selected outputs on a fixed spatial grid (quasi-stationary), or advances the exact
-evolutionary mode states from the previous state (evolutionary), then integrates over n.
+out online and offline. Per state it advances the exact evolutionary mode states from the
+previous state (evolutionary, the default), or evaluates the steady state at the current
+speed (quasi-stationary, the paper's form), on a fixed spatial grid, weights and integrates
+over n: one call of the compiled kernels (:mod:`solver.kernels`) and one BLAS product.
 """
 
 from __future__ import annotations
@@ -12,17 +13,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .kernels import BACKENDS
 from .pem import (
     METHODS,
-    SpatialPEM,
-    advance_between,
+    EvolutionaryEngine,
+    Interval,
+    QuasiStationaryEngine,
     apply_weightings,
     road_inputs,
     seat_groups,
     seat_totals,
     spatial_grid,
     table_response,
-    trapezoid_weights,
     valid_speed_mps,
 )
 
@@ -31,21 +33,27 @@ from .pem import (
 class EstimatorConfig:
     """Estimator settings.
 
-    method : "quasi-stationary" (default) or "evolutionary".
+    method : "evolutionary" (exact, default) or "quasi-stationary" (the paper's form).
     n_frequencies : size of the log-spaced spatial grid over the road band.
     outputs : table output names to evaluate; None = every weighted acceleration output at a
         location named "*seat" (e.g. driver_seat; not driver_seat_floor).
     max_substep_s : largest evolutionary sub-step, s.
+    backend : per-state kernels: "auto" (compiled with numba when importable), "numba" or
+        "numpy" (the reference path; same numbers to rounding).
     """
 
-    method: str = "quasi-stationary"
+    method: str = "evolutionary"
     n_frequencies: int = 256
     outputs: tuple[str, ...] | None = None
     max_substep_s: float = 0.01
+    backend: str = "auto"
 
     def __post_init__(self):
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+        if self.backend not in ("auto",) + BACKENDS:
+            raise ValueError(f"backend must be one of {('auto',) + BACKENDS}, got "
+                             f"{self.backend!r}")
         if not 8 <= int(self.n_frequencies) <= 1_000_000:
             raise ValueError(f"n_frequencies must be in [8, 1e6], got {self.n_frequencies}")
         if not (self.max_substep_s > 0 and np.isfinite(self.max_substep_s)):
@@ -92,21 +100,25 @@ class Estimator:
             if meta[k].get("quantity") != "acceleration" or not meta[k].get("weighting"):
                 raise ValueError(f"output {k!r} is not an acceleration with an ISO weighting")
         self._metas = [meta[k] for k in names]
-        hw = apply_weightings(h, [weighting(m["weighting"]) for m in self._metas])
+        ws = [weighting(m["weighting"]) for m in self._metas]
         self.n_cycles_per_m = spatial_grid(road, int(config.n_frequencies))
         x = road_inputs(road, self.n_cycles_per_m, table)
-        self._engine = SpatialPEM(hw, self.n_cycles_per_m, x)
+        if config.method == "quasi-stationary":
+            self._engine = QuasiStationaryEngine(h, self.n_cycles_per_m, x, ws, config.backend)
+        else:
+            self._engine = EvolutionaryEngine(apply_weightings(h, ws), self.n_cycles_per_m, x,
+                                              config.backend)
+        self.backend = self._engine.backend
         self.output_names = tuple(names)
         self._groups = seat_groups(self._metas)
-        self._q = trapezoid_weights(self.n_cycles_per_m)
         self._axes = [(m["location"], m["axis"]) for m in self._metas]
         self.seats = tuple(self._groups)
         self.reset()
 
     def reset(self) -> None:
         """Forget the history: the next state starts from static equilibrium at its speed."""
-        self._last = None  # (t, v, a, s)
-        self._z = None
+        self._last = None  # (t, v, a)
+        self._state = None
 
     def _check(self, t_s: float, v_mps: float, a_mps2: float | None, last_t_s: float | None) -> None:
         """Raise ValueError unless (t, v, a) is a valid state after a state at ``last_t_s``."""
@@ -130,26 +142,28 @@ class Estimator:
         return self._metrics(t, v, a_mps2, self._psd(t, v, a_mps2))
 
     def _psd(self, t, v, a):
+        """Weighted PSD (O, N) and its integral over n (O,) at the state (fresh arrays)."""
         eng = self._engine
+        psd, aw2 = eng.new_outputs()
         if self.config.method == "quasi-stationary":
-            self._last = (t, v, a, 0.0)
-            return eng.stationary(v)
-        if self._last is None:
-            self._z, s = eng.equilibrium(v), 0.0
+            eng.evaluate(v, psd, aw2)
         else:
-            t0, v0, a0, s0 = self._last
-            given = (a0, a) if a0 is not None and a is not None else (None, None)
-            self._z, ds = advance_between(eng, self._z, t0, t, s0, v0, v,
-                                          self.config.max_substep_s, *given)
-            s = s0 + ds
-        self._last = (t, v, a, s)
-        a_now = 0.0 if a is None else a
-        return eng.evolutionary_psd(self._z, s, v, a_now)
+            if self._last is None:
+                self._state = eng.start(v)
+            else:
+                t0, v0, a0 = self._last
+                given = (a0, a) if a0 is not None and a is not None else (None, None)
+                eng.advance(self._state, Interval(t0, t, v0, v, *given),
+                            self.config.max_substep_s)
+            eng.evaluate(self._state, v, 0.0 if a is None else a, psd, aw2)
+        self._last = (t, v, a)
+        return psd, aw2
 
-    def _metrics(self, t, v, a, psd) -> Metrics:
+    def _metrics(self, t, v, a, psd_aw2) -> Metrics:
         from .comfort import comfort_label
 
-        a_w_all = np.sqrt(psd @ self._q)
+        psd, aw2 = psd_aw2
+        a_w_all = np.sqrt(aw2)
         a_w: dict[str, dict[str, float]] = {}
         for (loc, axis), value in zip(self._axes, a_w_all.tolist()):
             a_w.setdefault(loc, {})[axis] = value

@@ -5,20 +5,23 @@ road input x̃_j(n)·e^{i2πn s(t)} gives the transient spatial PSD G_y(n, t) = 
 With the table in pole–residue form H(s) = Σ_r R_r/(s − λ_r) + D0 + D1 s + D2 s² every pseudo
 response has the same structure
 
-    ỹ(n, o, j) = Σ_i H̃(n, o, i) · X(n, i, j),   H̃(n) = Σ_r g[n, r] · R_r + (polynomial terms)·w,
+    ỹ(n, o, j) = Σ_i H̃(n, o, i) · X(n, i, j),   H̃(n) = Φ(n)·C,
 
-with X the road's pseudo-excitations, w = e^{i2πn s(t)} and g the state of the scalar mode
-equation g' = λ_r g + w (one state per pole and spatial frequency, whatever the inputs):
+with X the road's pseudo-excitations, C the real coefficients of the table's real form
+(:class:`solver.frf.RealForm`: one pair of columns per conjugate pole pair) and Φ the mode
+columns, from the state of the scalar mode equation g' = λ_r g + e^{i2πn s(t)}:
 
 * ``quasi-stationary`` (the paper's form): g is the steady state at the current speed,
-  g = w / (i2πv(t)n − λ_r);
-* ``evolutionary`` (exact for the linear system): g is integrated in time from static
-  equilibrium with exact exponential steps (speed constant within a sub-step).
+  g = w / (i2πv(t)n − λ_r); the ISO 2631-1 weighting multiplies the PSD by |W(i2πvn)|²
+  (exact for a steady state, down to standstill);
+* ``evolutionary`` (exact for the linear system, the default): g is integrated in time from
+  static equilibrium with exact exponential steps (speed constant within a sub-step); the
+  weighting filter's poles are appended to the table's (W·H in paired pole–residue form),
+  since |W|² holds for steady states only.
 
-ISO 2631-1 weighting is applied by forming W(s)·H(s) in pole–residue form, i.e. by appending
-the weighting filter's states as extra poles, so weighted results are exact in both forms.
-Per state the work is one matrix product g·R over all n (BLAS-3) and N small H̃·X products;
-the quasi-stationary g·R runs on real coefficients (``RealForm``, conjugate pairs).
+Per state the work is the basis Φ, one real BLAS product Φ·C and a fused contraction with
+X, |W|² and the trapezoid weights (:mod:`solver.kernels`, compiled with numba, or plain numpy
+with ``backend="numpy"``; the two agree to rounding).
 """
 
 from __future__ import annotations
@@ -27,69 +30,60 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .frf import PoleResidue, RealForm
+from .kernels import kernels, substeps, weighting_sections
 from .profile import SpeedProfile
 
-METHODS = ("quasi-stationary", "evolutionary")
+__all__ = [
+    "METHODS",
+    "EvolutionaryEngine",
+    "Interval",
+    "ModeState",
+    "PoleResidue",
+    "QuasiStationaryEngine",
+    "RealForm",
+    "TransientPSD",
+    "apply_weightings",
+    "rms",
+    "road_inputs",
+    "run_profile",
+    "seat_groups",
+    "seat_totals",
+    "spatial_grid",
+    "substeps",
+    "table_response",
+    "transient_psd",
+    "trapezoid_weights",
+    "valid_speed_mps",
+]
+
+#: the two PEM forms; the first is the default (exact), the second the paper's
+METHODS = ("evolutionary", "quasi-stationary")
 
 
-@dataclass(frozen=True)
-class PoleResidue:
-    """H(s) = Σ_r R_r/(s − λ_r) + D0 + D1·s + D2·s² for a set of outputs (complex arrays).
+def table_response(table, outputs=None) -> RealForm | PoleResidue:
+    """The FRF form of a table's outputs (all, or those named in ``outputs``).
 
-    poles (r,), residues (r, O, I), direct (3, O, I); ``names`` label the O outputs.
+    A pole–residue table gives its :class:`RealForm` (paired once when the table was made); a
+    tabulated table its fitted :class:`PoleResidue`, valid on its frequency grid only (see
+    :func:`valid_speed_mps`).
     """
-
-    poles: np.ndarray
-    residues: np.ndarray
-    direct: np.ndarray
-    names: tuple[str, ...]
-
-    def frf(self, s: np.ndarray) -> np.ndarray:
-        """H at Laplace variables s (F,), returns (F, O, I)."""
-        s = np.asarray(s, dtype=complex)
-        g = 1.0 / (s[:, None] - self.poles[None, :])
-        h = np.tensordot(g, self.residues, axes=(1, 0))
-        return h + sum(self.direct[k][None] * s[:, None, None] ** k for k in range(3))
-
-    def select(self, idx) -> PoleResidue:
-        """The outputs at indices ``idx``."""
-        return PoleResidue(
-            self.poles, self.residues[:, idx], self.direct[:, idx], tuple(self.names[i] for i in idx)
-        )
-
-
-def table_response(table, outputs=None) -> PoleResidue:
-    """The pole–residue form of a table's outputs (all, or those named in ``outputs``).
-
-    A tabulated table gives its fitted rational model (``TabulatedTable.rational``), valid on
-    its frequency grid only: see ``valid_speed_mps``.
-    """
-    names = [o["name"] for o in table.outputs]
+    form = table.form
+    names = list(form.names)
     pick = list(range(len(names))) if outputs is None else [_index(names, o) for o in outputs]
-    if hasattr(table, "rational"):
-        poles, residues, direct = table.rational()
-    else:
-        poles, residues, direct = table.poles, table.residues, table.direct
-    return PoleResidue(
-        poles=np.asarray(poles, dtype=complex),
-        residues=np.asarray(residues, dtype=complex)[:, pick, :],
-        direct=np.asarray(direct, dtype=complex)[:, pick, :],
-        names=tuple(names[i] for i in pick),
-    )
+    return form.select(pick)
 
 
 def valid_speed_mps(table, road, method: str) -> float:
     """Highest speed, m/s, at which the table covers f = v·n_max (inf for pole–residue tables).
 
-    Tabulated tables hold a frequency grid: their fitted model is valid on it only, and only
-    for the quasi-stationary form (ValueError for the evolutionary one).
+    Tables whose poles are not the system's (tabulated ones: a fit on a grid) support the
+    quasi-stationary form only (ValueError for the evolutionary one).
     """
-    if not hasattr(table, "f_hz"):
-        return np.inf
-    if method != "quasi-stationary":
+    if method != "quasi-stationary" and not table.transient_ok:
         raise ValueError("a tabulated FRF table supports method 'quasi-stationary' only (its "
                          "fitted poles need not be the system's); build a pole-residue table")
-    return float(table.f_hz[-1]) / road.n_max
+    return float(table.f_max_hz) / road.n_max
 
 
 def _index(names, name):
@@ -99,270 +93,274 @@ def _index(names, name):
         raise ValueError(f"unknown output {name!r}; the table has {names}") from None
 
 
-def apply_weightings(h: PoleResidue, weightings) -> PoleResidue:
-    """W_o(s)·H_o(s) for each output o, in pole–residue form.
+def _weighting_pairs(w):
+    """(upper poles, residues, real poles, real residues) of a weighting's partial fractions."""
+    mu, rho, _ = w.poles_residues()
+    mu, rho = np.asarray(mu, complex), np.asarray(rho, complex)
+    up = mu.imag > 0
+    real = mu.imag == 0
+    if 2 * up.sum() + real.sum() != mu.size:
+        raise ValueError(f"weighting {w.name}: poles are not in conjugate pairs")
+    return mu[up], rho[up], mu[real].real, rho[real].real
+
+
+def _w_at(w, s: np.ndarray) -> np.ndarray:
+    """W(s) at complex s, as the product of its second-order sections."""
+    out = np.ones(s.shape, dtype=complex)
+    for b, a in w.sections():
+        out *= np.polyval(b, s) / np.polyval(a, s)
+    return out
+
+
+def apply_weightings(h: RealForm, weightings) -> RealForm:
+    """W_o(s)·H_o(s) for each output o, in paired pole–residue form (no re-pairing).
 
     ``weightings`` is a sequence of ``solver.weighting.Weighting`` (or None for unweighted),
-    one per output. The result has the table's poles plus each distinct weighting's poles;
-    residues follow from the partial fractions of the product (all poles simple):
-    at λ_r the residue is R_r·W(λ_r), at a weighting pole μ_k it is ρ_k·H(μ_k). Every ISO
-    weighting has relative degree ≥ 2, so only the s² term of H survives at infinity.
+    one per output. The result has the table's pairs plus each distinct weighting's pairs;
+    residues follow from the partial fractions of the product (all poles simple): at λ_r the
+    residue is R_r·W(λ_r), at a weighting pole μ_k it is ρ_k·H(μ_k). Every ISO weighting has
+    relative degree ≥ 2, so only the s² term of H survives at infinity.
     """
     if len(weightings) != len(h.names):
         raise ValueError("one weighting (or None) per output is required")
     distinct = {w.name: w for w in weightings if w is not None}
-    wpf = {name: w.poles_residues() for name, w in distinct.items()}
-    poles = np.concatenate([h.poles] + [np.asarray(wpf[k][0], complex) for k in distinct])
-    n_in = h.residues.shape[2]
-    residues = np.zeros((poles.size, len(h.names), n_in), dtype=complex)
+    wpf = {name: _weighting_pairs(w) for name, w in distinct.items()}
+    pair_poles = np.concatenate([h.pair_poles] + [wpf[k][0] for k in distinct])
+    real_poles = np.concatenate([h.real_poles] + [wpf[k][2] for k in distinct])
+    n_out, n_in = h.shape
+    pr = np.zeros((pair_poles.size, n_out, n_in), dtype=complex)
+    rr = np.zeros((real_poles.size, n_out, n_in))
     direct = np.zeros_like(h.direct)
-    r = h.poles.size
-    offsets = {}
+    p0, q0 = h.pair_poles.size, h.real_poles.size
+    offsets, p, q = {}, p0, q0
     for name in distinct:
-        offsets[name] = r
-        r += len(wpf[name][0])
+        offsets[name] = (p, q)
+        p, q = p + wpf[name][0].size, q + wpf[name][2].size
+    complex_h = h.to_pole_residue()
     for o, w in enumerate(weightings):
         if w is None:
-            residues[: h.poles.size, o] = h.residues[:, o]
+            pr[:p0, o], rr[:q0, o] = h.pair_residues[:, o], h.real_residues[:, o]
             direct[:, o] = h.direct[:, o]
             continue
-        num, den = (np.asarray(c, dtype=float) for c in w.tf())
-        num = np.trim_zeros(num, "f")
+        num, den = (np.trim_zeros(np.asarray(c, dtype=float), "f") for c in w.tf())
         degree = (len(den) - 1) - (len(num) - 1)
         if degree < 2:
             raise ValueError(f"weighting {w.name} has relative degree {degree} < 2")
-        w_at = np.polyval(num, h.poles) / np.polyval(den, h.poles)
-        residues[: h.poles.size, o] = h.residues[:, o] * w_at[:, None]
-        mu, rho = (np.asarray(x, complex) for x in wpf[w.name][:2])
-        h_mu = h.select([o]).frf(mu)[:, 0, :]
-        k0 = offsets[w.name]
-        residues[k0 : k0 + mu.size, o] = rho[:, None] * h_mu
+        pr[:p0, o] = h.pair_residues[:, o] * _w_at(w, h.pair_poles)[:, None]
+        rr[:q0, o] = h.real_residues[:, o] * _w_at(w, h.real_poles.astype(complex)).real[:, None]
+        mu, rho, mu_r, rho_r = wpf[w.name]
+        hs = complex_h.select([o])
+        kp, kq = offsets[w.name]
+        pr[kp:kp + mu.size, o] = rho[:, None] * hs.at(mu)[:, 0, :]
+        if mu_r.size:
+            rr[kq:kq + mu_r.size, o] = (rho_r[:, None] * hs.at(mu_r.astype(complex))[:, 0, :]).real
         # lim s→∞ s²·W(s) is the leading-coefficient ratio when the relative degree is 2
         c2 = num[0] / den[0] if degree == 2 else 0.0
         direct[0, o] = c2 * h.direct[2, o]
-    return PoleResidue(poles, residues, direct, h.names)
+    return RealForm(pair_poles, pr, real_poles, rr, direct, h.names)
 
 
-class RealForm:
-    """H(iω) = Φ(ω)·C of a real system: complex basis, *real* coefficients (QS hot path).
+# --------------------------------------------------------------------------- engines
 
-    A conjugate pole pair (λ, λ̄) with residues (R, R̄) contributes (A·s + B)/(s² + d·s + c)
-    with A = 2 Re R, B = −2 Re(R·λ̄), d = −2 Re λ, c = |λ|²; a real pole R/(s − λ); the
-    polynomial terms s^k·D_k. Φ is evaluated in real arithmetic (one reciprocal per pair), and
-    H = Φ·C is one real matrix product on the stacked real and imaginary parts: about a quarter
-    of the floating-point work of the complex sum Σ R_r/(s − λ_r).
-    """
+class _Engine:
+    """Grid, pseudo-excitations, trapezoid weights and the per-state buffers (no allocation
+    per state; one engine serves one stream of states)."""
 
-    def __init__(self, c, d, real_poles, coef, direct_powers):
-        self.c, self.d, self.real_poles = c, d, real_poles
-        self.coef = np.ascontiguousarray(coef)  # (2·pairs + reals + directs, O·I) real
-        self.direct_powers = direct_powers
+    def __init__(self, shape, n_cycles_per_m, x, backend):
+        self.k = kernels(backend)
+        self.backend = self.k.name
+        self.n = np.asarray(n_cycles_per_m, dtype=float)
+        self.two_pi_n = 2.0 * np.pi * self.n
+        self.x = np.asarray(x, dtype=complex)
+        self.shape = tuple(int(v) for v in shape)
+        if self.x.shape[:2] != (self.n.size, self.shape[1]):
+            raise ValueError(f"pseudo-excitations have shape {self.x.shape}, expected "
+                             f"({self.n.size}, {self.shape[1]}, J)")
+        xt = self.x.transpose(1, 2, 0)  # (I, J, N)
+        self.xr, self.xi = np.ascontiguousarray(xt.real), np.ascontiguousarray(xt.imag)
+        self.q = trapezoid_weights(self.n)
+        self._ybuf = np.zeros((2, self.n.size))
 
-    @classmethod
-    def from_pole_residue(cls, h: PoleResidue, rtol: float = 1e-9):
-        """The real form of h, or None when h is not a real system (poles/residues unpaired)."""
-        lam = h.poles
-        res = h.residues.reshape(lam.size, -1)
-        scale = max(np.abs(res).max(initial=0.0), 1e-300)
-        tol = rtol * np.maximum(np.abs(lam), 1e-300)
-        used = np.zeros(lam.size, dtype=bool)
-        upper, reals = [], []
-        for k in np.argsort(-lam.imag):
-            if used[k]:
-                continue
-            if abs(lam[k].imag) <= tol[k]:
-                if np.abs(res[k].imag).max(initial=0.0) > 1e-9 * scale:
-                    return None
-                used[k] = True
-                reals.append(k)
-                continue
-            if lam[k].imag < 0:
-                return None  # a lower-half pole without its partner
-            # the partner: an unused conjugate pole whose residues are the conjugates (poles
-            # repeat when several outputs share a weighting, so match the residues too)
-            near = ~used & (np.abs(lam - np.conj(lam[k])) <= tol[k])
-            near[k] = False
-            cand = np.flatnonzero(near)
-            if cand.size == 0:
-                return None
-            mismatch = np.abs(res[cand] - np.conj(res[k])).max(axis=1)
-            m = int(cand[np.argmin(mismatch)])
-            if mismatch.min() > 1e-9 * scale:
-                return None
-            used[k] = used[m] = True
-            upper.append(k)
-        if any(np.abs(h.direct[k].imag).max(initial=0.0) > 1e-9 * scale for k in range(3)):
-            return None
-        lu, ru = lam[upper], res[upper]
-        powers = tuple(k for k in range(3) if np.any(h.direct[k]))
-        coef = np.concatenate(
-            [(-2.0 * (ru * np.conj(lu)[:, None]).real), 2.0 * ru.real, res[reals].real]
-            + [h.direct[k].real.reshape(1, -1) for k in powers]
-        )
-        return cls(np.abs(lu) ** 2, -2.0 * lu.real, lam[reals].real, coef, powers)
+    def _real_buffers(self, coef):
+        m, oi = coef.shape
+        self._coef_t = np.ascontiguousarray(coef.T)
+        self._phi = np.zeros((m, 2, self.n.size))
+        self._h_t = np.empty((oi, 2 * self.n.size))
 
-    def frf(self, omega: np.ndarray) -> np.ndarray:
-        """H at s = iω for ω (…, F) in rad/s, as (…, F, O·I) complex."""
-        w = np.asarray(omega, dtype=float)[..., None]
-        p, q = self.c.size, self.real_poles.size
-        phi = np.empty((2,) + w.shape[:-1] + (self.coef.shape[0],))
-        cm = self.c - w * w  # Re of s² + d·s + c
-        dw = self.d * w  # Im of it
-        inv = 1.0 / (cm * cm + dw * dw)
-        re, im = phi[0, ..., :p], phi[1, ..., :p]
-        np.multiply(cm, inv, out=re)  # 1/den = (cm − i·dw)/|den|²
-        np.multiply(dw, -inv, out=im)
-        np.multiply(im, -w, out=phi[0, ..., p:2 * p])  # s/den = iω/den
-        np.multiply(re, w, out=phi[1, ..., p:2 * p])
-        if q:
-            lr = self.real_poles
-            inv_r = 1.0 / (lr * lr + w * w)
-            phi[0, ..., 2 * p:2 * p + q] = -lr * inv_r  # Re 1/(iω − λ)
-            phi[1, ..., 2 * p:2 * p + q] = -w * inv_r
-        for col, k in enumerate(self.direct_powers, start=2 * p + q):
-            phi[0, ..., col] = (1.0, 0.0, -1.0)[k] * w[..., 0] ** k
-            phi[1, ..., col] = w[..., 0] if k == 1 else 0.0
-        h = np.matmul(phi, self.coef)
-        out = np.empty(h.shape[1:], dtype=complex)
-        out.real, out.imag = h[0], h[1]
-        return out
+    def new_outputs(self, lead=()):
+        """Fresh (…, O, N) PSD and (…, O) a_w² arrays for results that are kept."""
+        o, n = self.shape[0], self.n.size
+        return np.empty(tuple(lead) + (o, n)), np.empty(tuple(lead) + (o,))
 
 
-class SpatialPEM:
-    """Pseudo responses of a pole–residue model to a road's pseudo-excitations on a spatial grid.
+class QuasiStationaryEngine(_Engine):
+    """Steady-state (the paper's) spatial PSD at the current speed, one state per call.
 
     Parameters
     ----------
-    h : PoleResidue with I inputs (4 ordered [LF, RF, LR, RR], or 1).
+    form : the table's :class:`RealForm` (pole–residue tables) or :class:`PoleResidue`
+        (tabulated tables), O outputs, I inputs (4 ordered [LF, RF, LR, RR], or 1).
     n_cycles_per_m : (N,) spatial frequencies, cycles/m.
     x : (N, I, J) pseudo-excitations (road.pseudo_excitations), m/√(cycles/m).
+    weightings : one ``solver.weighting.Weighting`` or None per output; the PSD of a
+        weighted output is multiplied by |W(i2πvn)|².
+    backend : "auto" (numba when importable), "numba" or "numpy".
     """
 
-    def __init__(self, h: PoleResidue, n_cycles_per_m: np.ndarray, x: np.ndarray):
-        self.h = h
-        self.n = np.asarray(n_cycles_per_m, dtype=float)
-        self.x = np.ascontiguousarray(x, dtype=complex)
-        n_out, n_in = h.residues.shape[1:]
-        self.shape = (n_out, n_in)
-        # H(n) = g(n)·R is one (N × r')·(r' × O·I) matrix product per state (BLAS-3), the
-        # non-zero polynomial terms D_k riding along as extra rows multiplied by s^k; the
-        # pseudo responses are then ỹ(n) = H(n)·X(n), a small (O × I)·(I × J) product per n.
-        self.direct_powers = tuple(k for k in range(3) if np.any(h.direct[k]))
-        rows = [h.residues.reshape(h.poles.size, -1)]
-        rows += [h.direct[k].reshape(1, -1) for k in self.direct_powers]
-        self.r = np.ascontiguousarray(np.concatenate(rows, axis=0), dtype=complex)
-        self.two_pi_n = 2.0 * np.pi * self.n
-        self._slowest = float(np.min(np.abs(h.poles.real))) if h.poles.size else np.inf
-        self.real_form = RealForm.from_pole_residue(h)
-
-    def _psd(self, g: np.ndarray) -> np.ndarray:
-        """Mode columns g (…, N, r') → (…, O, N) spatial PSD Σ_j |ỹ_j|², ỹ = (g·R)·X."""
-        return self._psd_from_h(np.matmul(g, self.r))
-
-    def _psd_from_h(self, h: np.ndarray) -> np.ndarray:
-        """FRFs (…, N, O·I) → (…, O, N) spatial PSD Σ_j |(H·X)_j|²."""
-        y = np.matmul(h.reshape(h.shape[:-1] + self.shape), self.x)  # (…, N, O, J)
-        return np.moveaxis((y.real**2 + y.imag**2).sum(axis=-1), -1, -2)
-
-    def _columns(self, g, powers):
-        """Mode columns g (…, N, r) followed by the polynomial columns s^k of the kept terms."""
-        if not self.direct_powers:
-            return g
-        return np.concatenate([g] + [powers[k][..., None] for k in self.direct_powers], axis=-1)
-
-    def stationary(self, v_mps) -> np.ndarray:
-        """Quasi-stationary spatial PSD at speed(s) v: scalar → (O, N); (T,) → (T, O, N)."""
-        v = np.asarray(v_mps, dtype=float)
-        if self.real_form is not None:
-            return self._psd_from_h(self.real_form.frf(np.multiply.outer(v, self.two_pi_n)))
-        s = 1j * np.multiply.outer(v, self.two_pi_n)  # (…, N)
-        g = self._columns(1.0 / (s[..., None] - self.h.poles), (np.ones_like(s), s, s * s))
-        return self._psd(g)
-
-    # --- evolutionary form -------------------------------------------------------------
-    def equilibrium(self, v_mps: float = 0.0) -> np.ndarray:
-        """Mode states (N, r) in steady state at speed v on the road at s = 0 (static if v = 0)."""
-        s = 1j * v_mps * self.two_pi_n
-        return 1.0 / (s[:, None] - self.h.poles[None, :])
-
-    def advance(self, z: np.ndarray, s0_m: float, s1_m: float, h_s: float) -> np.ndarray:
-        """Exact step of g' = λg + e^{i2πn s(t)} over h_s with s linear from s0_m to s1_m.
-
-        ∫₀ʰ e^{λ(h−τ)} w0 e^{iωτ} dτ = w0 (e^{iωh} − e^{λh}) / (iω − λ). |iω − λ| ≥ |Re λ|, so
-        the quotient loses at most ε/(|Re λ|h) digits; below 1e-6 the φ₁ form is used instead.
-        """
-        e_lam = np.exp(self.h.poles * h_s)
-        iw = 1j * self.two_pi_n * ((s1_m - s0_m) / h_s)
-        w0 = np.exp(1j * self.two_pi_n * s0_m)
-        if self._slowest * h_s > 1e-6:
-            e_iw = np.exp(iw * h_s)
-            forced = (e_iw[:, None] - e_lam) / (iw[:, None] - self.h.poles)
+    def __init__(self, form, n_cycles_per_m, x, weightings=None, backend="auto"):
+        super().__init__(form.shape if isinstance(form, RealForm) else form.residues.shape[1:],
+                         n_cycles_per_m, x, backend)
+        self.form = form
+        weightings = list(weightings) if weightings is not None else [None] * self.shape[0]
+        if len(weightings) != self.shape[0]:
+            raise ValueError("one weighting (or None) per output is required")
+        distinct = list({w.name: w for w in weightings if w is not None}.values())
+        names = [w.name for w in distinct]
+        self._widx = np.array([-1 if w is None else names.index(w.name) for w in weightings],
+                              dtype=np.int64)
+        self._sections = weighting_sections(distinct) if distinct else np.zeros((0, 1, 6))
+        self._w2 = np.ones((len(distinct), self.n.size))
+        self._powers = np.array(form.direct_powers, dtype=np.int64)
+        self._real = isinstance(form, RealForm)
+        if self._real:
+            lam = form.pair_poles
+            self._sig, self._wd, self._c = lam.real.copy(), lam.imag.copy(), np.abs(lam) ** 2
+            self._lr = form.real_poles.astype(float)
+            self._real_buffers(form.coef)
         else:
-            x = (iw[:, None] - self.h.poles) * h_s
-            small = np.abs(x) < 1e-8
-            phi1 = np.where(small, 1.0 + x / 2, np.expm1(x) / np.where(small, 1.0, x))
-            forced = h_s * e_lam * phi1
-        return e_lam * z + w0[:, None] * forced
+            m, oi = form.coef.shape
+            self._poles = np.ascontiguousarray(form.poles, dtype=complex)
+            self._coef_t = np.ascontiguousarray(form.coef.T)
+            self._phic = np.zeros((m, self.n.size), dtype=complex)
+            self._hc = np.empty((oi, self.n.size), dtype=complex)
 
-    def evolutionary_psd(self, z, s_m, v_mps, a_mps2) -> np.ndarray:
-        """(O, N) PSD from mode states z (N, r) at distance s_m, speed v and acceleration a.
+    def evaluate(self, v_mps: float, psd: np.ndarray, aw2: np.ndarray) -> None:
+        """(O, N) PSD into ``psd`` and its trapezoid integral over n into ``aw2`` (O,)."""
+        if self._real:
+            self.k.qs_real(self.two_pi_n, float(v_mps), self._sig, self._wd, self._c, self._lr,
+                           self._powers, self._sections, self._coef_t, self.xr, self.xi,
+                           self._widx, self.q, self._phi, self._h_t, self._w2, self._ybuf,
+                           psd, aw2)
+        else:
+            self.k.qs_complex(self.two_pi_n, float(v_mps), self._poles, self._powers,
+                              self._sections, self._coef_t, self.xr, self.xi, self._widx,
+                              self.q, self._phic, self._hc, self._w2, self._ybuf, psd, aw2)
 
-        The polynomial terms act on u = X·w, u' = iΩv·u and u'' = (iΩa + (iΩv)²)·u, Ω = 2πn.
-        """
-        w = np.exp(1j * self.two_pi_n * s_m)
-        iwn = 1j * self.two_pi_n * v_mps  # d/dt of the phase
-        return self._psd(self._columns(z, (w, iwn * w, (iwn * iwn + 1j * self.two_pi_n * a_mps2) * w)))
+    def profile(self, v_mps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(T, O, N) PSDs and (T, O) a_w² at the speeds v (T,)."""
+        v = np.atleast_1d(np.asarray(v_mps, dtype=float))
+        psd, aw2 = self.new_outputs((v.size,))
+        for t in range(v.size):
+            self.evaluate(v[t], psd[t], aw2[t])
+        return psd, aw2
 
 
-def substeps(t0, t1, v0, v1, max_step_s, a0=None, a1=None):
-    """Sub-step boundaries (times, distances from t0, speeds) between two states.
+@dataclass(frozen=True)
+class Interval:
+    """From one vehicle state to the next: times t0_s < t1_s, s; speeds, m/s; accelerations
+    a0/a1, m/s² (both given: the speed between follows the cubic Hermite matching them)."""
 
-    Speed is linear between the states, or the cubic Hermite matching both accelerations when
-    a0 and a1 are given (unless that cubic would dip below zero). Distances integrate the speed
-    exactly (Simpson's rule is exact for cubics).
+    t0_s: float
+    t1_s: float
+    v0_mps: float
+    v1_mps: float
+    a0_mps2: float | None = None
+    a1_mps2: float | None = None
+
+
+@dataclass
+class ModeState:
+    """Evolutionary mode states on the grid, [Re; Im]: z1 (2, P, N) of the upper pair
+    members, z2 (2, P, N) of their conjugates, zr (2, Q, N) of the real poles; s_m, the
+    distance travelled, m."""
+
+    z1: np.ndarray
+    z2: np.ndarray
+    zr: np.ndarray
+    s_m: float = 0.0
+
+
+def _split(z: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(np.stack([z.real, z.imag]))
+
+
+class EvolutionaryEngine(_Engine):
+    """Exact transient spatial PSD: mode states advanced in time (the default PEM form).
+
+    Parameters
+    ----------
+    form : :class:`RealForm`, weighting (if any) already appended (:func:`apply_weightings`).
+    n_cycles_per_m, x, backend : as :class:`QuasiStationaryEngine`.
     """
-    m = max(1, int(np.ceil((t1 - t0) / max_step_s - 1e-9)))
-    frac = np.linspace(0.0, 1.0, 2 * m + 1)  # boundaries and midpoints
-    dt = t1 - t0
-    v = v0 + (v1 - v0) * frac
-    if a0 is not None and a1 is not None:
-        h00, h10 = 2 * frac**3 - 3 * frac**2 + 1, frac**3 - 2 * frac**2 + frac
-        h01, h11 = -2 * frac**3 + 3 * frac**2, frac**3 - frac**2
-        cubic = h00 * v0 + h10 * dt * a0 + h01 * v1 + h11 * dt * a1
-        if np.all(cubic >= 0):
-            v = cubic
-    ds = (v[:-2:2] + 4 * v[1:-1:2] + v[2::2]) * (dt / m) / 6.0
-    return t0 + dt * frac[::2], np.concatenate([[0.0], np.cumsum(ds)]), v[::2]
+
+    def __init__(self, form: RealForm, n_cycles_per_m, x, backend="auto"):
+        if not isinstance(form, RealForm):
+            raise ValueError("the evolutionary form needs a real system in paired form "
+                             "(a pole-residue table)")
+        super().__init__(form.shape, n_cycles_per_m, x, backend)
+        self.form = form
+        self._lam = np.ascontiguousarray(form.pair_poles, dtype=complex)
+        self._lam_conj = np.ascontiguousarray(self._lam.conj())
+        self._lr = np.ascontiguousarray(form.real_poles, dtype=complex)
+        self._scratch = np.zeros((7, self.n.size))
+        self._powers = np.array(form.direct_powers, dtype=np.int64)
+        self._real_buffers(form.coef)
+        self._widx = np.full(self.shape[0], -1, dtype=np.int64)
+        self._w2 = np.ones((0, self.n.size))
+
+    def start(self, v_mps: float = 0.0) -> ModeState:
+        """Mode states in steady state at speed v on the road at s = 0 (static if v = 0)."""
+        s = (1j * float(v_mps) * self.two_pi_n)[None, :]
+        return ModeState(_split(1.0 / (s - self._lam[:, None])),
+                         _split(1.0 / (s - self._lam_conj[:, None])),
+                         _split(1.0 / (s - self._lr[:, None])), 0.0)
+
+    def advance(self, state: ModeState, step: Interval, max_substep_s: float) -> float:
+        """Advance ``state`` in place over ``step`` by exact sub-steps of ≤ max_substep_s;
+        returns the distance travelled, m (also added to ``state.s_m``)."""
+        has_a = step.a0_mps2 is not None and step.a1_mps2 is not None
+        a0 = float(step.a0_mps2) if has_a else 0.0
+        a1 = float(step.a1_mps2) if has_a else 0.0
+        ds = self.k.evo_advance(state.z1, state.z2, state.zr, self._lam, self._lam_conj,
+                                self._lr, self._scratch, self.two_pi_n, state.s_m,
+                                float(step.t0_s), float(step.t1_s), float(step.v0_mps),
+                                float(step.v1_mps), a0, a1, has_a, float(max_substep_s))
+        state.s_m += ds
+        return ds
+
+    def evaluate(self, state: ModeState, v_mps: float, a_mps2: float, psd, aw2) -> None:
+        """(O, N) PSD at the state (speed v, acceleration a for the polynomial terms) into
+        ``psd`` and its trapezoid integral into ``aw2``."""
+        self.k.evo_state(state.z1, state.z2, state.zr, self.two_pi_n, state.s_m, float(v_mps),
+                         float(a_mps2), self._powers, self._coef_t, self.xr, self.xi,
+                         self._widx, self._w2, self.q, self._phi, self._h_t, self._ybuf,
+                         psd, aw2)
 
 
-def advance_between(engine, z, t0, t1, s0, v0, v1, max_substep_s, a0=None, a1=None):
-    """Advance mode states from one state to the next through sub-steps of ≤ max_substep_s.
+def run_profile(form, n, x, profile: SpeedProfile, method: str, max_substep_s: float,
+                weightings=None, backend: str = "auto"):
+    """(T, O, N) PSDs and (T, O) a_w² along a profile with either method.
 
-    Returns the new states and the distance travelled, m.
+    ``weightings`` (one per output, or None): for the quasi-stationary form they multiply the
+    PSD by |W|²; for the evolutionary form they are appended to ``form`` first.
     """
-    tt, ss, _ = substeps(t0, t1, v0, v1, max_substep_s, a0, a1)
-    for i in range(tt.size - 1):
-        z = engine.advance(z, s0 + ss[i], s0 + ss[i + 1], tt[i + 1] - tt[i])
-    return z, ss[-1]
-
-
-def run_profile(engine: SpatialPEM, profile: SpeedProfile, method: str, max_substep_s: float):
-    """(T, O, N) PSDs along a profile with either method (vectorised over n, and over t for QS)."""
     if method == "quasi-stationary":
-        return engine.stationary(profile.v_mps)
+        return QuasiStationaryEngine(form, n, x, weightings, backend).profile(profile.v_mps)
     if method != "evolutionary":
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if weightings is not None and any(w is not None for w in weightings):
+        form = apply_weightings(form, weightings)
+    eng = EvolutionaryEngine(form, n, x, backend)
     t, v, a = profile.t_s, profile.v_mps, profile.acceleration_mps2
     given = profile.a_mps2
-    z, s = engine.equilibrium(v[0]), 0.0
-    out = np.empty((t.size,) + (engine.shape[0], engine.n.size))
-    out[0] = engine.evolutionary_psd(z, s, v[0], a[0])
+    state = eng.start(v[0])
+    psd, aw2 = eng.new_outputs((t.size,))
+    eng.evaluate(state, v[0], a[0], psd[0], aw2[0])
     for k in range(1, t.size):
-        a0, a1 = (None, None) if given is None else (given[k - 1], given[k])
-        z, ds = advance_between(engine, z, t[k - 1], t[k], s, v[k - 1], v[k], max_substep_s, a0, a1)
-        s += ds
-        out[k] = engine.evolutionary_psd(z, s, v[k], a[k])
-    return out
+        acc = (None, None) if given is None else (given[k - 1], given[k])
+        eng.advance(state, Interval(t[k - 1], t[k], v[k - 1], v[k], *acc), max_substep_s)
+        eng.evaluate(state, v[k], a[k], psd[k], aw2[k])
+    return psd, aw2
 
 
 @dataclass
@@ -425,21 +423,23 @@ def transient_psd(
     road,
     profile: SpeedProfile,
     n_cycles_per_m: np.ndarray | None = None,
-    method: str = "quasi-stationary",
+    method: str = "evolutionary",
     outputs=None,
     max_substep_s: float = 0.01,
+    backend: str = "auto",
 ) -> TransientPSD:
     """Transient spatial PSD of the table's responses along a speed profile.
 
     Parameters
     ----------
-    table : pole–residue FRF table (solver.table), inputs [LF, RF, LR, RR].
+    table : FRF table (solver.table), inputs [LF, RF, LR, RR] or one wheel.
     road : solver.road.Road (class, band, coherence).
     profile : speed history; speeds ≥ 0, times strictly increasing (checked).
     n_cycles_per_m : spatial grid (default 256 log-spaced points over the road band).
-    method : "quasi-stationary" or "evolutionary".
+    method : "evolutionary" (exact, default) or "quasi-stationary" (the paper's).
     outputs : names of table outputs (default all).
     max_substep_s : largest evolutionary sub-step, s.
+    backend : per-state kernels, "auto" (numba when importable), "numba" or "numpy".
     """
     from .weighting import weighting
 
@@ -453,17 +453,17 @@ def transient_psd(
                          f"f = v·n_max leaves the table's frequency grid")
     h = table_response(table, outputs)
     meta = {o["name"]: o for o in table.outputs}
-    psd = run_profile(SpatialPEM(h, n, x), profile, method, max_substep_s)
+    psd, aw2 = run_profile(h, n, x, profile, method, max_substep_s, backend=backend)
     wnames = tuple(k for k in h.names if _weighting_name(meta[k]))
     if wnames:
-        hw = apply_weightings(h.select([h.names.index(k) for k in wnames]),
-                              [weighting(_weighting_name(meta[k])) for k in wnames])
-        wpsd = run_profile(SpatialPEM(hw, n, x), profile, method, max_substep_s)
+        wpsd, wa2 = run_profile(h.select([h.names.index(k) for k in wnames]), n, x, profile,
+                                method, max_substep_s,
+                                [weighting(_weighting_name(meta[k])) for k in wnames], backend)
     else:
-        wpsd = np.zeros((profile.t_s.size, 0, n.size))
-    a_w = rms(wpsd, n)
+        wpsd, wa2 = np.zeros((profile.t_s.size, 0, n.size)), np.zeros((profile.t_s.size, 0))
+    a_w = np.sqrt(wa2)
     return TransientPSD(
-        method, profile.t_s, profile.v_mps, n, h.names, psd, rms(psd, n), wnames, wpsd, a_w,
+        method, profile.t_s, profile.v_mps, n, h.names, psd, np.sqrt(aw2), wnames, wpsd, a_w,
         seat_totals(a_w, [meta[k] for k in wnames]),
     )
 

@@ -1,15 +1,19 @@
 """Reduced FRF tables: the file the online node runs on.
 
-Two kinds of table share one interface (``inputs``, ``input_positions_m``, ``wheelbase_m``,
-``track_m``, ``outputs``, ``provenance``, ``frf``, ``select``, ``save``):
+Two kinds of table share one interface, :class:`FRFTable` (``inputs``, ``input_positions_m``,
+``wheelbase_m``, ``track_m``, ``outputs``, ``provenance``, ``form``, ``f_max_hz``,
+``transient_ok``, ``frf``, ``select``, ``save``), each with one FRF evaluator (``form``):
 
 :class:`PoleResidueTable`
     ``H(s) = sum_r R_r / (s - lam_r) + D0 + D1 s + D2 s^2`` with ``s = i 2 pi f``; exact at any
-    frequency for the modes it keeps. Built by :func:`solver.modal.build_table`.
+    frequency for the modes it keeps. Built by :func:`solver.modal.build_table`. Its poles are
+    paired into conjugate pairs once, on construction: ``form`` is a
+    :class:`solver.frf.RealForm`.
 :class:`TabulatedTable`
     a frequency grid with complex ``H`` (imported FRFs), evaluated through a common-pole
-    rational fit of the grid (vector fitting, see :func:`vector_fit`), which follows the shape
-    of resonances between grid points much better than polynomial interpolation.
+    rational fit of the grid (:mod:`solver.vectorfit`), which follows the shape of resonances
+    between grid points much better than polynomial interpolation: ``form`` is a
+    :class:`solver.frf.PoleResidue`, valid on the grid only.
 
 ``H`` maps road elevation at the inputs (m) to each output in its unit (``outputs[i]["unit"]``),
 shape ``(F, n_out, n_in)``.
@@ -30,8 +34,15 @@ import json
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar, Protocol, runtime_checkable
 
 import numpy as np
+
+from .frf import PoleResidue, RealForm, UnpairedPolesError
+from .vectorfit import elem_scale, fit_grid
+
+__all__ = ["FORMAT", "OUTPUT_KEYS", "UNITS", "VERSION", "FRFTable", "PoleResidueTable",
+           "TabulatedTable", "default_table_path", "load", "modal_parameters"]
 
 FORMAT = "ride-comfort-table"
 VERSION = 1
@@ -44,6 +55,34 @@ UNITS = {
     "relative_force": "1",
 }
 OUTPUT_KEYS = ("name", "quantity", "unit", "location", "axis", "weighting", "factor")
+
+
+@runtime_checkable
+class FRFTable(Protocol):
+    """What the PEM needs of a table, whatever its kind.
+
+    ``form`` evaluates H (a :class:`RealForm` or a :class:`PoleResidue`); ``f_max_hz`` is the
+    highest frequency it is valid at (inf for pole–residue tables); ``transient_ok`` tells
+    whether its poles are the system's (then the evolutionary form applies).
+    """
+
+    inputs: list[str]
+    outputs: list[dict]
+    transient_ok: bool
+
+    @property
+    def form(self) -> RealForm | PoleResidue: ...
+
+    @property
+    def f_max_hz(self) -> float: ...
+
+    @property
+    def wheelbase_m(self) -> float: ...
+
+    @property
+    def track_m(self) -> float: ...
+
+    def frf(self, f_hz: np.ndarray) -> np.ndarray: ...
 
 
 def modal_parameters(poles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -169,51 +208,25 @@ class PoleResidueTable(_TableBase):
                 and np.all(np.isfinite(self.direct))):
             raise ValueError("poles, residues and direct must be finite")
         self._check_base(n_out, n_in)
-        self._prepare()
+        try:
+            self._form = RealForm.from_pole_residue(self.poles, self.residues, self.direct,
+                                                    self.output_names, rtol=1e-7)
+        except UnpairedPolesError as exc:
+            raise ValueError(f"poles must come in complex-conjugate pairs with conjugate "
+                             f"residues (plus real poles with real residues): {exc}") from exc
 
-    def _prepare(self) -> None:
-        """Split into conjugate pairs and real poles; precompute the real coefficient matrix.
+    #: the poles are the system's: the evolutionary PEM form applies
+    transient_ok: ClassVar[bool] = True
 
-        A pair ``R/(s-lam) + conj(R)/(s-conj(lam))`` equals
-        ``(2 Re(R) s - 2 Re(R conj(lam))) / (s^2 - 2 Re(lam) s + |lam|^2)``, so the FRF is a
-        real matrix product ``Phi(f) @ W`` with ``Phi`` built from two scalars per pair.
-        """
-        p, R = self.poles, self.residues
-        scale = np.maximum(np.abs(p), 1e-300)
-        is_real = np.abs(p.imag) <= 1e-12 * scale
-        upper = np.flatnonzero(~is_real & (p.imag > 0))
-        lower = np.flatnonzero(~is_real & (p.imag < 0))
-        if upper.size != lower.size:
-            raise ValueError("poles must come in complex-conjugate pairs (plus real poles)")
-        partner = []
-        for k in upper:
-            d = np.abs(p[lower] - np.conj(p[k])) + np.abs(R[lower] - np.conj(R[k])).reshape(
-                lower.size, -1).max(axis=1) / max(np.abs(R[k]).max(), 1e-300)
-            j = lower[int(np.argmin(d))]
-            if not np.isclose(p[j], np.conj(p[k]), rtol=1e-9, atol=0) or not np.allclose(
-                    R[j], np.conj(R[k]), rtol=1e-7, atol=1e-12 * max(np.abs(R[k]).max(), 1e-300)):
-                raise ValueError(f"pole {p[k]} has no conjugate partner with conjugate residue")
-            partner.append(j)
-        if len(set(partner)) != len(partner):
-            raise ValueError("poles must come in complex-conjugate pairs (plus real poles)")
-        real = np.flatnonzero(is_real)
-        if real.size and np.abs(R[real].imag).max() > 1e-9 * max(np.abs(R[real]).max(), 1e-300):
-            raise ValueError("real poles must have real residues")
-        lam = p[upper]
-        n_out, n_in = R.shape[1:]
-        oi = n_out * n_in
-        Ru = R[upper].reshape(-1, oi)
-        self._sigma = lam.real.copy()                      # Re(lam), rad/s
-        self._wn2 = (np.abs(lam) ** 2)                     # |lam|^2, rad^2/s^2
-        self._real_poles = p[real].real.copy()
-        W = np.concatenate([
-            2 * Ru.real,                                    # multiplies s q
-            -2 * (Ru * np.conj(lam)[:, None]).real,         # multiplies q
-            R[real].reshape(-1, oi).real,                   # multiplies 1/(s - lam)
-            self.direct.reshape(3, oi),                     # 1, s, s^2
-        ])
-        self._W = np.ascontiguousarray(W)
-        self._np = lam.size
+    @property
+    def form(self) -> RealForm:
+        """The FRF evaluator: poles paired (once, on construction), real coefficients."""
+        return self._form
+
+    @property
+    def f_max_hz(self) -> float:
+        """Highest valid frequency, Hz: any (the pole-residue form holds at every f)."""
+        return np.inf
 
     @property
     def n_poles(self) -> int:
@@ -230,42 +243,10 @@ class PoleResidueTable(_TableBase):
     def frf(self, f_hz: np.ndarray) -> np.ndarray:
         """FRF ``H(i 2 pi f)``, (F, n_out, n_in) complex, for frequencies ``f_hz`` (Hz, any sign).
 
-        Cost: one real (2F x m) @ (m x n_out n_in) product with m = r + 3.
+        Cost: the real-form basis and one real (2F x m) @ (m x n_out n_in) product,
+        m = 2 pairs + real poles + non-zero polynomial terms (:meth:`RealForm.frf`).
         """
-        f = np.asarray(f_hz, dtype=float).reshape(-1)
-        nf = f.size
-        w = 2 * np.pi * f
-        p, nreal = self._np, self._real_poles.size
-        m = self._W.shape[0]
-        phi = np.empty((2, nf, m))  # [real rows; imaginary rows] of the basis
-        wc = w[:, None]
-        # pair k: q = 1/((|lam|^2 - w^2) - 2 i Re(lam) w) = (a + i b)/(a^2 + b^2)
-        a = np.subtract(self._wn2, wc * wc)
-        b = np.multiply(wc, 2 * self._sigma)
-        den = a * a
-        den += b * b
-        np.reciprocal(den, out=den)
-        qr = np.multiply(a, den, out=phi[0, :, p:2 * p])
-        qi = np.multiply(b, den, out=phi[1, :, p:2 * p])
-        np.multiply(qi, -wc, out=phi[0, :, :p])      # Re(i w q)
-        np.multiply(qr, wc, out=phi[1, :, :p])       # Im(i w q)
-        if nreal:
-            # 1/(i w - lam) = (-lam - i w)/(lam^2 + w^2)
-            lam = self._real_poles
-            d = 1.0 / (lam * lam + wc * wc)
-            np.multiply(d, -lam, out=phi[0, :, 2 * p:2 * p + nreal])
-            np.multiply(d, -wc, out=phi[1, :, 2 * p:2 * p + nreal])
-        phi[0, :, m - 3] = 1.0
-        phi[1, :, m - 3] = 0.0
-        phi[0, :, m - 2] = 0.0
-        phi[1, :, m - 2] = w
-        phi[0, :, m - 1] = -w * w
-        phi[1, :, m - 1] = 0.0
-        y = phi.reshape(2 * nf, m) @ self._W
-        H = np.empty((nf, y.shape[1]), dtype=complex)
-        H.real = y[:nf]
-        H.imag = y[nf:]
-        return H.reshape(nf, self.n_out, self.n_in)
+        return self._form.frf(f_hz)
 
     def modal_parameters(self) -> tuple[np.ndarray, np.ndarray]:
         """(natural frequency Hz, damping ratio) of the poles with Im >= 0, ascending."""
@@ -306,7 +287,7 @@ class TabulatedTable(_TableBase):
         fit_tol: target relative RMS misfit of the fit on the grid.
 
     ``frf(f)`` evaluates a common-pole rational model fitted to all grid FRFs by vector
-    fitting (:func:`vector_fit`), which is exact to ``fit_rms_error`` at the grid points and
+    fitting (:func:`solver.vectorfit.vector_fit`), which is exact to ``fit_rms_error`` at the grid points and
     follows resonance peaks between them. Frequencies outside ``[f_hz[0], f_hz[-1]]`` raise
     ValueError (include 0 Hz in the grid for use from standstill). ``fit_rms_error`` is the
     relative RMS misfit on the grid, ``holdout_error`` the relative RMS error at the midpoints
@@ -338,22 +319,33 @@ class TabulatedTable(_TableBase):
         if not np.all(np.isfinite(self.H)):
             raise ValueError("H must be finite")
         self._check_base(self.H.shape[1], self.H.shape[2])
-        self._fit: _Rational | None = None
+        self._fit: PoleResidue | None = None
         self.fit_rms_error: float | None = None
 
-    def _fitted(self) -> _Rational:
+    #: fitted poles need not be the system's: quasi-stationary use only
+    transient_ok: ClassVar[bool] = False
+
+    @property
+    def form(self) -> PoleResidue:
+        """The FRF evaluator: the rational fit of the grid (made on first use), valid on the
+        grid [f_hz[0], f_hz[-1]] only."""
         if self._fit is None:
-            self._fit, self.fit_rms_error = _fit_grid(self.f_hz, self.H, self.fit_poles,
-                                                      self.fit_tol)
+            self._fit, self.fit_rms_error = fit_grid(self.f_hz, self.H, self.fit_poles,
+                                                     self.fit_tol, self.output_names)
         return self._fit
+
+    @property
+    def f_max_hz(self) -> float:
+        """Highest valid frequency, Hz: the end of the grid."""
+        return float(self.f_hz[-1])
 
     def holdout_error(self) -> float:
         """Relative RMS error at odd grid points of a fit made on the even ones."""
         f, H = self.f_hz, self.H
-        fit, _ = _fit_grid(f[::2], H[::2], self.fit_poles, self.fit_tol)
+        fit, _ = fit_grid(f[::2], H[::2], self.fit_poles, self.fit_tol)
         ref = H[1::2]
-        err = fit(f[1::2]) - ref
-        return float(np.sqrt(np.mean(np.abs(err) ** 2 / _elem_scale(H)[None] ** 2)))
+        err = fit.frf(f[1::2]) - ref
+        return float(np.sqrt(np.mean(np.abs(err) ** 2 / elem_scale(H)[None] ** 2)))
 
     def frf(self, f_hz: np.ndarray) -> np.ndarray:
         """Interpolated FRF, (F, n_out, n_in) complex, for ``f_hz`` within the grid (Hz)."""
@@ -363,19 +355,7 @@ class TabulatedTable(_TableBase):
         if f.size and (f.min() < lo - tol or f.max() > hi + tol):
             raise ValueError(f"f_hz must lie within the tabulated grid [{lo}, {hi}] Hz, got "
                              f"[{f.min()}, {f.max()}]")
-        return self._fitted()(f)
-
-    def rational(self):
-        """The fitted model as (poles (r,), residues (r, O, I), direct (3, O, I)), complex:
-        H(s) = Σ R_r/(s − λ_r) + D0 + D1·s, valid on the grid [f_hz[0], f_hz[-1]] only (the
-        poles of a fit on positive frequencies need not pair up, so use it for steady-state,
-        quasi-stationary evaluation)."""
-        fit = self._fitted()
-        r = fit.poles.size
-        o, i = fit.shape
-        direct = np.zeros((3, o, i), dtype=complex)
-        direct[0], direct[1] = fit.coef[r].reshape(o, i), fit.coef[r + 1].reshape(o, i)
-        return fit.poles.copy(), fit.coef[:r].reshape(r, o, i), direct
+        return self.form.frf(f)
 
     def select(self, names: list[str]) -> TabulatedTable:
         """Copy keeping only the named outputs, in that order."""
@@ -393,96 +373,6 @@ class TabulatedTable(_TableBase):
             "shapes": {"f_hz": list(self.f_hz.shape), "H": list(self.H.shape)},
         }
         _write(path, header, f_hz=self.f_hz, H=self.H, input_positions_m=self.input_positions_m)
-
-
-# -- rational fit of tabulated FRFs (vector fitting) -------------------------------------------
-@dataclass
-class _Rational:
-    """``H(s) = sum_r c_r/(s - a_r) + d + e s`` with complex coefficients (fit-range model)."""
-
-    poles: np.ndarray     # (N,)
-    coef: np.ndarray      # (N + 2, K): residues, d, e
-    shape: tuple          # (n_out, n_in)
-
-    def __call__(self, f_hz: np.ndarray) -> np.ndarray:
-        s = 2j * np.pi * np.asarray(f_hz, dtype=float).reshape(-1)
-        return (_basis(s, self.poles) @ self.coef).reshape((s.size,) + tuple(self.shape))
-
-
-def _basis(s: np.ndarray, poles: np.ndarray) -> np.ndarray:
-    return np.column_stack([1.0 / (s[:, None] - poles[None, :]), np.ones_like(s), s])
-
-
-def _elem_scale(H: np.ndarray) -> np.ndarray:
-    """Per-element RMS magnitude (floor: 1e-12 of the largest) used to weight the fit."""
-    scale = np.sqrt(np.mean(np.abs(H) ** 2, axis=0))
-    return np.maximum(scale, 1e-12 * max(scale.max(), 1e-300))
-
-
-def vector_fit(f_hz: np.ndarray, H: np.ndarray, n_poles: int, n_iter: int = 12,
-               weight: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
-    """Common-pole rational fit of K sampled FRFs by vector fitting (Gustavsen & Semlyen 1999).
-
-    Args:
-        f_hz: (G,) frequencies, Hz.
-        H: (G, K) complex samples.
-        n_poles: number of (complex) poles N; starting poles are lightly damped and spread
-            logarithmically over the band.
-        n_iter: pole-relocation iterations.
-        weight: (K,) per-element scale; each column is divided by it (relative fit).
-
-    Returns:
-        ``(poles (N,), coef (N + 2, K), rms)`` with ``H ~ sum c_r/(s - a_r) + d + e s`` and the
-        weighted relative RMS misfit on the samples. Positive-real-part poles are reflected.
-    """
-    f = np.asarray(f_hz, dtype=float)
-    s = 2j * np.pi * f
-    w = np.ones(H.shape[1]) if weight is None else np.asarray(weight, dtype=float)
-    Hw = H / w
-    g, k = Hw.shape
-    fmin = max(f[f > 0].min() if np.any(f > 0) else 1.0, 1e-3)
-    beta = 2 * np.pi * np.geomspace(fmin, max(f.max(), 2 * fmin), n_poles)
-    poles = -beta / 100 + 1j * beta
-    for _ in range(n_iter):
-        phi = 1.0 / (s[:, None] - poles[None, :])                 # (G, N)
-        base = np.column_stack([phi, np.ones(g), s])                # (G, N+2)
-        q, _ = np.linalg.qr(base)                                   # (G, N+2)
-        # sigma(s) H(s) - H_fit(s) = H: project out the per-element unknowns and
-        # solve for sigma's residues from the stacked orthogonal complement.
-        blocks = []
-        rhs = []
-        for j in range(k):
-            A2 = -Hw[:, j:j + 1] * phi
-            blocks.append(A2 - q @ (q.conj().T @ A2))
-            rhs.append(Hw[:, j] - q @ (q.conj().T @ Hw[:, j]))
-        ct, *_ = np.linalg.lstsq(np.vstack(blocks), np.concatenate(rhs), rcond=None)
-        new = np.linalg.eigvals(np.diag(poles) - np.ones((n_poles, 1)) @ ct[None, :])
-        new = np.where(new.real > 0, -new.real + 1j * new.imag, new)
-        poles = new
-    base = _basis(s, poles)
-    coef, *_ = np.linalg.lstsq(base, Hw, rcond=None)
-    rms = float(np.sqrt(np.mean(np.abs(base @ coef - Hw) ** 2)))
-    return poles, coef * w, rms
-
-
-def _fit_grid(f_hz: np.ndarray, H: np.ndarray, n_poles: int | None,
-              tol: float) -> tuple[_Rational, float]:
-    shape = H.shape[1:]
-    Hk = H.reshape(H.shape[0], -1)
-    scale = _elem_scale(H).reshape(-1)
-    candidates = [n_poles] if n_poles else list(range(4, 61, 4))
-    best = None
-    for n in candidates:
-        if n + 2 > f_hz.size:
-            break
-        poles, coef, rms = vector_fit(f_hz, Hk, n, weight=scale)
-        if best is None or rms < best[2]:
-            best = (poles, coef, rms, n)
-        if rms <= tol:
-            break
-    if best is None:
-        raise ValueError(f"grid of {f_hz.size} points too short for a rational fit")
-    return _Rational(best[0], best[1], shape), best[2]
 
 
 # -- file I/O ---------------------------------------------------------------------------------
@@ -553,35 +443,6 @@ def load(path: str | Path) -> PoleResidueTable | TabulatedTable:
                               fit_tol=float(header.get("fit_tol", 1e-6)))
     except ValueError as exc:
         raise ValueError(f"{path}: inconsistent table: {exc}") from None
-
-
-def _bench(n_modes: int = 60, n_out: int = 6, n_f: int = 512, repeat: int = 7) -> float:
-    """Best time (s) of one ``frf`` call on a synthetic table: ``n_modes`` poles
-    (conjugate pairs), ``n_out`` outputs x 4 inputs, ``n_f`` frequencies; best of ``repeat``
-    batches of wall-clock time (this machine's thread CPU clock over-reports)."""
-    import timeit
-
-    rng = np.random.default_rng(0)
-    half = n_modes // 2
-    fn = np.geomspace(0.5, 15.0, half)
-    lam = 2 * np.pi * fn * (-0.05 + 1j * np.sqrt(1 - 0.05**2))
-    R = rng.standard_normal((half, n_out, 4)) + 1j * rng.standard_normal((half, n_out, 4))
-    outputs = [{"name": f"o{i}", "quantity": "acceleration", "unit": "m/s^2", "location": "x",
-                "axis": "z", "weighting": None, "factor": 1.0} for i in range(n_out)]
-    t = PoleResidueTable(["LF", "RF", "LR", "RR"], np.zeros((4, 2)), outputs, {},
-                         poles=np.concatenate([lam, lam.conj()]),
-                         residues=np.concatenate([R, R.conj()]),
-                         direct=rng.standard_normal((3, n_out, 4)))
-    f = np.geomspace(0.05, 85.0, n_f)
-    number = 500
-    times = timeit.repeat(lambda: t.frf(f), number=number, repeat=repeat)
-    return min(times) / number
-
-
-if __name__ == "__main__":  # pragma: no cover - benchmark
-    for n_out in (6, 15):
-        us = _bench(n_out=n_out) * 1e6
-        print(f"frf: 60 poles, {n_out} outputs x 4 inputs, 512 frequencies: {us:.1f} us/call")
 
 
 def default_table_path() -> Path:

@@ -1,0 +1,244 @@
+"""FRF evaluators: the two forms a table's H(s) takes, one per table kind.
+
+:class:`PoleResidue`
+    ``H(s) = Σ_r R_r/(s − λ_r) + D0 + D1·s + D2·s²`` with complex poles and residues in no
+    particular order: the form of a tabulated table's rational fit (its poles, fitted on
+    positive frequencies, need not pair up) and of a weighting's partial fractions.
+:class:`RealForm`
+    the same sum for a *real* system, its poles paired once into conjugate pairs
+    (λ, λ̄) with residues (R, R̄), plus real poles with real residues and real D_k. This is
+    the form of a pole–residue table, built once when the table is made; the weighted system
+    of the evolutionary PEM is formed from it in paired form (no second pairing).
+
+Both evaluate ``H(i2πf)`` for frequencies in Hz (``frf``) and, for the per-state kernel,
+the basis Φ(ω) whose product with a coefficient matrix C is H (one BLAS product).
+
+Basis of :class:`RealForm`: a pair contributes R·g₁ + R̄·g₂ with g₁ = 1/(s − λ),
+g₂ = 1/(s − λ̄); with R = a + ib this is a·(g₁ + g₂) + b·i(g₁ − g₂), so the columns
+(g₁ + g₂, i(g₁ − g₂)) carry the *real* coefficients (Re R, Im R). Real poles give g = 1/(s − ρ)
+with coefficient R, the polynomial terms s^k with D_k. The same columns hold the evolutionary
+mode states (g₁, g₂ integrated in time instead of their steady state), so one coefficient
+matrix serves both PEM forms and halves the product against complex coefficients.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+__all__ = ["FRFEvaluator", "PoleResidue", "RealForm", "UnpairedPolesError"]
+
+
+class UnpairedPolesError(ValueError):
+    """The poles/residues do not form a real system (a pole without its conjugate partner)."""
+
+
+@runtime_checkable
+class FRFEvaluator(Protocol):
+    """Anything that evaluates an FRF ``H(i2πf)`` as (F, O, I) complex for f in Hz."""
+
+    def frf(self, f_hz: np.ndarray) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class PoleResidue:
+    """H(s) = Σ_r R_r/(s − λ_r) + D0 + D1·s + D2·s² (complex arrays, any pole order).
+
+    poles (r,) rad/s, residues (r, O, I), direct (3, O, I); ``names`` label the O outputs.
+    """
+
+    poles: np.ndarray
+    residues: np.ndarray
+    direct: np.ndarray
+    names: tuple[str, ...]
+
+    @property
+    def direct_powers(self) -> tuple[int, ...]:
+        """Powers k of s whose D_k is not zero."""
+        return tuple(k for k in range(3) if np.any(self.direct[k]))
+
+    def at(self, s: np.ndarray) -> np.ndarray:
+        """H at Laplace variables s (F,) (any complex s), returns (F, O, I)."""
+        s = np.asarray(s, dtype=complex).reshape(-1)
+        g = 1.0 / (s[:, None] - self.poles[None, :])
+        h = np.tensordot(g, self.residues, axes=(1, 0))
+        return h + sum(self.direct[k][None] * s[:, None, None] ** k for k in range(3))
+
+    def frf(self, f_hz: np.ndarray) -> np.ndarray:
+        """H(i2πf), (F, O, I) complex, for frequencies f_hz (Hz)."""
+        return self.at(2j * np.pi * np.asarray(f_hz, dtype=float).reshape(-1))
+
+    @cached_property
+    def coef(self) -> np.ndarray:
+        """C (r + T, O·I) complex with H(iω) = Φ(ω)·C, Φ = [1/(iω − λ_r), (iω)^k]."""
+        oi = self.residues.shape[1] * self.residues.shape[2]
+        rows = [self.residues.reshape(self.poles.size, oi)]
+        rows += [self.direct[k].reshape(1, oi) for k in self.direct_powers]
+        return np.ascontiguousarray(np.concatenate(rows).astype(complex))
+
+    def basis(self, omega: np.ndarray) -> np.ndarray:
+        """Φ(ω) (N, r + T) complex for ω (N,) rad/s (see :attr:`coef`)."""
+        s = 1j * np.asarray(omega, dtype=float)
+        cols = [1.0 / (s[:, None] - self.poles[None, :])]
+        cols += [(s**k)[:, None] for k in self.direct_powers]
+        return np.concatenate(cols, axis=1)
+
+    def select(self, idx) -> PoleResidue:
+        """The outputs at indices ``idx``."""
+        idx = list(idx)
+        return PoleResidue(self.poles, self.residues[:, idx], self.direct[:, idx],
+                           tuple(self.names[i] for i in idx))
+
+
+@dataclass(frozen=True)
+class RealForm:
+    """A real system's H(s) with its conjugate poles paired (the pole–residue tables' form).
+
+    Attributes
+    ----------
+    pair_poles : (P,) complex, Im > 0, rad/s: the upper member λ of each conjugate pair.
+    pair_residues : (P, O, I) complex: R at λ (R̄ at λ̄ is implied).
+    real_poles : (Q,) float, rad/s.
+    real_residues : (Q, O, I) float.
+    direct : (3, O, I) float: D0, D1 (per s), D2 (per s²).
+    names : the O output names.
+    """
+
+    pair_poles: np.ndarray
+    pair_residues: np.ndarray
+    real_poles: np.ndarray
+    real_residues: np.ndarray
+    direct: np.ndarray
+    names: tuple[str, ...]
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_pole_residue(cls, poles, residues, direct, names=(), rtol: float = 1e-9) -> RealForm:
+        """Pair the poles of a real system (done once per table).
+
+        Complex poles must come with their conjugates carrying conjugate residues; real poles
+        must carry real residues and D_k must be real (each up to ``rtol`` of the largest).
+        Raises :class:`UnpairedPolesError` naming the first pole that breaks this.
+        """
+        lam = np.asarray(poles, dtype=complex).reshape(-1)
+        res = np.asarray(residues, dtype=complex)
+        flat = res.reshape(lam.size, -1)
+        direct = np.asarray(direct)
+        scale = max(np.abs(flat).max(initial=0.0), 1e-300)
+        tol = rtol * np.maximum(np.abs(lam), 1e-300)
+        used = np.zeros(lam.size, dtype=bool)
+        upper, reals = [], []
+        for k in np.argsort(-lam.imag, kind="stable"):
+            if used[k]:
+                continue
+            if abs(lam[k].imag) <= tol[k]:
+                if np.abs(flat[k].imag).max(initial=0.0) > rtol * scale:
+                    raise UnpairedPolesError(f"real pole {lam[k]} has a complex residue")
+                used[k] = True
+                reals.append(k)
+                continue
+            if lam[k].imag < 0:
+                raise UnpairedPolesError(f"pole {lam[k]} has no conjugate partner")
+            # poles repeat when several outputs share a weighting: match the residues too
+            near = ~used & (np.abs(lam - np.conj(lam[k])) <= tol[k])
+            near[k] = False
+            cand = np.flatnonzero(near)
+            if cand.size == 0:
+                raise UnpairedPolesError(f"pole {lam[k]} has no conjugate partner")
+            mismatch = np.abs(flat[cand] - np.conj(flat[k])).max(axis=1)
+            m = int(cand[np.argmin(mismatch)])
+            if mismatch.min() > rtol * scale:
+                raise UnpairedPolesError(f"pole {lam[k]}: its conjugate carries no conjugate "
+                                         "residue")
+            used[k] = used[m] = True
+            upper.append(k)
+        if np.iscomplexobj(direct) and np.abs(direct.imag).max(initial=0.0) > rtol * scale:
+            raise UnpairedPolesError("the polynomial terms D_k are not real")
+        return cls(lam[upper].copy(), res[upper].copy(), lam[reals].real.copy(),
+                   res[reals].real.copy(), np.real(direct).astype(float), tuple(names))
+
+    def to_pole_residue(self) -> PoleResidue:
+        """The complex form (both members of each pair listed)."""
+        poles = np.concatenate([self.pair_poles, self.pair_poles.conj(), self.real_poles])
+        residues = np.concatenate([self.pair_residues, self.pair_residues.conj(),
+                                   self.real_residues.astype(complex)])
+        return PoleResidue(poles, residues, self.direct.astype(complex), self.names)
+
+    def select(self, idx) -> RealForm:
+        """The outputs at indices ``idx``."""
+        idx = list(idx)
+        return RealForm(self.pair_poles, self.pair_residues[:, idx], self.real_poles,
+                        self.real_residues[:, idx], self.direct[:, idx],
+                        tuple(self.names[i] for i in idx))
+
+    # ------------------------------------------------------------------ shapes
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(O, I): outputs and inputs."""
+        return self.pair_residues.shape[1], self.pair_residues.shape[2]
+
+    @property
+    def n_poles(self) -> int:
+        """Poles counted singly (2 per pair + real ones)."""
+        return 2 * self.pair_poles.size + self.real_poles.size
+
+    @property
+    def direct_powers(self) -> tuple[int, ...]:
+        """Powers k of s whose D_k is not zero."""
+        return tuple(k for k in range(3) if np.any(self.direct[k]))
+
+    @cached_property
+    def coef(self) -> np.ndarray:
+        """C (2P + Q + T, O·I) real: rows Re R (pairs), Im R (pairs), R (real poles), D_k."""
+        o, i = self.shape
+        oi = o * i
+        rows = [self.pair_residues.real.reshape(-1, oi), self.pair_residues.imag.reshape(-1, oi),
+                self.real_residues.reshape(-1, oi)]
+        rows += [self.direct[k].reshape(1, oi) for k in self.direct_powers]
+        return np.ascontiguousarray(np.concatenate(rows).astype(float))
+
+    # ------------------------------------------------------------------ evaluation
+    def basis(self, omega: np.ndarray) -> np.ndarray:
+        """Φ(ω) (2, N, 2P + Q + T) real ([Re; Im]) at s = iω for ω (N,) rad/s.
+
+        Per pair, with D = (iω − λ)(iω − λ̄) = (|λ|² − ω²) − 2iσω (σ = Re λ, ω_d = Im λ):
+        g₁ + g₂ = (2iω − 2σ)/D and i(g₁ − g₂) = −2ω_d/D: one real reciprocal per pair.
+        """
+        w = np.asarray(omega, dtype=float).reshape(-1)[:, None]
+        p, q = self.pair_poles.size, self.real_poles.size
+        powers = self.direct_powers
+        phi = np.empty((2, w.shape[0], 2 * p + q + len(powers)))
+        sig, wd = self.pair_poles.real, self.pair_poles.imag
+        dr = np.abs(self.pair_poles) ** 2 - w * w
+        di = -2.0 * sig * w
+        inv = 1.0 / (dr * dr + di * di)
+        # 1/D = (dr − i·di)·inv
+        phi[0, :, :p] = (-2.0 * sig * dr + 2.0 * w * di) * inv
+        phi[1, :, :p] = (2.0 * sig * di + 2.0 * w * dr) * inv
+        phi[0, :, p:2 * p] = -2.0 * wd * dr * inv
+        phi[1, :, p:2 * p] = 2.0 * wd * di * inv
+        if q:
+            lr = self.real_poles
+            inv_r = 1.0 / (lr * lr + w * w)
+            phi[0, :, 2 * p:2 * p + q] = -lr * inv_r
+            phi[1, :, 2 * p:2 * p + q] = -w * inv_r
+        for col, k in enumerate(powers, start=2 * p + q):
+            phi[0, :, col] = (1.0, 0.0, -1.0)[k] * w[:, 0] ** k
+            phi[1, :, col] = w[:, 0] if k == 1 else 0.0
+        return phi
+
+    def frf(self, f_hz: np.ndarray) -> np.ndarray:
+        """H(i2πf), (F, O, I) complex, for frequencies f_hz (Hz, any sign).
+
+        Cost: the basis (one reciprocal per pair and frequency) and one real
+        (2F × m) @ (m × O·I) product.
+        """
+        w = 2.0 * np.pi * np.asarray(f_hz, dtype=float).reshape(-1)
+        phi = self.basis(w)
+        y = phi.reshape(2 * w.size, -1) @ self.coef
+        h = np.empty((w.size, y.shape[1]), dtype=complex)
+        h.real, h.imag = y[: w.size], y[w.size:]
+        return h.reshape((w.size,) + self.shape)
