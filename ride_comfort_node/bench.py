@@ -343,6 +343,8 @@ def elementwise_rates(size: int = 1 << 16) -> dict:
         "expm1": lambda: np.expm1(z, out=out),
         "divide": lambda: np.divide(z, w, out=out),
         "multiply": lambda: np.multiply(z, w, out=out),
+        "divide_real": lambda: np.divide(z.real, w.real, out=out.real),
+        "cos": lambda: np.cos(z.real, out=out.real),
     }
     return {k: float(np.median(time_per_call(f, 0.1))) / size * 1e9 for k, f in ops.items()}
 
@@ -434,53 +436,69 @@ def full_vehicle_table(density: float = 5.0):
 def estimator_work(engine, method: str, substeps: int, h_s: float = 0.01) -> dict:
     """Floating-point work of one ``Estimator.update``, from the engine's array shapes.
 
-    N spatial frequencies, r poles (table + appended weighting poles), O outputs, I road inputs,
-    J = 2 pseudo-excitations, T non-zero polynomial (direct) terms; m = r + T basis columns.
-    Quasi-stationary on the real form (``pem.RealForm``): the basis Φ (about 10 real flops per
-    (n, pole pair)) and one real product [Re Φ; Im Φ]·C (2·2·N·m·O·I flops). Otherwise (and for
-    the evolutionary output) the complex product g·R (N·m·O·I complex MACs), plus N complex
-    divisions per pole for g. Both: ỹ = H·X (N·O·I·J complex MACs) and Σ_j |ỹ|² (4 flops per
-    (n, o, j)). Evolutionary, per sub-step of h_s: the exact step e^{λh} z + w0 (e^{iωh} −
-    e^{λh})/(iω − λ): 2 subtractions, 1 division, 2 multiplies and 1 add per (n, r), r + 2N
-    exps (the φ₁/expm1 form instead when the slowest pole's |Re λ|·h ≤ 1e-6); plus N exps for
-    the phase at the state.
+    N spatial frequencies, P conjugate pole pairs and Q real poles (table, plus the appended
+    weighting poles in the evolutionary form), T non-zero polynomial terms, m = 2P + Q + T
+    basis columns, O outputs, I road inputs, J pseudo-excitations, K weightings of S
+    sections (quasi-stationary: |W|² per frequency). Both forms: one real product
+    Cᵀ·Φᵀ (2·O·I·m·2N flops; complex 8·O·I·m·N for a tabulated table's complex form) and the
+    contraction (I complex MACs and |y|² per (n, o, j), 3 flops per (n, o)).
+    Quasi-stationary basis: 14 flops and one division per (n, pair), 4 and one per (n, real
+    pole) (complex form: 6 and one per (n, pole)); |W|²: 9 flops and one division per
+    (n, k, section). Evolutionary, per sub-step of h_s and (n, pole): the quotient
+    (12 flops, one division) and the state update (12 flops); 4 cos/sin per n and 3 per pole;
+    then 4 flops per (n, pair) for the basis. ``divide_real`` counts real divisions, ``cos``
+    real cos/sin/exp (the series used at a few points near resonance is left out).
     """
-    n = int(np.asarray(engine.n).size)
-    r = int(engine.h.poles.size)
+    from solver.frf import RealForm
+
+    form = engine.form
+    n = int(engine.n.size)
     o, i = (int(x) for x in engine.shape)
-    jj = int(engine.x.shape[2])
-    n_direct = len(getattr(engine, "direct_powers", ()))
-    m = r + n_direct
-    out_macs = n * o * i * jj
-    flops = FLOPS_CMAC * out_macs + 4 * n * o * jj
-    exp = expm1 = div = 0
-    real = method == "quasi-stationary" and getattr(engine, "real_form", None) is not None
+    jj = int(engine.xr.shape[1])
+    real = isinstance(form, RealForm)
+    n_direct = len(form.direct_powers)
     if real:
-        macs = out_macs
-        flops += 10 * n * (r // 2) + 4 * n * m * o * i
-        div = n * (r // 2)
+        p, q = int(form.pair_poles.size), int(form.real_poles.size)
+        r = 2 * p + q
     else:
-        macs = n * m * o * i + out_macs
-        flops += FLOPS_CMAC * n * m * o * i
-    if method == "quasi-stationary" and not real:
-        div = n * r
-        flops += FLOPS_CADD * n * r
-    elif method != "quasi-stationary":
-        div = substeps * n * r
-        flops += substeps * (3 * FLOPS_CADD + 2 * FLOPS_CMUL) * n * r
-        exp = substeps * (r + 2 * n) + n
-        if getattr(engine, "_slowest", np.inf) * h_s <= 1e-6:
-            expm1, exp = substeps * n * r, substeps * (r + n) + n
-    return {"N": n, "r": r, "O": o, "I": i, "J": jj, "direct_terms": n_direct, "real_form": real,
-            "complex_macs": macs, "flops": flops, "exp": exp, "expm1": expm1, "divide": div}
+        r = int(form.poles.size)
+        p, q = 0, r
+    m = r + n_direct
+    flops = (8 * i + 3) * n * o * jj + 3 * n * o
+    macs = n * o * i * jj
+    div = trig = 0
+    if real:
+        flops += 2 * o * i * m * 2 * n
+    else:
+        flops += 8 * o * i * m * n
+        macs += n * m * o * i
+    if method == "quasi-stationary":
+        if real:
+            flops += 14 * n * p + 4 * n * q
+            div += n * (p + q)
+        else:
+            flops += 6 * n * r
+            div += n * r
+        secs = engine._sections
+        k_w = int(secs.shape[0])
+        s_w = int(secs.shape[1]) if k_w else 0
+        flops += 9 * n * k_w * s_w
+        div += n * k_w * s_w
+    else:
+        flops += substeps * 24 * n * r + 4 * n * p
+        div += substeps * n * r
+        trig += substeps * (4 * n + 3 * r)
+    return {"N": n, "r": r, "pairs": p, "real_poles": q, "O": o, "I": i, "J": jj,
+            "direct_terms": n_direct, "real_form": real, "complex_macs": macs, "flops": flops,
+            "divide_real": div, "cos": trig}
 
 
 def floor_seconds(work: dict, gflops: float, elem_ns: dict) -> float:
     """Work at this machine's measured rates: flops at the GEMM rate, plus each elementwise
     transcendental/division at numpy's measured per-element throughput."""
     t = work["flops"] / (gflops * 1e9)
-    for op in ("exp", "expm1", "divide"):
-        t += work.get(op, 0) * elem_ns[op] * 1e-9
+    for op in ("exp", "expm1", "divide", "divide_real", "cos"):
+        t += work.get(op, 0) * elem_ns.get(op, 0.0) * 1e-9
     return t
 
 
@@ -492,6 +510,7 @@ def case_gemm(cfg: BenchConfig, ctx: dict) -> list[dict]:
     big_r = gemm_rate(1024, 1024, 1024, float)
     ctx["elem_ns"] = elementwise_rates()
     ctx["peak_complex_gflops"] = big["gflops"]
+    ctx["peak_real_gflops"] = big_r["gflops"]
     return [
         entry("gemm/complex/512", **{k: big[k] for k in ("median_s",)}, p99_s=None,
               metrics={"gflops": big["gflops"], "shape": big["shape"]}),
@@ -525,8 +544,8 @@ def _stepper(est, t, v, a):
 
 
 def case_estimator(cfg: BenchConfig, ctx: dict) -> list[dict]:
-    """Per-state cost of ``Estimator.update`` against the physical floor."""
-    from solver.estimator import Estimator, EstimatorConfig
+    """Per-state cost of ``Estimator.update`` against the physical floor (compiled kernels,
+    and the numpy reference path on the bundled table), and the fixed overhead per call."""
     from solver.road import Road
 
     _ensure_rates(ctx)
@@ -546,51 +565,95 @@ def case_estimator(cfg: BenchConfig, ctx: dict) -> list[dict]:
                    ("random stable 60-mode pole-residue table, six seat outputs "
                    "(evaluation cost only)")))
     dt = 0.01
+    runs = [(method, tname, table, tnote, n_freq, "auto")
+            for method in ("quasi-stationary", "evolutionary")
+            for tname, table, tnote in tables for n_freq in (256, 512)]
+    # the pure-numpy reference path beside the compiled one, on the bundled table
+    runs += [(method, tname, table, tnote, 256, "numpy")
+             for method in ("quasi-stationary", "evolutionary")
+             for tname, table, tnote in tables if tname == "full-vehicle"]
+    for method, tname, table, tnote, n_freq, backend in runs:
+        name = f"estimator/{method}/{tname}/N{n_freq}" + ("/numpy" if backend == "numpy" else "")
+        if not cfg.wants(name):
+            continue
+        try:
+            out.append(_estimator_case(name, cfg, ctx, road, method, table, tnote, n_freq,
+                                       backend, dt))
+        except Exception as exc:  # noqa: BLE001
+            out.append(unavailable(name, _err(exc), "error"))
     for method in ("quasi-stationary", "evolutionary"):
-        for tname, table, tnote in tables:
-            for n_freq in (256, 512):
-                name = f"estimator/{method}/{tname}/N{n_freq}"
-                if not cfg.wants(name):
-                    continue
-                try:
-                    est = Estimator(table, road, EstimatorConfig(method=method,
-                                                                 n_frequencies=n_freq))
-                    t, v, a = state_stream(cfg.n_states + 5, dt)
-                    samples = time_calls(_stepper(est, t, v, a), cfg.n_states, warmup=5)
-                    eng = est._engine
-                    nsub = max(1, int(np.ceil(dt / est.config.max_substep_s - 1e-9)))
-                    work = estimator_work(eng, method, nsub, dt / nsub)
-                    n, r = work["N"], work["r"]
-                    k = work["O"] * work["I"]
-                    # this machine's rate for the same-shape product: real (2N x m) @ (m x O·I)
-                    # on the real form, else complex (N x m) @ (m x O·I)
-                    m_cols = r + work["direct_terms"]
-                    g = (best_gemm_rate(2 * n, m_cols, k, float) if work["real_form"]
-                         else best_gemm_rate(n, m_cols, k, complex))
-                    floor = floor_seconds(work, g["gflops"], ctx["elem_ns"])
-                    peak = ctx.get("peak_complex_gflops")
-                    st = stats(samples)
-                    out.append(entry(
-                        name, **st, baseline="physical floor (same run)", floor_s=floor,
-                        ratio_to_baseline=st["median_s"] / floor,
-                        params={"table": tnote, "outputs": list(est.output_names),
-                                "n_frequencies": n_freq, "state_interval_s": dt,
-                                "substeps_per_state": nsub if method == "evolutionary" else 0,
-                                "poles_incl_weighting": r, "outputs_x_inputs": k},
-                        metrics={"work": work, "same_shape_gemm": g,
-                                 "floor_at_peak_gemm_s": (floor_seconds(work, peak, ctx["elem_ns"])
-                                                          if peak else None),
-                                 "states_per_s": 1.0 / st["median_s"]}))
-                except Exception as exc:  # noqa: BLE001
-                    out.append(unavailable(name, _err(exc), "error"))
+        name = f"estimator/overhead/{method}"
+        fv = [t for t in tables if t[0] == "full-vehicle"]
+        if not fv or not cfg.wants(name):
+            continue
+        try:
+            out.append(_overhead_case(name, cfg, road, method, fv[0][1], dt))
+        except Exception as exc:  # noqa: BLE001
+            out.append(unavailable(name, _err(exc), "error"))
     return out
+
+
+def _estimator_case(name, cfg, ctx, road, method, table, tnote, n_freq, backend, dt) -> dict:
+    """One estimator case: per-state median against the physical floor of the same run."""
+    from solver.estimator import Estimator, EstimatorConfig
+
+    est = Estimator(table, road, EstimatorConfig(method=method, n_frequencies=n_freq,
+                                                 backend=backend))
+    t, v, a = state_stream(cfg.n_states + 5, dt)
+    samples = time_calls(_stepper(est, t, v, a), cfg.n_states, warmup=5)
+    eng = est._engine
+    nsub = max(1, int(np.ceil(dt / est.config.max_substep_s - 1e-9)))
+    work = estimator_work(eng, method, nsub, dt / nsub)
+    n, r = work["N"], work["r"]
+    k = work["O"] * work["I"]
+    # this machine's rate for the same-shape product: real (O·I x m) @ (m x 2N) on the real
+    # form, else complex (O·I x m) @ (m x N)
+    m_cols = r + work["direct_terms"]
+    g = (best_gemm_rate(k, m_cols, 2 * n, float) if work["real_form"]
+         else best_gemm_rate(k, m_cols, n, complex))
+    floor = floor_seconds(work, g["gflops"], ctx["elem_ns"])
+    peak = ctx.get("peak_real_gflops")
+    st = stats(samples)
+    return entry(
+        name, **st, baseline="physical floor (same run)", floor_s=floor,
+        ratio_to_baseline=st["median_s"] / floor,
+        params={"table": tnote, "outputs": list(est.output_names), "backend": est.backend,
+                "n_frequencies": n_freq, "state_interval_s": dt,
+                "substeps_per_state": nsub if method == "evolutionary" else 0,
+                "poles_incl_weighting": r, "outputs_x_inputs": k},
+        metrics={"work": work, "same_shape_gemm": g,
+                 "floor_at_peak_gemm_s": (work["flops"] / (peak * 1e9) if peak else None),
+                 "states_per_s": 1.0 / st["median_s"]})
+
+
+def _overhead_case(name, cfg, road, method, table, dt) -> dict:
+    """Fixed cost per state: medians at N = 32 ... 512 and the intercept of their line."""
+    from solver.estimator import Estimator, EstimatorConfig
+
+    sizes = (32, 64, 128, 256, 512)
+    meds = []
+    for n_freq in sizes:
+        est = Estimator(table, road, EstimatorConfig(method=method, n_frequencies=n_freq))
+        t, v, a = state_stream(cfg.n_states + 5, dt)
+        meds.append(float(np.median(time_calls(_stepper(est, t, v, a), cfg.n_states,
+                                               warmup=5))))
+    slope, intercept = np.polyfit(np.array(sizes, float), np.array(meds), 1)
+    resid = np.array(meds) - (slope * np.array(sizes) + intercept)
+    return entry(name, median_s=float(intercept), p99_s=None, repeats=len(sizes),
+                 params={"n_frequencies": list(sizes), "table": "bundled full-vehicle table",
+                         "note": "median_s = intercept of the per-state median against N "
+                                 "(least squares): the fixed overhead of a call"},
+                 metrics={"medians_s": meds, "per_frequency_s": float(slope),
+                          "max_fit_residual_s": float(np.abs(resid).max()),
+                          "target_s": 10e-6})
 
 
 def frf_work(table, n_freq: int) -> dict:
     """Work of ``PoleResidueTable.frf`` at n_freq frequencies: one real (2F x m) @ (m x O·I)
-    product, m = 2·pairs + real poles + 3, plus building Φ (about 12 flops per pair and f)."""
-    m, oi = table._W.shape
-    flops = 2 * (2 * n_freq) * m * oi + 12 * n_freq * table._np
+    product, m = 2·pairs + real poles + polynomial terms, plus building Φ (about 14 flops per
+    pair and f)."""
+    m, oi = table.form.coef.shape
+    flops = 2 * (2 * n_freq) * m * oi + 14 * n_freq * table.form.pair_poles.size
     return {"F": n_freq, "m": m, "OI": oi, "flops": flops}
 
 
@@ -614,7 +677,7 @@ def case_frf(cfg: BenchConfig, ctx: dict) -> list[dict]:
         out.append(entry(name, **st, baseline="physical floor (same run)", floor_s=floor,
                          ratio_to_baseline=st["median_s"] / floor, target_s=50e-6,
                          meets_target=bool(st["median_s"] < 50e-6),
-                         params={"modes": table._np, "poles": table.n_poles,
+                         params={"modes": table.form.pair_poles.size, "poles": table.n_poles,
                                  "outputs": table.n_out, "inputs": table.n_in,
                                  "frequencies": f.size, "blas_threads": threads or "default",
                                  "note": "synthetic random stable 60-mode table (evaluation "
@@ -693,21 +756,28 @@ def case_replay(cfg: BenchConfig, ctx: dict) -> list[dict]:
         return [unavailable("replay", "bundled drive log not found in bags/")]
     out = []
     reps = 1 if cfg.quick else 3
-    variants = (("off", False, False), ("mcap", True, False), ("rerun", False, True),
-                ("mcap+rerun", True, True))
+    from ride_comfort_node.params import NodeParams
+
+    # the default (evolutionary) form with each sink combination, and the quasi-stationary
+    # form without sinks
+    variants = (("off", False, False, None), ("off/quasi-stationary", False, False,
+                                               "quasi-stationary"),
+                ("mcap", True, False, None), ("rerun", False, True, None),
+                ("mcap+rerun", True, True, None))
     base = None
     with tempfile.TemporaryDirectory(prefix="rc-bench-") as tmp:
-        for label, with_mcap, with_rr in variants:
+        for label, with_mcap, with_rr, method in variants:
             name = f"replay/{label}"
             if not cfg.wants(name):
                 continue
+            params = NodeParams(method=method) if method else NodeParams()
             try:
                 walls, loops, res = [], [], None
                 for k in range(reps + 1):  # first run warms up (imports, table build)
-                    mc = Path(tmp) / f"out_{label}_{k}.mcap" if with_mcap else None
-                    rr = Path(tmp) / f"out_{label}_{k}.rrd" if with_rr else None
+                    mc = Path(tmp) / f"out_{k}.mcap" if with_mcap else None
+                    rr = Path(tmp) / f"out_{k}.rrd" if with_rr else None
                     t0 = time.perf_counter()
-                    res = replay(log, out_mcap=mc, rrd=rr)
+                    res = replay(log, out_mcap=mc, rrd=rr, params=params)
                     wall = time.perf_counter() - t0
                     if k:
                         walls.append(wall)
@@ -717,6 +787,7 @@ def case_replay(cfg: BenchConfig, ctx: dict) -> list[dict]:
                 loop_med = float(np.median(loops))
                 e = entry(name, **st,
                           params={"log": str(log.relative_to(REPO)), "states": states,
+                                  "method": params.method,
                                   "log_duration_s": res.duration_s, "mcap": with_mcap,
                                   "rerun": "save .rrd" if with_rr else False,
                                   "note": "median_s = whole call (read log, build, loop, close "
@@ -727,7 +798,7 @@ def case_replay(cfg: BenchConfig, ctx: dict) -> list[dict]:
                                    "loop_median_s": loop_med})
                 if label == "off":
                     base = e
-                elif base is not None:
+                elif base is not None and method is None:
                     e["baseline"] = "replay/off"
                     e["ratio_to_baseline"] = st["median_s"] / base["median_s"]
                 out.append(e)
@@ -935,9 +1006,15 @@ def _note(e: dict) -> str:
         if "gflops" in m:
             return f"{m['gflops']:.1f} GFLOP/s, shape {m['shape']}"
         return ", ".join(f"{k} {v:.2f} ns/elt" for k, v in m.get("ns_per_element", {}).items())
+    if g == "estimator" and "per_frequency_s" in m:
+        return (f"fixed overhead per call (intercept over N = "
+                f"{', '.join(str(x) for x in e['params']['n_frequencies'])}); "
+                f"{m['per_frequency_s'] * 1e9:.0f} ns per frequency; target ≤ 10 µs: "
+                f"{'met' if e['median_s'] <= 10e-6 else 'NOT met'}")
     if g == "estimator":
         w = m["work"]
-        return (f"{m['states_per_s']:,.0f} states/s; N={w['N']} r={w['r']} O·I={w['O'] * w['I']}"
+        return (f"{e['params'].get('backend', 'numpy')}; "
+                f"{m['states_per_s']:,.0f} states/s; N={w['N']} r={w['r']} O·I={w['O'] * w['I']}"
                 f"{' real form' if w.get('real_form') else ''}: "
                 f"{w['flops'] / 1e6:.2f} MFLOP; GEMM {m['same_shape_gemm']['gflops']:.1f} GFLOP/s")
     if g == "frf":

@@ -30,7 +30,7 @@ class DemoResult:
 
 
 def demo(log_path, out_dir, *, rate: float = 1.0, road_class: str = "A",
-         method: str = "quasi-stationary", timeout_s: float = 600.0) -> DemoResult:
+         method: str = "evolutionary", timeout_s: float = 600.0) -> DemoResult:
     """Play ``log_path`` into a freshly started node that records into ``out_dir``."""
     from .report import read_recording, write_report
 

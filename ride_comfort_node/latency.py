@@ -102,7 +102,7 @@ class LatencyResult:
                 f"{self.max_s * 1e3:.3f} ms ({self.settings})")
 
 
-def measure_latency(rate_hz: float, duration_s: float, *, method: str = "quasi-stationary",
+def measure_latency(rate_hz: float, duration_s: float, *, method: str = "evolutionary",
                     table_path: str = "", qos_reliability: str = "best_effort",
                     domain_id: int | None = None, discovery_timeout_s: float = 20.0,
                     drain_s: float = 1.0, log_path: str | None = None) -> LatencyResult:
@@ -216,5 +216,5 @@ def measure_latency(rate_hz: float, duration_s: float, *, method: str = "quasi-s
 
 if __name__ == "__main__":  # python -m ride_comfort_node.latency RATE_HZ DURATION_S [method]
     r = measure_latency(float(sys.argv[1]), float(sys.argv[2]),
-                        method=sys.argv[3] if len(sys.argv) > 3 else "quasi-stationary")
+                        method=sys.argv[3] if len(sys.argv) > 3 else "evolutionary")
     print(r.summary())

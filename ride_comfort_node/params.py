@@ -23,8 +23,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ride_comfort_node.inputs import ACCEL_TYPES, IMU_GRAVITY_MODES, SPEED_TYPES, normalise_type
+from solver.pem import METHODS
 
-METHODS = ("quasi-stationary", "evolutionary")
 COHERENCES = ("isotropic", "independent", "identical", "ammon_bormann")
 ROAD_CLASSES = tuple("ABCDEFGH")
 RELIABILITIES = ("best_effort", "reliable")
@@ -45,7 +45,7 @@ class NodeParams:
     n_max_cycles_per_m: float = 2.83
     coherence: str = "isotropic"  # between the left and right tracks
     outputs: list[str] = field(default_factory=list)  # table output names; [] = every seat output
-    method: str = "quasi-stationary"
+    method: str = "evolutionary"  # exact; "quasi-stationary" = the paper's steady-state form
     n_frequencies: int = 256
     max_substep_s: float = 0.01
     # --- inputs ---------------------------------------------------------------------------

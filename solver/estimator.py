@@ -109,6 +109,9 @@ class Estimator:
             self._engine = EvolutionaryEngine(apply_weightings(h, ws), self.n_cycles_per_m, x,
                                               config.backend)
         self.backend = self._engine.backend
+        # the compiled kernels load from their cache (or compile, once per machine) here, at
+        # start-up, rather than on the first state the node receives
+        self._engine.warm_up()
         self.output_names = tuple(names)
         self._groups = seat_groups(self._metas)
         self._axes = [(m["location"], m["axis"]) for m in self._metas]

@@ -33,8 +33,8 @@ w₀(e^{iωh} − e^{λh})/(iω − λ) = w₀·h·e^{λh}·φ₁(x), x = (iω �
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 

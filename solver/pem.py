@@ -246,6 +246,10 @@ class QuasiStationaryEngine(_Engine):
                               self._sections, self._coef_t, self.xr, self.xi, self._widx,
                               self.q, self._phic, self._hc, self._w2, self._ybuf, psd, aw2)
 
+    def warm_up(self) -> None:
+        """Load (or compile) the kernels now, not on the first state (one throwaway call)."""
+        self.evaluate(1.0, *self.new_outputs())
+
     def profile(self, v_mps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(T, O, N) PSDs and (T, O) a_w² at the speeds v (T,)."""
         v = np.atleast_1d(np.asarray(v_mps, dtype=float))
@@ -314,6 +318,12 @@ class EvolutionaryEngine(_Engine):
         return ModeState(_split(1.0 / (s - self._lam[:, None])),
                          _split(1.0 / (s - self._lam_conj[:, None])),
                          _split(1.0 / (s - self._lr[:, None])), 0.0)
+
+    def warm_up(self) -> None:
+        """Load (or compile) the kernels now, not on the first state (throwaway calls)."""
+        state = self.start(1.0)
+        self.advance(state, Interval(0.0, 1e-3, 1.0, 1.0, 0.0, 0.0), 1e-3)
+        self.evaluate(state, 1.0, 0.0, *self.new_outputs())
 
     def advance(self, state: ModeState, step: Interval, max_substep_s: float) -> float:
         """Advance ``state`` in place over ``step`` by exact sub-steps of ≤ max_substep_s;

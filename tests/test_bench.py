@@ -88,28 +88,36 @@ def test_markdown_shows_unavailable_cases_with_reason():
 
 
 def test_work_count_follows_the_table_and_weighting_shapes():
-    """Independent count: r = table poles + the poles of each distinct ISO weighting,
-    O outputs x I = 4 road inputs x J = 2 pseudo-excitations, N = grid size."""
+    """Independent count: pairs = half the table's complex poles (plus half of each distinct
+    ISO weighting's in the evolutionary form, none in the quasi-stationary one, where |W|²
+    multiplies), O outputs x I = 4 road inputs x J = 2 pseudo-excitations, N = grid size."""
     from solver.estimator import Estimator, EstimatorConfig
     from solver.road import Road
     from solver.weighting import weighting
 
     table = bench.seven_dof_table()
-    est = Estimator(table, Road.from_class("A"), EstimatorConfig(n_frequencies=64))
     metas = {o["name"]: o for o in table.outputs}
-    distinct = {metas[k]["weighting"] for k in est.output_names}
-    r = table.n_poles + sum(len(weighting(w).poles_residues()[0]) for w in distinct)
-    o = len(est.output_names)
-    w = bench.estimator_work(est._engine, "quasi-stationary", 1)
-    assert (w["N"], w["r"], w["O"], w["I"], w["J"]) == (64, r, o, 4, 2)
-    assert 0 <= w["direct_terms"] <= 3
-    assert w["real_form"]  # a real vehicle: conjugate pairs, one division per pair
-    assert w["complex_macs"] == 64 * o * 4 * 2 and w["divide"] == 64 * (r // 2)
-    assert w["exp"] == 0
-    we = bench.estimator_work(est._engine, "evolutionary", 3)
+    n_complex = int(np.sum(np.abs(table.poles.imag) > 0))
+    n_real = table.n_poles - n_complex
+    qs = Estimator(table, Road.from_class("A"), EstimatorConfig("quasi-stationary", 64))
+    distinct = {metas[k]["weighting"] for k in qs.output_names}
+    o = len(qs.output_names)
+    w = bench.estimator_work(qs._engine, "quasi-stationary", 1)
+    assert (w["N"], w["pairs"], w["real_poles"], w["O"], w["I"], w["J"]) == (
+        64, n_complex // 2, n_real, o, 4, 2)
+    assert w["real_form"] and w["cos"] == 0
+    assert w["complex_macs"] == 64 * o * 4 * 2
+    n_sections = sum(len(weighting(k).sections()) for k in distinct)
+    assert w["divide_real"] == 64 * (n_complex // 2 + n_real) + 64 * len(distinct) * max(
+        len(weighting(k).sections()) for k in distinct) >= 64 * n_sections
+    ev = Estimator(table, Road.from_class("A"), EstimatorConfig("evolutionary", 64))
+    we = bench.estimator_work(ev._engine, "evolutionary", 3)
+    w_pairs = sum(len(weighting(k).poles_residues()[0]) for k in distinct) // 2
+    assert we["pairs"] == n_complex // 2 + w_pairs
+    r = 2 * we["pairs"] + we["real_poles"]
+    assert we["divide_real"] == 3 * 64 * r and we["cos"] == 3 * (4 * 64 + 3 * r)
     m = r + we["direct_terms"]
-    assert we["complex_macs"] == 64 * m * o * 4 + 64 * o * 4 * 2
-    assert we["divide"] == 3 * 64 * r and we["exp"] + we["expm1"] > 3 * 64
+    assert we["flops"] > 2 * o * 4 * m * 2 * 64  # the real product alone
 
 
 def test_synthetic_table_is_a_valid_stable_60_mode_table():
@@ -122,7 +130,7 @@ def test_synthetic_table_is_a_valid_stable_60_mode_table():
     direct = np.einsum("fr,roi->foi", 1.0 / (s[:, None] - t.poles[None, :]), t.residues)
     np.testing.assert_allclose(t.frf(f), direct, rtol=1e-10, atol=1e-12 * np.abs(direct).max())
     w = bench.frf_work(t, 512)
-    assert (w["m"], w["OI"]) == (120 + 3, 6 * 4)
+    assert (w["m"], w["OI"]) == (120, 6 * 4)  # 60 pairs x 2 real columns, no direct terms
 
 
 def test_bad_only_is_rejected():

@@ -21,7 +21,7 @@ def test_demo_records_what_the_node_computed(tmp_path):
 
     log = BAGS / "hard_braking_autoware.mcap"
     assert main(["demo", str(log), "--out", str(tmp_path), "--rate", "4"]) == 0
-    off = replay(log)  # same defaults: bundled table, class A, quasi-stationary
+    off = replay(log)  # same defaults: bundled table, class A, evolutionary
     with AnyReader([tmp_path / "run.mcap"]) as r:
         conns = {c.topic: c for c in r.connections}
         # the inputs as received, every message of the log
@@ -39,7 +39,7 @@ def test_demo_records_what_the_node_computed(tmp_path):
     with open(tmp_path / "run.mcap", "rb") as fh:
         meta = {m.name: m.metadata for m in make_reader(fh).iter_metadata()}
     run = meta["ride_comfort"]
-    assert run["method"] == "quasi-stationary" and run["road_class"] == "A"
+    assert run["method"] == "evolutionary" and run["road_class"] == "A"  # the defaults
     assert run["speed_topic"] == "/localization/kinematic_state"
     assert "full_vehicle" in run["table_provenance"] and "ride_comfort.psd" in meta
     reader = rc.RrdReader(tmp_path / "run.rrd")

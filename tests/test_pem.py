@@ -5,14 +5,16 @@
 * evolutionary under acceleration: direct time integration (scipy solve_ivp) of the full model's
   state space driven by the complex pseudo road input, for single spatial frequencies;
 * weighting: W·H in pole–residue form against W(f) from the analytic weighting times H(f);
-* Monte Carlo (independent code path) with a tolerance from its own sampling error.
+* Monte Carlo (independent code path) with a tolerance from its own sampling error;
+* both per-state backends (numba-compiled and plain numpy) against those references, and
+  against each other to 1e-12.
 """
 
 import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
 
-from solver import montecarlo, pem
+from solver import kernels, montecarlo, pem
 from solver.estimator import Estimator, EstimatorConfig
 from solver.modal import build_table
 from solver.models import load_model
@@ -30,6 +32,9 @@ def car():
 @pytest.fixture(scope="module")
 def road():
     return Road.from_class("B")
+
+
+BACKENDS = ("numba", "numpy") if kernels.NUMBA is not None else ("numpy",)
 
 
 def test_constant_speed_rms_equals_direct_integration(car, road):
@@ -52,8 +57,11 @@ def test_constant_speed_rms_equals_direct_integration(car, road):
     ]
     n = np.geomspace(road.n_min, road.n_max, 4096)
     prof = SpeedProfile(np.array([0.0, 1.0]), np.array([v, v]))
-    res = pem.transient_psd(table, road, prof, n, "quasi-stationary", outputs=names)
-    np.testing.assert_allclose(res.sigma[0], ref, rtol=2e-5)
+    for method in pem.METHODS:  # at constant speed from steady state the two forms agree
+        for backend in BACKENDS:
+            res = pem.transient_psd(table, road, prof, n, method, outputs=names,
+                                    backend=backend)
+            np.testing.assert_allclose(res.sigma, [ref, ref], rtol=2e-5)
 
 
 def _pseudo_response_ivp(model, road, n, profile_fn, t_eval):
@@ -94,12 +102,13 @@ def test_evolutionary_equals_direct_time_integration(car, road, n):
     ref = _pseudo_response_ivp(model.select(names), road, n,
                                lambda t: (0.5 * acc * t * t, acc * t, acc), t_eval)
     prof = SpeedProfile(t_eval, acc * t_eval, np.full_like(t_eval, acc))
-    res = pem.transient_psd(table, road, prof, np.array([n, 2 * n]), "evolutionary",
-                            outputs=names, max_substep_s=0.002)
-    got = res.psd[:, :, 0]
     scale = ref.max(axis=0)
-    # sub-steps hold the speed constant: the error is O(h²), 3e-5 at h = 2 ms (1e-6 at 0.5 ms)
-    np.testing.assert_allclose(got / scale, ref / scale, rtol=1e-4, atol=1e-10)
+    for backend in BACKENDS:
+        res = pem.transient_psd(table, road, prof, np.array([n, 2 * n]), "evolutionary",
+                                outputs=names, max_substep_s=0.002, backend=backend)
+        got = res.psd[:, :, 0]
+        # sub-steps hold the speed constant: the error is O(h²), 3e-5 at h = 2 ms
+        np.testing.assert_allclose(got / scale, ref / scale, rtol=1e-4, atol=1e-10)
     # and the quasi-stationary form is measurably wrong during start-up (the reason to have both)
     qs = pem.transient_psd(table, road, prof, np.array([n, 2 * n]), "quasi-stationary",
                            outputs=names).psd[:, :, 0]
@@ -117,9 +126,10 @@ def test_weighted_pole_residue_equals_analytic_weighting(car):
     for o, w in enumerate(ws):
         if w is not None:
             ref[:, o] *= w.freqresp(f)[:, None]
-    got = hw.frf(2j * np.pi * f)
     scale = np.abs(ref).max(axis=0)
-    np.testing.assert_allclose(got, ref, atol=1e-9 * scale.max(), rtol=1e-8)
+    # the paired real form and its complex expansion, each against the reference
+    for got in (hw.frf(f), hw.to_pole_residue().frf(f)):
+        np.testing.assert_allclose(got, ref, atol=1e-9 * scale.max(), rtol=1e-8)
 
 
 def test_zero_speed_and_stop(car, road):
@@ -207,23 +217,23 @@ def test_quarter_car_single_track_equals_direct_integration():
     np.testing.assert_allclose(res.sigma[0, 0], np.sqrt(ref), rtol=2e-5)
 
 
-def test_real_form_equals_pole_residue_sum(car):
-    """The real-coefficient QS kernel equals Σ R/(s − λ) + D(s) (weighted and unweighted)."""
-    _, table = car
+def test_real_form_equals_model_frf_and_rejects_unpaired_poles(car):
+    """The paired real form (the table's one evaluator) equals the unreduced model's direct
+    FRF; a non-real system (residues not conjugate) is refused with the reason."""
+    from solver.frf import RealForm, UnpairedPolesError
+
+    model, table = car
     names = ["driver_seat.z", "driver_seat.x", "body_cg.z", "relative_wheel_load.LF"]
-    h = pem.table_response(table, names)
-    hw = pem.apply_weightings(h, [weighting("Wk"), weighting("Wd"), None, None])
-    w = 2 * np.pi * np.geomspace(0.01, 300.0, 500)
-    for model in (h, hw):
-        form = pem.RealForm.from_pole_residue(model)
-        assert form is not None
-        ref = model.frf(1j * w).reshape(w.size, -1)
-        got = form.frf(w)
-        np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-12 * np.abs(ref).max())
-    # a complex (non-real) system has no real form
-    odd = pem.PoleResidue(h.poles, h.residues * 1j ** np.arange(h.poles.size)[:, None, None],
-                          h.direct, h.names)
-    assert pem.RealForm.from_pole_residue(odd) is None
+    form = pem.table_response(table, names)
+    f = np.geomspace(0.01, 300.0, 500)
+    ref = model.select(names).direct_frf(f)
+    np.testing.assert_allclose(form.frf(f), ref, rtol=1e-8, atol=1e-10 * np.abs(ref).max())
+    c = form.to_pole_residue()
+    odd = c.residues * 1j ** np.arange(c.poles.size)[:, None, None]
+    with pytest.raises(UnpairedPolesError, match="conjugate"):
+        RealForm.from_pole_residue(c.poles, odd, c.direct)
+    with pytest.raises(UnpairedPolesError, match="no conjugate partner"):
+        RealForm.from_pole_residue(c.poles[:1], c.residues[:1], c.direct)
 
 
 def test_tabulated_table_runs_quasi_stationary_within_its_grid(car, road):
@@ -239,8 +249,9 @@ def test_tabulated_table_runs_quasi_stationary_within_its_grid(car, road):
                          [r.metadata() for r in sub.responses], {"source": "test"},
                          f_hz=grid, H=sub.direct_frf(grid))
     v = 15.0
-    est = Estimator(tab, road, EstimatorConfig(n_frequencies=2048))
-    got = est.update(0.0, v).a_w["driver_seat"]
+    ests = [Estimator(tab, road, EstimatorConfig("quasi-stationary", 2048, backend=b))
+            for b in BACKENDS]
+    gots = [e.update(0.0, v).a_w["driver_seat"] for e in ests]
     w = {"z": weighting("Wk"), "x": weighting("Wd"), "y": weighting("Wd")}
 
     def g(n, k):
@@ -253,9 +264,10 @@ def test_tabulated_table_runs_quasi_stationary_within_its_grid(car, road):
         ref = np.sqrt(quad(lambda u, k=k: g(np.exp(u), k) * np.exp(u), np.log(road.n_min),
                            np.log(road.n_max), limit=400, epsrel=1e-9,
                            points=np.log([1.0 / v, 1.6 / v, 11.0 / v]))[0])
-        assert got[ax] == pytest.approx(ref, rel=1e-4), ax
+        for got in gots:
+            assert got[ax] == pytest.approx(ref, rel=1e-4), ax
     # beyond the grid (f = v·n_max > 60 Hz) the table has no data: a clear error, no extrapolation
     with pytest.raises(ValueError, match="frequency grid"):
-        est.update(1.0, 25.0)
+        ests[0].update(1.0, 25.0)
     with pytest.raises(ValueError, match="quasi-stationary"):
-        Estimator(tab, road, EstimatorConfig(method="evolutionary"))
+        Estimator(tab, road, EstimatorConfig())  # the default form is the evolutionary one

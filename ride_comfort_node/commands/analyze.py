@@ -31,7 +31,8 @@ def register(sub) -> None:
     )
     p.add_argument("--frequencies", type=int, default=256, help="spatial grid size")
     p.add_argument(
-        "--method", default="quasi-stationary", choices=["quasi-stationary", "evolutionary"]
+        "--method", default="evolutionary", choices=["evolutionary", "quasi-stationary"],
+        help="PEM form: evolutionary (exact, default) or quasi-stationary (the paper's)"
     )
     p.add_argument("--outputs", nargs="+", help="table outputs (default all)")
     p.add_argument("--dt", type=float, help="resample the profile every DT s (linear in v)")

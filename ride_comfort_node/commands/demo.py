@@ -10,8 +10,8 @@ def register(sub) -> None:
     p.add_argument("--out", default="out/demo", help="folder for run.mcap, run.rrd, PNGs")
     p.add_argument("--rate", type=float, default=1.0, help="play pace factor")
     p.add_argument("--road", default="A", help="ISO 8608 class")
-    p.add_argument("--method", default="quasi-stationary",
-                   choices=["quasi-stationary", "evolutionary"])
+    p.add_argument("--method", default="evolutionary",
+                   choices=["evolutionary", "quasi-stationary"])
     p.set_defaults(func=run)
 
 

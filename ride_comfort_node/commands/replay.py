@@ -13,8 +13,9 @@ def register(sub) -> None:
     p.add_argument("--accel-topic", help="acceleration topic (default: auto-detect)")
     p.add_argument("--table", default="", help="FRF table .npz (default: bundled / built 7-DOF)")
     p.add_argument("--road", default="A", help="ISO 8608 road class A..H (default A)")
-    p.add_argument("--method", default="quasi-stationary",
-                   choices=("quasi-stationary", "evolutionary"))
+    p.add_argument("--method", default="evolutionary",
+                   choices=("evolutionary", "quasi-stationary"),
+                   help="PEM form: evolutionary (exact, default) or quasi-stationary (the paper's)")
     p.add_argument("--n-frequencies", type=int, default=256, help="spatial grid size (default 256)")
     p.add_argument("--psd-rate", type=float, default=10.0,
                    help="PSD messages per second of log time in --out-mcap (node default 1; 0 = none)")

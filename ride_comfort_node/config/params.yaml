@@ -30,7 +30,7 @@
     n_max_cycles_per_m: 2.83
     coherence: "isotropic"      # isotropic | independent | identical | ammon_bormann
     outputs: [""]               # table output names, e.g. ["driver_seat.z"]; [""] or [] = all seats
-    method: "quasi-stationary"  # quasi-stationary | evolutionary (exact transient; uses accel)
+    method: "evolutionary"      # evolutionary (exact transient; uses accel) | quasi-stationary (the paper's)
     n_frequencies: 256          # log-spaced spatial grid size
     max_substep_s: 0.01         # evolutionary sub-step
     # --- inputs ---------------------------------------------------------------------------

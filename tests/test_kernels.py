@@ -1,0 +1,152 @@
+"""The compiled per-state kernels against the plain-numpy path, and both against references.
+
+* numba vs numpy on the bundled full-vehicle table (27 mode pairs, 6 seat outputs), both PEM
+  forms, along a start-up, hard braking to standstill and a restart at 20 Hz (so that states
+  are more than one sub-step apart and the cubic Hermite speed is used): PSD and a_w to 1e-12;
+* the same for a tabulated table (complex pole–residue form);
+* the quasi-stationary |W|² weighting near standstill (1 mm/s) against quad of the direct
+  FRF times the analytic ISO weighting (where appending the weighting's poles lost 3e-5);
+* the exact step's φ₁ series against the quotient form computed in extended precision.
+The numba kernels are cached on disk (cache=True): the first run on a machine compiles them
+(measured: see test_compiled_kernels_load_from_cache), later runs load them.
+"""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from solver import kernels, pem
+from solver.estimator import Estimator, EstimatorConfig
+from solver.road import Road
+from solver.table import default_table_path, load
+
+numba_only = pytest.mark.skipif(kernels.NUMBA is None, reason="numba not installed")
+
+
+@pytest.fixture(scope="module")
+def table():
+    return load(default_table_path())
+
+
+def _drive():
+    """(t, v, a): start-up at 2 m/s², cruise, braking at 6 m/s² to rest, stand, restart."""
+    t = np.arange(0.0, 14.0, 0.05)
+    v = np.interp(t, [0, 6, 8, 10, 11, 12, 14], [0, 12, 12, 0, 0, 0, 4])
+    a = np.gradient(v, t)
+    return t, v, a
+
+
+def _run(table, method, backend, n=128):
+    est = Estimator(table, Road.from_class("B"), EstimatorConfig(method, n, backend=backend))
+    t, v, a = _drive()
+    ms = [est.update(*s) for s in zip(t, v, a)]
+    return (np.array([[m.a_w[s][ax] for s in sorted(m.a_w) for ax in sorted(m.a_w[s])]
+                      for m in ms]), np.stack([m.psd for m in ms]), est)
+
+
+@numba_only
+@pytest.mark.parametrize("method", pem.METHODS)
+def test_compiled_kernel_equals_numpy_path(table, method):
+    aw_nb, psd_nb, est = _run(table, method, "numba")
+    aw_np, psd_np, _ = _run(table, method, "numpy")
+    assert est.backend == "numba"
+    assert np.all(aw_np[20:100] > 0)  # moving: a real signal, not zeros on both sides
+    np.testing.assert_allclose(aw_nb, aw_np, rtol=1e-12, atol=1e-12 * aw_np.max())
+    np.testing.assert_allclose(psd_nb, psd_np, rtol=1e-12, atol=1e-12 * psd_np.max())
+
+
+@numba_only
+def test_compiled_kernel_equals_numpy_path_for_a_tabulated_table():
+    from solver.models import load_model
+    from solver.table import TabulatedTable
+
+    sub = load_model("full_car_7dof").select(["driver_seat.z", "driver_seat.x"])
+    grid = np.linspace(0.0, 40.0, 161)
+    tab = TabulatedTable(sub.input_names, sub.input_positions_m,
+                         [r.metadata() for r in sub.responses], {"source": "test"},
+                         f_hz=grid, H=sub.direct_frf(grid))
+    road = Road.from_class("B")
+    got = {}
+    for backend in ("numba", "numpy"):
+        est = Estimator(tab, road, EstimatorConfig("quasi-stationary", 96, backend=backend))
+        got[backend] = np.stack([est.update(k, v).psd for k, v in enumerate((0.5, 7.0, 14.0))])
+    np.testing.assert_allclose(got["numba"], got["numpy"], rtol=1e-12,
+                               atol=1e-12 * got["numpy"].max())
+
+
+def test_quasi_stationary_weighting_is_exact_near_standstill(table):
+    """At 1 mm/s all of f = v·n lies below 3 mHz, deep in the high-pass of Wk/Wd."""
+    from solver.weighting import weighting
+
+    road = Road.from_class("B")
+    v = 1e-3
+    names = ["driver_seat.z", "driver_seat.x"]
+    for backend in ("numba", "numpy") if kernels.NUMBA else ("numpy",):
+        est = Estimator(table, road, EstimatorConfig("quasi-stationary", 4096, names,
+                                                     backend=backend))
+        got = est.update(0.0, v).a_w["driver_seat"]
+        for name, wname in zip(names, ("Wk", "Wd")):
+            k = table.output_names.index(name)
+            w = weighting(wname)
+
+            def g(u, k=k, w=w):
+                n = np.exp(u)
+                h = table.frf(np.array([v * n]))[0, k]
+                s = road.input_psd_matrix(np.array([n]), table.wheelbase_m, table.track_m)[0]
+                return float((h @ s @ h.conj()).real) * abs(w.freqresp(np.array([v * n]))[0]) ** 2 * n
+
+            ref = np.sqrt(quad(g, np.log(road.n_min), np.log(road.n_max), limit=200,
+                               epsrel=1e-11)[0])
+            assert got[name.split(".")[1]] == pytest.approx(ref, rel=1e-6), (backend, name)
+
+
+def test_series_branch_of_the_exact_step_matches_extended_precision():
+    """(e^{iωh} − e^{λh})/(iω − λ) where |x| = |iω − λ|h is tiny: the φ₁ series against the
+    quotient evaluated with numpy's longdouble (independent of both code paths)."""
+    lam = np.array([-0.05 + 6.0j])
+    h = 1e-3
+    omega = np.array([6.0 + 1e-3, 6.0 + 3.0, 6.0])  # |x| = 5e-5 (series), 3e-3 (series), 5e-5
+    iw = 1j * omega[None, :]
+    e_lam = np.exp(lam * h)[:, None]
+    got = kernels._np_forced(lam[:, None], iw, e_lam, np.exp(iw * h), h)[0]
+    ld = np.longdouble
+    for k, om in enumerate(omega):
+        dr, di = ld(lam[0].real), ld(om) - ld(lam[0].imag)
+        # e^{λh}·(e^{x} − 1)/x in long double, x = (iω − λ)h
+        xr, xi = -dr * ld(h), di * ld(h)
+        ex_r, ex_i = np.exp(xr) * np.cos(xi) - 1, np.exp(xr) * np.sin(xi)
+        q_r = (ex_r * xr + ex_i * xi) / (xr * xr + xi * xi) * ld(h)
+        q_i = (ex_i * xr - ex_r * xi) / (xr * xr + xi * xi) * ld(h)
+        el = np.exp(ld(lam[0].real) * ld(h))
+        e_r, e_i = el * np.cos(ld(lam[0].imag) * ld(h)), el * np.sin(ld(lam[0].imag) * ld(h))
+        ref = complex(float(e_r * q_r - e_i * q_i), float(e_r * q_i + e_i * q_r))
+        assert abs(got[k] - ref) <= 1e-14 * abs(ref), k
+
+
+@numba_only
+def test_compiled_kernels_load_from_cache():
+    """A fresh interpreter loads every compiled kernel from the on-disk cache (cache=True)
+    instead of compiling it again (the cold compile of all kernels costs ~10-25 s on this
+    machine, once; ``ride-comfort bench`` measures it)."""
+    code = (
+        "from solver import kernels\n"
+        "from solver.estimator import Estimator, EstimatorConfig\n"
+        "from solver.road import Road\n"
+        "from solver.table import default_table_path, load\n"
+        "t = load(default_table_path()); r = Road.from_class('A')\n"
+        "for m in ('quasi-stationary', 'evolutionary'):\n"
+        "    e = Estimator(t, r, EstimatorConfig(m, 64, backend='numba'))\n"
+        "    e.update(0.0, 5.0, 1.0); e.update(0.1, 5.1, 1.0)\n"
+        "k = kernels.NUMBA\n"
+        "fs = (k.qs_real, k.evo_advance, k.evo_state)\n"
+        "print(sum(sum(f.stats.cache_hits.values()) for f in fs),\n"
+        "      sum(sum(f.stats.cache_misses.values()) for f in fs))\n")
+    _run(load(default_table_path()), "evolutionary", "numba", 16)  # compiled and cached here
+    _run(load(default_table_path()), "quasi-stationary", "numba", 16)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, timeout=300)
+    hits, misses = (int(x) for x in out.stdout.split()[-2:])
+    assert hits >= 3 and misses == 0, out.stdout
