@@ -31,6 +31,7 @@ import json
 import math
 import os
 import platform
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -581,6 +582,13 @@ def case_estimator(cfg: BenchConfig, ctx: dict) -> list[dict]:
                                        backend, dt))
         except Exception as exc:  # noqa: BLE001
             out.append(unavailable(name, _err(exc), "error"))
+    for label in ("cold", "cached"):
+        name = f"estimator/compile/{label}"
+        if cfg.wants(name):
+            ctx.setdefault("_numba_cache", tempfile.mkdtemp(prefix="rc-bench-numba-"))
+            out.append(_compile_case(name, ctx["_numba_cache"]))
+    if "_numba_cache" in ctx:
+        shutil.rmtree(ctx.pop("_numba_cache"), ignore_errors=True)
     for method in ("quasi-stationary", "evolutionary"):
         name = f"estimator/overhead/{method}"
         fv = [t for t in tables if t[0] == "full-vehicle"]
@@ -624,6 +632,43 @@ def _estimator_case(name, cfg, ctx, road, method, table, tnote, n_freq, backend,
         metrics={"work": work, "same_shape_gemm": g,
                  "floor_at_peak_gemm_s": (work["flops"] / (peak * 1e9) if peak else None),
                  "states_per_s": 1.0 / st["median_s"]})
+
+
+_COMPILE_CHILD = r"""
+import json, time
+import solver.comfort, solver.weighting  # imports are not what is measured
+from solver import kernels
+from solver.estimator import Estimator, EstimatorConfig
+from solver.road import Road
+from solver.table import default_table_path, load
+t, r = load(default_table_path()), Road.from_class("A")
+out = {"backend": "numba" if kernels.NUMBA else "numpy"}
+for m in ("quasi-stationary", "evolutionary"):
+    t0 = time.perf_counter()
+    Estimator(t, r, EstimatorConfig(m, 64)).update(0.0, 5.0, 1.0)
+    out[m] = time.perf_counter() - t0
+print("BENCH-JSON " + json.dumps(out))
+"""
+
+
+def _compile_case(name, cache_dir) -> dict:
+    """First-call cost of the compiled kernels in a fresh process: with an empty numba cache
+    ("cold": compilation) and then with the cache it left ("cached": loading)."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir))
+    cp = subprocess.run([sys.executable, "-c", _COMPILE_CHILD], check=False, capture_output=True,
+                        text=True, timeout=900, env=env)
+    line = [ln for ln in cp.stdout.splitlines() if ln.startswith("BENCH-JSON ")]
+    if cp.returncode or not line:
+        tail = (cp.stderr.strip().splitlines() or ["no output"])[-1]
+        return unavailable(name, f"child exited {cp.returncode}: {tail}", "error")
+    info = json.loads(line[0][len("BENCH-JSON "):])
+    total = info["quasi-stationary"] + info["evolutionary"]
+    return entry(name, median_s=total, p99_s=None, repeats=1,
+                 params={"note": "estimator construction (kernel warm-up) and first state of "
+                                 "each form, bundled table, N = 64, fresh process, "
+                                 "NUMBA_CACHE_DIR " + ("empty" if name.endswith("cold")
+                                                       else "as left by the cold run")},
+                 metrics=info)
 
 
 def _overhead_case(name, cfg, road, method, table, dt) -> dict:
@@ -1006,6 +1051,9 @@ def _note(e: dict) -> str:
         if "gflops" in m:
             return f"{m['gflops']:.1f} GFLOP/s, shape {m['shape']}"
         return ", ".join(f"{k} {v:.2f} ns/elt" for k, v in m.get("ns_per_element", {}).items())
+    if g == "estimator" and "quasi-stationary" in m:
+        return (f"{m['backend']}: first state {m['quasi-stationary']:.2f} s quasi-stationary, "
+                f"{m['evolutionary']:.2f} s evolutionary (construction included)")
     if g == "estimator" and "per_frequency_s" in m:
         return (f"fixed overhead per call (intercept over N = "
                 f"{', '.join(str(x) for x in e['params']['n_frequencies'])}); "

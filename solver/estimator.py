@@ -9,10 +9,12 @@ over n: one call of the compiled kernels (:mod:`solver.kernels`) and one BLAS pr
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .comfort import comfort_label
 from .kernels import BACKENDS
 from .pem import (
     METHODS,
@@ -22,7 +24,6 @@ from .pem import (
     apply_weightings,
     road_inputs,
     seat_groups,
-    seat_totals,
     spatial_grid,
     table_response,
     valid_speed_mps,
@@ -114,6 +115,10 @@ class Estimator:
         self._engine.warm_up()
         self.output_names = tuple(names)
         self._groups = seat_groups(self._metas)
+        # per seat, (output row, factor k) pairs as Python numbers: the per-state a_v is a
+        # handful of scalars, cheaper in plain Python than through small numpy arrays
+        self._seat_rows = [(loc, [(int(i), float(k)) for i, k in zip(idx, ks)])
+                           for loc, (idx, ks) in self._groups.items()]
         self._axes = [(m["location"], m["axis"]) for m in self._metas]
         self.seats = tuple(self._groups)
         self.reset()
@@ -126,11 +131,11 @@ class Estimator:
     def _check(self, t_s: float, v_mps: float, a_mps2: float | None, last_t_s: float | None) -> None:
         """Raise ValueError unless (t, v, a) is a valid state after a state at ``last_t_s``."""
         t, v = float(t_s), float(v_mps)
-        if not (np.isfinite(t) and np.isfinite(v)):
+        if not (math.isfinite(t) and math.isfinite(v)):
             raise ValueError(f"state must be finite, got t={t_s}, v={v_mps}")
         if v < 0:
             raise ValueError(f"speed must be >= 0 m/s (reversing is outside the method), got {v}")
-        if a_mps2 is not None and not np.isfinite(a_mps2):
+        if a_mps2 is not None and not math.isfinite(a_mps2):
             raise ValueError(f"acceleration must be finite, got {a_mps2}")
         if v > self.max_speed_mps:
             raise ValueError(f"speed {v} m/s is above {self.max_speed_mps:.2f} m/s, the table's "
@@ -163,12 +168,12 @@ class Estimator:
         return psd, aw2
 
     def _metrics(self, t, v, a, psd_aw2) -> Metrics:
-        from .comfort import comfort_label
-
         psd, aw2 = psd_aw2
-        a_w_all = np.sqrt(aw2)
+        a_w_all = [math.sqrt(x) for x in aw2.tolist()]
         a_w: dict[str, dict[str, float]] = {}
-        for (loc, axis), value in zip(self._axes, a_w_all.tolist()):
+        for (loc, axis), value in zip(self._axes, a_w_all):
             a_w.setdefault(loc, {})[axis] = value
-        a_v = {k: float(x) for k, x in seat_totals(a_w_all, self._metas, self._groups).items()}
+        # point vibration total value √Σ k²·a_w² per seat (as solver.pem.seat_totals)
+        a_v = {loc: math.sqrt(sum((k * a_w_all[i]) ** 2 for i, k in rows))
+               for loc, rows in self._seat_rows}
         return Metrics(t, v, a, a_w, a_v, {k: comfort_label(x) for k, x in a_v.items()}, psd)
