@@ -416,7 +416,7 @@ def full_vehicle_table(density: float = 5.0):
     for p in candidates:
         if p.is_file():
             t = table_mod.load(p)
-            if hasattr(t, "poles"):
+            if t.transient_ok:  # a pole-residue table (a tabulated one has no modes)
                 return t, "full-vehicle", f"bundled table {p.relative_to(REPO)}"
     try:
         from solver.fe.generator import generate_vehicle
