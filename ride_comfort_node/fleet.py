@@ -94,7 +94,8 @@ class FleetConfig:
 
     table : FRF table file ("" = the bundled table, as ``ride-comfort replay``).
     road : ISO 8608 road class A..H.
-    method : "quasi-stationary" or "evolutionary".
+    method : "evolutionary" (exact, the default, as ``ride-comfort replay``) or
+        "quasi-stationary" (the paper's form).
     n_frequencies : spatial grid size.
     speed_topic, accel_topic : topics (None = auto-detect per log).
     series_dir : folder of the per-log time-series dataset (None = none).
@@ -102,7 +103,7 @@ class FleetConfig:
 
     table: str = ""
     road: str = "A"
-    method: str = "quasi-stationary"
+    method: str = "evolutionary"
     n_frequencies: int = 256
     speed_topic: str | None = None
     accel_topic: str | None = None

@@ -236,7 +236,7 @@ def test_rows_equal_direct_replay(logs, local_run, engine):
                 assert row[f"{seat}.share_{band}"] == pytest.approx(ref, abs=1e-12)
         assert row["table_source"] == engine.table_source
         assert json.loads(row["table_provenance"]) == engine.provenance
-        assert (row["road"], row["method"]) == ("A", "quasi-stationary")
+        assert (row["road"], row["method"]) == ("A", "evolutionary")  # the defaults, as replay
 
 
 def test_row_equals_the_replay_command(local_run, capsys):

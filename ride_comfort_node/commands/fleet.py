@@ -21,7 +21,7 @@ def register(sub) -> None:
     p.add_argument("--scheduler", help="existing Dask scheduler, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--table", default="", help="FRF table .npz (default: bundled)")
     p.add_argument("--road", default="A", help="ISO 8608 road class A..H (default A)")
-    p.add_argument("--method", default="quasi-stationary",
+    p.add_argument("--method", default="evolutionary",
                    choices=("quasi-stationary", "evolutionary"))
     p.add_argument("--n-frequencies", type=int, default=256, help="spatial grid size (default 256)")
     p.add_argument("--speed-topic", help="speed topic (default: auto-detect per log)")
