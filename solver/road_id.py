@@ -261,13 +261,14 @@ class UnitRoughnessPredictor:
         if meta[output].get("quantity") != "acceleration":
             raise RoadIdError(f"imu_output {output!r} is a {meta[output].get('quantity')}, "
                               "not an acceleration")
-        if hasattr(table, "f_hz"):
+        if not table.transient_ok:
             raise RoadIdError("road identification needs the evolutionary form: use a "
                               "pole-residue table, not a tabulated one")
         unit = replace(road, gd_n0_m3=1.0)
         n = spatial_grid(unit, int(n_frequencies))
         self.n_cycles_per_m = n
-        h = apply_weightings(table_response(table, [output]), [band])
+        # the weighted system in complex pole–residue form (both members of each pair)
+        h = apply_weightings(table_response(table, [output]), [band]).to_pole_residue()
         x = road_inputs(unit, n, table)  # (N, I, J)
         self.poles = np.asarray(h.poles, dtype=complex)
         self._p = np.ascontiguousarray(np.einsum("ri,nij->nrj", h.residues[:, 0, :], x))
