@@ -150,3 +150,44 @@ def test_pcomp_cross_ply_plate_against_navier():
     # +0.44, +0.97 % at 32×32 (measured with make_pcomp.py, N = 32)
     err = np.asarray(f[:4]) / ref - 1
     assert np.all(err > 0) and np.all(err < [0.01, 0.02, 0.025, 0.045])
+
+
+def test_spoint_scalar_elements(tmp_path):
+    """SPOINTs with CELAS3/4, CDAMP3/4, CMASS3/4 and a CELAS2 from a grid to an SPOINT:
+    K, M and B of the scalar DOFs equal the hand-assembled 2-DOF matrices; the frequencies
+    of (K, M) are the closed-form pair; the GPWG leaves scalar points out."""
+    p = _write(tmp_path, "sp.bdf", """$ scalar points, Femap-like free field
+BEGIN BULK
+SPOINT,11,12
+GRID,1,,0.,0.,0.,,123456
+CELAS3,1,5,11,12
+PELAS,5,100.
+CELAS4,2,200.,11
+CELAS2,7,50.,1,3,12
+CDAMP3,3,6,11,12
+PDAMP,6,3.
+CDAMP4,4,4.,11,12
+CMASS3,5,7,11,12
+PMASS,7,2.
+CMASS4,6,5.,11
+CMASS4,8,1.,12
+CONM2,9,1,,7.
+ENDDATA
+""")
+    fe = assemble(p)
+    assert fe.info["spoints"] == [11, 12] and fe.n_free == 2
+    s = [fe.dof(11, 1), fe.dof(12, 1)]
+    rows = [np.flatnonzero(fe.red.free == d)[0] for d in s]
+    K = fe.K.toarray()[np.ix_(rows, rows)]
+    M = fe.M.toarray()[np.ix_(rows, rows)]
+    B = fe.B.toarray()[np.ix_(rows, rows)]
+    assert np.allclose(K, [[300.0, -100.0], [-100.0, 150.0]])     # grid 1 is fixed
+    assert np.allclose(M, [[7.0, -2.0], [-2.0, 3.0]])
+    assert np.allclose(B, [[7.0, -7.0], [-7.0, 7.0]])
+    w2 = np.sort(np.linalg.eigvals(np.linalg.solve(M, K)).real)
+    f = solve_modes(fe.K, fe.M, fmax_hz=100.0).freq_hz
+    assert np.allclose(f, np.sqrt(w2) / (2 * np.pi), rtol=1e-10)
+    from solver.fe.weight import weight_summary
+
+    w = weight_summary(fe.M_all, fe.xyz, fe.beta, fe.grid_ids, 0, 1.0, fe.info["spoints"])
+    assert np.allclose(w.mass, 7.0)                               # the CONM2 only

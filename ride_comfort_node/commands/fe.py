@@ -101,7 +101,7 @@ def _modes(args) -> int:
     weight = None
     if grdpnt >= 0:
         weight = weight_summary(fe.M_all, fe.xyz, fe.beta, fe.grid_ids, grdpnt,
-                                fe.info["wtmass"])
+                                fe.info["wtmass"], fe.info["spoints"])
     band = requested_band(deck.eigen, args.fmax)
     modes = solve_requested_modes(fe.K, fe.M, band, method=args.method,
                                   progress=sys.stderr.isatty())

@@ -37,7 +37,7 @@ __all__ = ["SUPPORTED_CARDS", "FEModel", "assemble", "assemble_matrices", "dof_i
            "gather_batches", "grounded_scalars", "read_model"]
 
 #: Cards besides the element families' (grids, coordinate systems, materials, constraints).
-_MODEL_CARDS = frozenset(["GRID", "CORD1R", "CORD2R", "CORD1C", "CORD2C", "CORD1S", "CORD2S",
+_MODEL_CARDS = frozenset(["GRID", "SPOINT", "CORD1R", "CORD2R", "CORD1C", "CORD2C", "CORD1S", "CORD2S",
                           "MAT1", "RBE2", "RBE3", "SPC", "SPC1", "SPCADD", "PARAM", "EIGRL",
                           "EIGR", "ENDDATA"])
 SUPPORTED_CARDS = _MODEL_CARDS | family_cards()
@@ -117,14 +117,20 @@ def _mass_option(deck: Deck, mass: str | None) -> str:
 
 
 def _grids(model) -> GatherContext:
-    """Sorted grid ids, basic positions and CD axes (looked up once per coordinate system)."""
-    grid_ids = np.array(sorted(model.nodes), dtype=int)
+    """Sorted grid ids, basic positions and CD axes (looked up once per coordinate system).
+
+    SPOINT scalar points take a grid slot (at the origin, basic axes) whose first component
+    is the scalar DOF; the other five are fixed (:func:`_fixed_dofs`)."""
+    both = set(model.nodes) & set(model.spoints)
+    if both:
+        raise ValueError(f"SPOINT {min(both)}: the id is also a GRID")
+    grid_ids = np.array(sorted(set(model.nodes) | set(model.spoints)), dtype=int)
     if grid_ids.size == 0:
         raise ValueError("the model has no GRID")
-    if model.spoints:
-        raise ValueError("SPOINT scalar points are not supported")
-    xyz = np.array([model.nodes[g].get_position() for g in grid_ids], dtype=float)
-    cds = np.array([model.nodes[g].cd or 0 for g in grid_ids], dtype=int)
+    nodes = model.nodes
+    xyz = np.array([nodes[g].get_position() if g in nodes else np.zeros(3) for g in grid_ids],
+                   dtype=float)
+    cds = np.array([(nodes[g].cd or 0) if g in nodes else 0 for g in grid_ids], dtype=int)
     beta = np.empty((grid_ids.size, 3, 3))
     for cd in np.unique(cds):
         sel = cds == cd
@@ -237,8 +243,11 @@ def _rigid_constraints(model, ctx: GatherContext) -> list[Constraint]:
 
 def _fixed_dofs(model, ctx: GatherContext, spc_id) -> list[int]:
     """GRID PS components plus the SPC set's DOFs (full indices)."""
-    fixed = [6 * i + int(c) - 1 for i, g in enumerate(ctx.grid_ids)
-             for c in str(model.nodes[g].ps or "")]
+    nodes = model.nodes
+    fixed = [6 * i + int(c) - 1 for i, g in enumerate(ctx.grid_ids) if g in nodes
+             for c in str(nodes[g].ps or "")]
+    fixed += [6 * i + c for i, g in enumerate(ctx.grid_ids) if g not in nodes
+              for c in range(1, 6)]                     # SPOINT: one scalar DOF
     return fixed + _spc_dofs(model, ctx.grid_ids, spc_id)
 
 
@@ -303,7 +312,8 @@ def assemble(source, prescribed=(), mass: str | None = None, spc_id: int | None 
     info = {"cards": dict(sorted(counts.items())), "n_grids": int(ctx.grid_ids.size),
             "n_dof_g": int(nd), "n_dof_free": int(Tf.shape[1]),
             "n_dependent": int(red.dependent.size), "n_spc": int(red.fixed.size),
-            "n_autospc": n_auto, "mass": mass, "wtmass": wtmass, "ignored": deck.ignored}
+            "n_autospc": n_auto, "mass": mass, "wtmass": wtmass, "ignored": deck.ignored,
+            "spoints": sorted(int(s) for s in model.spoints)}
     return FEModel(
         K=(Tf.T @ K_all @ Tf).tocsr(), M=(Tf.T @ M_all @ Tf).tocsr(),
         B=(Tf.T @ B_all @ Tf).tocsr(), K_fp=(Tf.T @ K_all @ Tp).tocsr(),

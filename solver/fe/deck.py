@@ -320,6 +320,10 @@ def _ids(obj, *names):
     return out
 
 
+_NO_PROPERTY = frozenset(["CONROD", "CELAS2", "CELAS4", "CDAMP2", "CDAMP4", "CMASS2", "CMASS4",
+                          "CONM1", "CONM2"])
+
+
 def _check_references(model) -> None:
     """One-line errors for dangling references, before pyNastran's cross-referencing."""
     coords, nodes, spoints = model.coords, model.nodes, set(model.spoints)
@@ -350,7 +354,7 @@ def _check_references(model) -> None:
         for eid, e in group.items():
             pid = getattr(e, "pid", None)
             pmass = getattr(model, "properties_mass", {})
-            if isinstance(pid, int) and pid > 0 and e.type != "CONROD" and \
+            if isinstance(pid, int) and pid > 0 and e.type not in _NO_PROPERTY and \
                     pid not in model.properties and pid not in pmass:
                 raise DeckError(f"{e.type} {eid}: property {pid} is not defined")
             if e.type == "CONROD":

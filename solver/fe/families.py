@@ -158,6 +158,8 @@ def _gather_scalar(ctx: GatherContext, cards, family: str, value) -> list[Elemen
         for g, c in zip(e.nodes, (e.c1, e.c2)):
             if g in (None, 0):
                 continue
+            if g in ctx.model.spoints:          # scalar point: component 0 or blank
+                c = 1
             if not c or int(c) == 0:
                 raise ValueError(f"{e.type} {e.eid}: grid {g} needs a component 1..6")
             ends.append((g, int(c) - 1))

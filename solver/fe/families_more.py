@@ -71,6 +71,8 @@ def _gather_cmass(ctx: GatherContext, cards) -> list[ElementBatch]:
         for g, c in zip(e.nodes, (e.c1, e.c2)):
             if g in (None, 0):
                 continue
+            if g in ctx.model.spoints:          # scalar point: component 0 or blank
+                c = 1
             if not c or int(c) == 0:
                 raise ValueError(f"{e.type} {e.eid}: grid {g} needs a component 1..6")
             ends.append((g, int(c) - 1))
@@ -147,7 +149,59 @@ def pcomp_laminate(p, theta_offset_deg: float = 0.0) -> dict:
             "mt": lm.mass_per_area + float(p.nsm or 0.0), "mr": lm.rotary}
 
 
+# --------------------------------------------------------------------------- scalar points
+
+def _spoint_value(e) -> float:
+    """Stiffness, damping or mass of a CELAS3/4, CDAMP3/4, CMASS3/4."""
+    t = e.type
+    if t == "CELAS4":
+        return float(e.k)
+    if t == "CDAMP4":
+        return float(e.b)
+    if t == "CMASS4":
+        return float(e.mass)
+    p = e.pid_ref
+    return float(p.k if t == "CELAS3" else p.b if t == "CDAMP3" else p.mass)
+
+
+def _gather_spoint_scalar(ctx: GatherContext, cards, family: str) -> list[ElementBatch]:
+    """CELAS3/4, CDAMP3/4, CMASS3/4: between two scalar points or one to ground."""
+    two, one = [], []
+    for e in cards:
+        pts = [s for s in e.nodes if s not in (None, 0)]
+        bad = [s for s in pts if s not in ctx.model.spoints]
+        if bad:
+            raise ValueError(f"{e.type} {e.eid}: {bad[0]} is not an SPOINT")
+        if not pts:
+            raise ValueError(f"{e.type} {e.eid}: no scalar point")
+        (two if len(pts) == 2 else one).append((e.eid, pts, _spoint_value(e)))
+    out = []
+    for rows in (two, one):
+        if rows:
+            nodes = ctx.index(np.array([r[1] for r in rows]), family)
+            out.append(ElementBatch(family, np.array([r[0] for r in rows]), nodes, 6 * nodes,
+                                    {"value": np.array([r[2] for r in rows], dtype=float)},
+                                    "cd"))
+    return out
+
+
+def _scalar_kernel(key):
+    def matrices(X, props, mass):
+        v = props["value"]
+        if X.shape[1] == 1:
+            return {key: v[:, None, None].copy()}
+        return {key: v[:, None, None] * np.array([[1.0, -1.0], [-1.0, 1.0]])}
+
+    return matrices
+
+
 MORE_FAMILIES: tuple = (
+    Family("celas_s", ("CELAS3", "CELAS4"), lambda c, e: _gather_spoint_scalar(c, e, "celas_s"),
+           _scalar_kernel("K")),
+    Family("cdamp_s", ("CDAMP3", "CDAMP4"), lambda c, e: _gather_spoint_scalar(c, e, "cdamp_s"),
+           _scalar_kernel("B")),
+    Family("cmass_s", ("CMASS3", "CMASS4"), lambda c, e: _gather_spoint_scalar(c, e, "cmass_s"),
+           _scalar_kernel("M")),
     Family("rod", ("CROD", "CONROD", "CTUBE"), _gather_rod, _rod_kernel, ("PROD", "PTUBE")),
     Family("cmass", ("CMASS1", "CMASS2"), _gather_cmass, _cmass_kernel, ("PMASS",)),
     Family("conm1", ("CONM1",), _gather_conm1, _conm1_kernel),

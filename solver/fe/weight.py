@@ -104,7 +104,7 @@ def rigid_body_modes(xyz: np.ndarray, beta: np.ndarray, ref_point) -> np.ndarray
 
 
 def weight_summary(M_gg, xyz, beta, grid_ids, grdpnt: int = 0,
-                   wtmass: float = 1.0) -> WeightSummary:
+                   wtmass: float = 1.0, scalar_points=()) -> WeightSummary:
     """Grid point weight generator output for the g-set mass matrix ``M_gg``.
 
     Parameters
@@ -113,11 +113,15 @@ def weight_summary(M_gg, xyz, beta, grid_ids, grdpnt: int = 0,
     xyz, beta, grid_ids : grid positions (basic), CD axes and sorted ids.
     grdpnt : reference grid id; 0 (or an id that is not a grid, as in Nastran) = origin.
     wtmass : PARAM WTMASS; divided out so the output is in input units.
+    scalar_points : ids of SPOINTs among ``grid_ids``: left out, as Nastran's GPWG does.
     """
     grid_ids = np.asarray(grid_ids)
     i = int(np.searchsorted(grid_ids, grdpnt)) if grdpnt > 0 else -1
     ref = xyz[i].copy() if 0 <= i < grid_ids.size and grid_ids[i] == grdpnt else np.zeros(3)
     D = rigid_body_modes(xyz, beta, ref)
+    if len(scalar_points):
+        slots = np.searchsorted(grid_ids, np.asarray(scalar_points))
+        D.reshape(-1, 6, 6)[slots] = 0.0
     MO = D.T @ (M_gg @ D) / wtmass
     MO = 0.5 * (MO + MO.T)
     Mt, Mtr, Mr = MO[:3, :3], MO[:3, 3:], MO[3:, 3:]
