@@ -191,3 +191,66 @@ ENDDATA
 
     w = weight_summary(fe.M_all, fe.xyz, fe.beta, fe.grid_ids, 0, 1.0, fe.info["spoints"])
     assert np.allclose(w.mass, 7.0)                               # the CONM2 only
+
+
+def test_mpc_lever_through_mpcadd(tmp_path):
+    """MPC u_B = 2 u_A (selected by the case control through MPCADD): a spring k at A and a
+    mass m at B give ω² = k / (4 m)."""
+    k, m = 1.0e4, 2.0
+    p = _write(tmp_path, "mpc.bdf", f"""SOL 103
+CEND
+SUBCASE 1
+  MPC = 10
+  METHOD = 1
+BEGIN BULK
+EIGRL,1,,,1
+GRID,1,,0.,0.,0.,,23456
+GRID,2,,1.,0.,0.,,23456
+CELAS2,1,{k},1,1
+CONM2,2,2,,{m}
+MPC,5,2,1,1.,1,1,-2.
+MPC,6,2,1,1.,1,1,-3.
+MPCADD,10,5
+ENDDATA
+""")
+    deck = read_deck(p)
+    assert deck.case.mpc == 10
+    fe = assemble(deck)
+    assert fe.info["n_dependent"] == 1
+    f = solve_requested_modes(fe.K, fe.M, requested_band(deck.eigen)).freq_hz
+    assert f[0] == pytest.approx(np.sqrt(k / (4 * m)) / (2 * np.pi), rel=1e-12)
+
+
+def test_rbar_offset_mass_and_rrod_link(tmp_path):
+    """RBAR (CNA 123456, CMB 123456) carrying a mass at d from a six-spring mount: the
+    y–θz root of the 2×2 problem K = diag(ky, kθz), M = m [[1, d], [d, d²]]; RROD joining
+    two axially sprung masses: one mode √((k1 + k2)/(m1 + m2))/2π."""
+    ky, kr, m, d = 2.0e4, 3.0e3, 4.0, 0.5
+    k1, k2, m1, m2 = 1.0e4, 3.0e4, 1.0, 3.0
+    p = _write(tmp_path, "rig.bdf", f"""BEGIN BULK
+GRID,1,,0.,0.,0.
+GRID,2,,{d},0.,0.
+GRID,9,,0.,0.,0.
+CBUSH,1,1,1,9,,,,0
+PBUSH,1,K,1.e5,{ky},1.e5,1.e3,1.e3,{kr}
+RBAR,2,1,2,123456,,,123456
+CONM2,3,2,,{m}
+SPC1,1,123456,9
+GRID,11,,0.,1.,0.,,23456
+GRID,12,,2.,1.,0.,,23456
+CELAS2,11,{k1},11,1
+CELAS2,12,{k2},12,1
+CONM2,13,11,,{m1}
+CONM2,14,12,,{m2}
+RROD,15,11,12,,1
+ENDDATA
+""")
+    fe = assemble(p)
+    f = solve_modes(fe.K, fe.M, fmax_hz=1e3).freq_hz
+    # point mass: M is singular, one finite root μ = 1/ω² of K⁻¹ M
+    mu = np.linalg.eigvals(np.linalg.solve(np.diag([ky, kr]),
+                                           m * np.array([[1, d], [d, d * d]]))).real
+    for ref in np.sqrt(1 / mu[mu > 1e-12]) / (2 * np.pi):
+        assert _nearest(f, ref) == pytest.approx(ref, rel=1e-10)
+    ref = np.sqrt((k1 + k2) / (m1 + m2)) / (2 * np.pi)
+    assert _nearest(f, ref) == pytest.approx(ref, rel=1e-10)

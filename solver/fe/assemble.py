@@ -31,13 +31,14 @@ from .constraints import Constraint, Reduction, build_transformation, rbe2_rows,
 from .coords import coord_axes
 from .deck import Deck, deck_from_model, read_deck
 from .families import FAMILIES, ElementBatch, GatherContext, coord_beta, family_cards
+from .mpc import mpc_rows, rbar_rows, rrod_rows
 from .scatter import SparseAccumulator, chunks, rotate_to_cd
 
 __all__ = ["SUPPORTED_CARDS", "FEModel", "assemble", "assemble_matrices", "dof_index",
            "gather_batches", "grounded_scalars", "read_model"]
 
 #: Cards besides the element families' (grids, coordinate systems, materials, constraints).
-_MODEL_CARDS = frozenset(["GRID", "SPOINT", "CORD1R", "CORD2R", "CORD1C", "CORD2C", "CORD1S", "CORD2S",
+_MODEL_CARDS = frozenset(["GRID", "SPOINT", "MPC", "MPCADD", "RBAR", "RROD", "CORD1R", "CORD2R", "CORD1C", "CORD2C", "CORD1S", "CORD2S",
                           "MAT1", "RBE2", "RBE3", "SPC", "SPC1", "SPCADD", "PARAM", "EIGRL",
                           "EIGR", "ENDDATA"])
 SUPPORTED_CARDS = _MODEL_CARDS | family_cards()
@@ -225,11 +226,36 @@ def grounded_scalars(batches: list[ElementBatch]) -> dict[int, tuple[int, float,
     return out
 
 
-def _rigid_constraints(model, ctx: GatherContext) -> list[Constraint]:
+def _mpc_cards(model, mpc_id) -> list:
+    """MPC cards of the selected set (MPCADD resolved); None = the only set present."""
+    ids = sorted(set(model.mpcs) | set(model.mpcadds))
+    if mpc_id is None:
+        if not ids:
+            return []
+        if len(ids) > 1:
+            raise ValueError(f"several MPC sets {ids}: select one with MPC = in the case "
+                             "control")
+        mpc_id = ids[0]
+    sets = [mpc_id]
+    if mpc_id in model.mpcadds:
+        sets = [s for add in model.mpcadds[mpc_id] for s in add.sets]
+    out = []
+    for sid in sets:
+        if sid not in model.mpcs:
+            raise ValueError(f"MPC set {sid} not found")
+        out += model.mpcs[sid]
+    return out
+
+
+def _rigid_constraints(model, ctx: GatherContext, mpc_id=None) -> list[Constraint]:
     index = {int(g): i for i, g in enumerate(ctx.grid_ids)}
-    cons: list[Constraint] = []
+    cons: list[Constraint] = mpc_rows(_mpc_cards(model, mpc_id), index, model.spoints)
     for e in model.rigid_elements.values():
-        if e.type == "RBE2":
+        if e.type == "RBAR":
+            cons += rbar_rows(e, index, ctx.xyz, ctx.beta)
+        elif e.type == "RROD":
+            cons += rrod_rows(e, index, ctx.xyz, ctx.beta)
+        elif e.type == "RBE2":
             cons += rbe2_rows(e.eid, e.gn, e.cm, e.Gmi, index, ctx.xyz, ctx.beta)
         elif e.type == "RBE3":
             if e.Gmi:
@@ -304,7 +330,7 @@ def assemble(source, prescribed=(), mass: str | None = None, spc_id: int | None 
     del mats
     grounded = grounded_scalars(batches)
     del batches
-    cons = _rigid_constraints(model, ctx)
+    cons = _rigid_constraints(model, ctx, deck.case.mpc)
     fixed = _fixed_dofs(model, ctx, spc_id)
     pres = [dof_index(ctx.grid_ids, g, c) for g, c in prescribed]
     red, n_auto = _reduction(nd, cons, fixed, pres, K_all, M_all, autospc)

@@ -1,0 +1,90 @@
+"""MPC/MPCADD equations and the rigid elements RBAR and RROD as constraint rows.
+
+Rows are :class:`~solver.fe.constraints.Constraint` (``u[dep] = coef @ u[indep]``, full DOF
+indices in each grid's CD system), eliminated with the RBE2/RBE3 rows by
+:func:`~solver.fe.constraints.build_transformation`.
+
+* MPC ``Σ A_j u_j = 0``: the first term is dependent, ``u_1 = −Σ_{j>1} (A_j / A_1) u_j``
+  (components in CD; 0 or blank for a scalar point).
+* RBAR with all six independent DOFs at one end and the dependent ones at the other (the
+  form pre-processors write: CNA = 123456, CMB = any, CNB = CMA = blank, or mirrored) is
+  the RBE2 of that end; other splits of the independent DOFs are refused with the card id.
+* RROD: the length between GA and GB is rigid; the one dependent translation (CMA or CMB)
+  follows ``e·(u_B − u_A) = 0`` with e the unit vector from A to B.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .constraints import Constraint, rbe2_rows
+
+__all__ = ["mpc_rows", "rbar_rows", "rrod_rows"]
+
+
+def _slot(index, spoints, g, c, what):
+    if g not in index:
+        raise ValueError(f"{what}: grid {g} is not in the model")
+    c = int(c or 0)
+    if g in spoints:
+        if c not in (0, 1):
+            raise ValueError(f"{what}: scalar point {g} has component 0, got {c}")
+        return 6 * index[g]
+    if not 1 <= c <= 6:
+        raise ValueError(f"{what}: grid {g} needs a component 1..6, got {c}")
+    return 6 * index[g] + c - 1
+
+
+def mpc_rows(cards, index, spoints=()) -> list[Constraint]:
+    """Rows of MPC cards (pyNastran objects with ``nodes``, ``components``, ``coefficients``)."""
+    rows = []
+    for card in cards:
+        what = f"MPC {card.conid}"
+        terms = [(_slot(index, spoints, g, c, what), float(a))
+                 for g, c, a in zip(card.nodes, card.components, card.coefficients)]
+        (dep, a0), rest = terms[0], terms[1:]
+        if a0 == 0:
+            raise ValueError(f"{what}: the first (dependent) coefficient is zero")
+        if not rest:
+            raise ValueError(f"{what}: a single term fixes the DOF; use an SPC")
+        rows.append(Constraint(dep, np.array([d for d, _ in rest]),
+                               np.array([-a / a0 for _, a in rest]), what))
+    return rows
+
+
+def rbar_rows(e, index, xyz, beta) -> list[Constraint]:
+    """RBAR as the RBE2 of its independent end (see the module docstring)."""
+    cna, cnb = str(e.cna or ""), str(e.cnb or "")
+    cma, cmb = str(e.cma or ""), str(e.cmb or "")
+    full = set("123456")
+    if set(cna) == full and not cnb and not cma:
+        return rbe2_rows(e.eid, e.ga, cmb or "123456", [e.gb], index, xyz, beta)
+    if set(cnb) == full and not cna and not cmb:
+        return rbe2_rows(e.eid, e.gb, cma or "123456", [e.ga], index, xyz, beta)
+    raise ValueError(f"RBAR {e.eid}: only CNA = 123456 with dependent CMB (or the mirror) is "
+                     f"supported, got CNA {cna or '-'} CNB {cnb or '-'} CMA {cma or '-'} "
+                     f"CMB {cmb or '-'}")
+
+
+def rrod_rows(e, index, xyz, beta) -> list[Constraint]:
+    """RROD: one dependent translation (CMA at GA or CMB at GB) keeping the length."""
+    ga, gb = (int(g) for g in e.nodes[:2])
+    ia, ib = index[ga], index[gb]
+    d = xyz[ib] - xyz[ia]
+    L = np.linalg.norm(d)
+    if L <= 0:
+        raise ValueError(f"RROD {e.eid}: GA and GB coincide")
+    n = d / L
+    ea, eb = beta[ia] @ n, beta[ib] @ n          # the axis in each grid's CD
+    cma, cmb = int(e.cma or 0), int(e.cmb or 0)
+    if (cma == 0) == (cmb == 0) or max(cma, cmb) > 3:
+        raise ValueError(f"RROD {e.eid}: exactly one of CMA, CMB must name a translation 1-3")
+    # e·u_B − e·u_A = 0 in CD components: Σ eb_k u_B,k − Σ ea_k u_A,k = 0
+    terms = [(6 * ib + k, eb[k]) for k in range(3)] + [(6 * ia + k, -ea[k]) for k in range(3)]
+    dep = 6 * (ib if cmb else ia) + (cmb or cma) - 1
+    a0 = dict(terms)[dep]
+    if abs(a0) < 1e-6:
+        raise ValueError(f"RROD {e.eid}: the dependent component is perpendicular to the rod")
+    rest = [(j, a) for j, a in terms if j != dep and a != 0.0]
+    return [Constraint(dep, np.array([j for j, _ in rest]), np.array([-a / a0 for _, a in rest]),
+                       f"RROD {e.eid}")]
