@@ -254,3 +254,40 @@ ENDDATA
         assert _nearest(f, ref) == pytest.approx(ref, rel=1e-10)
     ref = np.sqrt((k1 + k2) / (m1 + m2)) / (2 * np.pi)
     assert _nearest(f, ref) == pytest.approx(ref, rel=1e-10)
+
+
+def test_dmig_k2gg_m2gg(tmp_path):
+    """DMIG stiffness (symmetric, one triangle given) and mass selected by K2GG/M2GG with a
+    scale factor and PARAM CM2; WTMASS scales the CONM2 but not the M2GG mass; an unselected
+    DMIG is listed as ignored. Frequencies equal the 2-DOF problem assembled by hand."""
+    p = _write(tmp_path, "dmig.bdf", """$ MSC-style DMIG deck
+SOL 103
+CEND
+K2GG = 2.0*KAAX
+M2GG = MAAX
+METHOD = 1
+BEGIN BULK
+EIGRL,1,,,2
+PARAM,WTMASS,0.5
+PARAM,CM2,3.0
+GRID,1,,0.,0.,0.,,12456
+GRID,2,,1.,0.,0.,,12456
+CONM2,9,2,,4.
+DMIG,KAAX,0,6,1,0
+DMIG,KAAX,1,3,,1,3,300.,,
+,2,3,-100.
+DMIG,KAAX,2,3,,2,3,100.
+DMIG,MAAX,0,6,1,0
+DMIG,MAAX,1,3,,1,3,2.
+DMIG,KZZZ,0,6,1,0
+DMIG,KZZZ,1,3,,1,3,1.e9
+ENDDATA
+""")
+    deck = read_deck(p)
+    assert "DMIG KZZZ (not selected by K2GG/M2GG/B2GG)" in deck.ignored
+    fe = assemble(deck)
+    f = solve_requested_modes(fe.K, fe.M, requested_band(deck.eigen)).freq_hz
+    K = 2.0 * np.array([[300.0, -100.0], [-100.0, 100.0]])
+    M = np.diag([3.0 * 2.0, 0.5 * 4.0])
+    w2 = np.sort(np.linalg.eigvals(np.linalg.solve(M, K)).real)
+    assert np.allclose(f, np.sqrt(w2) / (2 * np.pi), rtol=1e-10)

@@ -30,6 +30,7 @@ import scipy.sparse as sp
 from .constraints import Constraint, Reduction, build_transformation, rbe2_rows, rbe3_rows
 from .coords import coord_axes
 from .deck import Deck, deck_from_model, read_deck
+from .dmig import dmig_gset
 from .families import FAMILIES, ElementBatch, GatherContext, coord_beta, family_cards
 from .mpc import mpc_rows, rbar_rows, rrod_rows
 from .scatter import SparseAccumulator, chunks, rotate_to_cd
@@ -38,7 +39,7 @@ __all__ = ["SUPPORTED_CARDS", "FEModel", "assemble", "assemble_matrices", "dof_i
            "gather_batches", "grounded_scalars", "read_model"]
 
 #: Cards besides the element families' (grids, coordinate systems, materials, constraints).
-_MODEL_CARDS = frozenset(["GRID", "SPOINT", "MPC", "MPCADD", "RBAR", "RROD", "CORD1R", "CORD2R", "CORD1C", "CORD2C", "CORD1S", "CORD2S",
+_MODEL_CARDS = frozenset(["GRID", "SPOINT", "DMIG", "MPC", "MPCADD", "RBAR", "RROD", "CORD1R", "CORD2R", "CORD1C", "CORD2C", "CORD1S", "CORD2S",
                           "MAT1", "RBE2", "RBE3", "SPC", "SPC1", "SPCADD", "PARAM", "EIGRL",
                           "EIGR", "ENDDATA"])
 SUPPORTED_CARDS = _MODEL_CARDS | family_cards()
@@ -328,6 +329,13 @@ def assemble(source, prescribed=(), mass: str | None = None, spc_id: int | None 
     K_all, B_all = mats["K"], mats["B"]
     M_all = (wtmass * mats["M"]).tocsr() if wtmass != 1.0 else mats["M"]
     del mats
+    case, par = deck.case, deck.params
+    if case.k2gg:   # DMIG matrices selected by the case control (WTMASS not applied)
+        K_all = (K_all + dmig_gset(model, case.k2gg, ctx.grid_ids, par.ck2)).tocsr()
+    if case.m2gg:
+        M_all = (M_all + dmig_gset(model, case.m2gg, ctx.grid_ids, par.cm2)).tocsr()
+    if case.b2gg:
+        B_all = (B_all + dmig_gset(model, case.b2gg, ctx.grid_ids, par.cb2)).tocsr()
     grounded = grounded_scalars(batches)
     del batches
     cons = _rigid_constraints(model, ctx, deck.case.mpc)

@@ -59,7 +59,7 @@ _IGNORED_BY_KIND = {
 IGNORED_CARDS = frozenset(c for v in _IGNORED_BY_KIND.values() for c in v.split())
 # read for the default band, then counted as used
 _EIGEN_CARDS = frozenset(["EIGRL", "EIGR"])
-HONOURED_PARAMS = frozenset(["WTMASS", "COUPMASS", "AUTOSPC", "GRDPNT"])
+HONOURED_PARAMS = frozenset(["WTMASS", "COUPMASS", "AUTOSPC", "GRDPNT", "CK2", "CM2", "CB2"])
 
 _INCLUDE = re.compile(r"^\s*INCLUDE\s+(?!=)(.*)$", re.IGNORECASE)
 _DECKLIKE = re.compile(r"^\s*(BEGIN\s+BULK|GRID\*?[\s,]+\d)", re.IGNORECASE | re.MULTILINE)
@@ -85,7 +85,7 @@ class CaseControl:
     spc: int | None = None
     mpc: int | None = None
     method: int | None = None
-    k2gg: list = field(default_factory=list)
+    k2gg: list = field(default_factory=list)    # [(scale, DMIG name), ...]
     m2gg: list = field(default_factory=list)
     b2gg: list = field(default_factory=list)
 
@@ -98,6 +98,9 @@ class DeckParams:
     coupmass: int | None = None
     autospc: bool = True
     grdpnt: int = -1          # -1 no weight summary, 0 basic origin, > 0 grid id
+    ck2: float = 1.0          # scale of the K2GG, M2GG, B2GG matrices
+    cm2: float = 1.0
+    cb2: float = 1.0
 
 
 @dataclass
@@ -270,6 +273,13 @@ def deck_from_model(model, supported=None, path=None, files=(), xref: bool = Fal
             raise DeckError(f"cross-reference failed: {_first_line(exc)}") from exc
     case = _case_control(model)
     eigen = _eigen_request(model, case)
+    selected = {n for _, n in case.k2gg + case.m2gg + case.b2gg}
+    missing = sorted(selected - set(model.dmig))
+    if missing:
+        raise DeckError(f"case control selects DMIG {missing[0]}, which the deck does not "
+                        "define")
+    for name in sorted(set(model.dmig) - selected):
+        ignored[f"DMIG {name} (not selected by K2GG/M2GG/B2GG)"] = "dmig"
     return Deck(model=model, path=path, files=list(files), cards=dict(sorted(counts.items())),
                 ignored=dict(sorted(ignored.items())), params=params, case=case, eigen=eigen)
 
@@ -303,6 +313,8 @@ def _params(model, ignored: dict) -> DeckParams:
             out.autospc = _yes(v)
         elif name == "GRDPNT":
             out.grdpnt = int(v)
+        elif name in ("CK2", "CM2", "CB2"):
+            setattr(out, name.lower(), float(v))
         else:
             ignored[f"PARAM {name}"] = "param"
     return out
@@ -419,8 +431,22 @@ def _case_control(model) -> CaseControl:
     for name in ("K2GG", "M2GG", "B2GG"):
         v = get(name)
         if v is not None:
-            setattr(out, name.lower(), [s.strip() for s in str(v).split(",") if s.strip()])
+            setattr(out, name.lower(), [_scaled_name(s, name) for s in str(v).split(",")
+                                        if s.strip()])
     return out
+
+
+def _scaled_name(text: str, what: str) -> tuple[float, str]:
+    """``"1.264*MAAX"`` -> (1.264, "MAAX"); ``"KAAX"`` -> (1.0, "KAAX")."""
+    text = text.strip()
+    if "*" not in text:
+        return 1.0, text.upper()
+    a, b = (t.strip() for t in text.split("*", 1))
+    try:
+        return float(a), b.upper()
+    except ValueError as exc:
+        raise DeckError(f"case control {what}: cannot read the scale factor in {text!r}") \
+            from exc
 
 
 def _eigen_request(model, case: CaseControl) -> EigenRequest | None:
