@@ -10,7 +10,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import montecarlo, pem
+from .modal import build_table
+from .models import load_model
 from .profile import SpeedProfile, constant_acceleration
+from .road import Road
+from .table import default_table_path, load
 
 #: the nine responses of the paper's Figures 4-5
 PAPER_RESPONSES = (
@@ -100,11 +105,6 @@ def run(
     max_substep_s: float = 0.01,
 ) -> Verification:
     """Run the verification; all methods are timed in this one run."""
-    from . import montecarlo, pem
-    from .modal import build_table
-    from .models import load_model
-    from .road import Road
-
     model = load_model("full_car_7dof")
     names = response_names(model)
     road = Road.from_class(road_class)
@@ -197,12 +197,6 @@ def qs_departure(out_dir=None, n_frequencies: int = 256, road_class: str = "B") 
     case and response, the maximum relative difference |σ_QS − σ_exact| / σ_exact over
     t ≥ 1 s while moving, and writes a figure when ``out_dir`` is given.
     """
-    from . import pem
-    from .modal import build_table
-    from .models import load_model
-    from .profile import SpeedProfile
-    from .road import Road
-
     table = build_table(load_model("full_car_7dof"))
     road = Road.from_class(road_class)
     n = pem.spatial_grid(road, n_frequencies)
@@ -252,10 +246,6 @@ def fe_vehicle_run(out_dir=None, road_class: str = "B", n_frequencies: int = 256
     """The bundled flexible full-vehicle table, 0 → 30 m/s at 2 m/s² over 15 s (the paper's
     Section 6 run): seat a_w per axis and a_v, both methods. Returns the values at 15 s and
     writes the curves (PNG) when ``out_dir`` is given."""
-    from . import pem
-    from .road import Road
-    from .table import default_table_path, load
-
     table = load(default_table_path())
     road = Road.from_class(road_class)
     prof = constant_acceleration(0.0, 2.0, 15.0, 0.05)

@@ -21,8 +21,8 @@ def test_play_into_the_node_matches_offline_replay(tmp_path):
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64
 
-    from ride_comfort_node.params import NodeParams
-    from ride_comfort_node.replay import replay
+    from ride_comfort_node.online.params import NodeParams
+    from ride_comfort_node.recording.replay import replay
 
     log = BAGS / "hard_braking_autoware.mcap"
     params = {"speed_topic": "/localization/kinematic_state", "speed_type": "nav_msgs/msg/Odometry",

@@ -51,9 +51,11 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from ..modal import build_table
 from ..models import DEFAULT_UNITS, G_STANDARD, QUANTITIES, Contact, LinearModel, Response
 from .assemble import FEModel, assemble
 from .eigen import Modes, solve_modes
+from .elements import rigid_offset
 
 __all__ = [
     "effective_masses",
@@ -193,8 +195,6 @@ def rigid_vectors(fe: FEModel, ref_point=(0.0, 0.0, 0.0)) -> np.ndarray:
     through ``ref_point``, m) over the free DOFs."""
     nd = fe.K_all.shape[0]
     R = np.zeros((nd, 6))
-    from .elements import rigid_offset
-
     for i in range(fe.grid_ids.size):
         blk = np.zeros((6, 6))
         blk[:3, :3] = fe.beta[i]
@@ -279,8 +279,6 @@ def table_from_bdf(path, decl=None, fmax_hz: float = 30.0, band_hz=(0.1, 15.0),
     """BDF (+ declaration) -> :class:`solver.table.PoleResidueTable` (the lumped models'
     table format): modes up to ``fmax_hz`` (Hz), reduced modal model, complex modes kept
     in ``band_hz`` (Hz) by :func:`solver.modal.build_table`, residual correction optional."""
-    from ..modal import build_table
-
     model, _, _ = model_from_bdf(path, decl, fmax_hz, mass, spc_id, method,
                                  modal_damping_ratio, progress)
     return build_table(model, band_hz=band_hz, residual=residual)
