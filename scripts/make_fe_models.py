@@ -17,6 +17,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
@@ -33,8 +35,6 @@ BUNDLED_DENSITY = 5.0   # elements per metre: a few thousand DOF, fast tests
 
 
 def check(path: Path, deck, fmax_hz: float) -> None:
-    import numpy as np
-
     t0 = time.perf_counter()
     roads = [(g, 3) for g in deck.params["grid_base"] + 31 + np.arange(4)]
     fe = assemble(path, prescribed=roads)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -75,8 +76,6 @@ def _pyplot():
 
 def _save(plt, fig, out_dir, name: str):
     """Write a figure as out_dir/name (PNG, folders created) and close it; returns the path."""
-    from pathlib import Path
-
     fig.tight_layout()
     path = Path(out_dir) / name
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -144,8 +143,6 @@ def run(
 
 def write_figures(v: Verification, out_dir) -> list:
     """PNG figures: RMS curves PEM vs Monte Carlo, and the PSD surfaces G(n, t). Returns paths."""
-    from pathlib import Path
-
     plt = _pyplot()
 
     out = Path(out_dir)

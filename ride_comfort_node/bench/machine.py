@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import ctypes
 import datetime as _dt
+import glob
 import os
 import platform
 import subprocess
 from pathlib import Path
 
 import numpy as np
+import scipy
 
 import ride_comfort_node
 from ride_comfort_node.bench.timing import describe_error
@@ -18,9 +21,6 @@ __all__ = ["blas_threads", "machine_info"]
 
 def _openblas_runtime() -> dict:
     """Core type and thread count OpenBLAS actually selected at run time (ctypes, if found)."""
-    import ctypes
-    import glob
-
     libdir = Path(np.__file__).parent.parent / "numpy.libs"
     for lib in sorted(glob.glob(str(libdir / "*openblas*"))):
         try:
@@ -57,9 +57,6 @@ class blas_threads:
         self.n, self._set, self._old = n, None, None
 
     def __enter__(self):
-        import ctypes
-        import glob
-
         libdir = Path(np.__file__).parent.parent / "numpy.libs"
         for lib in sorted(glob.glob(str(libdir / "*openblas*"))):
             so = ctypes.CDLL(lib)
@@ -75,8 +72,6 @@ class blas_threads:
 
     def __exit__(self, *exc):
         if self._set is not None:
-            import ctypes
-
             self._set(ctypes.c_int(self._old))
         return False
 
@@ -102,14 +97,12 @@ def machine_info() -> dict:
     except Exception as exc:  # noqa: BLE001 - informational only
         blas = {"error": describe_error(exc)}
     try:
-        import threadpoolctl
+        import threadpoolctl  # optional: not a dependency of the project
 
         blas["threadpoolctl"] = threadpoolctl.threadpool_info()
     except ImportError:
         blas["threadpoolctl"] = "not installed"
     blas["runtime"] = _openblas_runtime()
-    import scipy
-
     try:
         # the commit of the code that runs, when it runs from a git work tree (else "")
         src = str(Path(ride_comfort_node.__file__).parent)

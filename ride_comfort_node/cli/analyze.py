@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 
@@ -66,8 +67,6 @@ def road_from_args(args):
 
 def load_table(spec: str):
     """A table file, or the table of a built-in model built on the fly."""
-    from pathlib import Path
-
     if Path(spec).exists():
         return table.load(spec)
     if spec in BUILTIN_MODELS:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import json
+import sys
 
 from ride_comfort_node.online.engine import build_estimator
 from ride_comfort_node.online.params import NodeParams
@@ -35,9 +37,6 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import json
-    import sys
-
     params = NodeParams(table_path=args.table, road_class=args.road, method=args.method,
                         n_frequencies=args.n_frequencies, psd_rate_hz=args.psd_rate).validate()
     engine = build_estimator(params)

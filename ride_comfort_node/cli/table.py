@@ -11,7 +11,12 @@ MODEL is a TOML model file or a built-in name (quarter_car, full_car_7dof).
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
 
 from solver import table as tbl
 from solver.modal import build_table, reduction_error
@@ -103,12 +108,6 @@ def _print_human(info: dict) -> None:
 
 def _import(args) -> int:
     """Read FRFs on a grid and their metadata, fit, report the fit errors, write the table."""
-    import hashlib
-    import tomllib
-    from pathlib import Path
-
-    import numpy as np
-
     try:
         with np.load(args.frf, allow_pickle=False) as z:
             f_hz, H = np.asarray(z["f_hz"], dtype=float), np.asarray(z["H"], dtype=complex)
