@@ -29,6 +29,9 @@ def test_play_into_the_node_matches_offline_replay(tmp_path):
               "accel_topic": "/localization/acceleration",
               "accel_type": "geometry_msgs/msg/AccelWithCovarianceStamped",
               "n_frequencies": 64, "qos_reliability": "reliable", "qos_depth": 1000}
+    # the offline reference first: computed while playing, it starved this process's DDS threads
+    off = replay(log, params=NodeParams(**params).validate())
+    n = off.t_s.size
     domain = new_domain()
     node = start_node(domain, params, log_path=str(tmp_path / "node.log"))
     ros = RosTestContext(domain)
@@ -45,8 +48,6 @@ def test_play_into_the_node_matches_offline_replay(tmp_path):
             [sys.executable, "-m", "ride_comfort_node.cli", "play", str(log), "--rate", "3",
              "--clock"], env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
             text=True)
-        off = replay(log, params=NodeParams(**params).validate())
-        n = off.t_s.size
         assert ros.spin_until(lambda: len(total) >= n and player.poll() is not None, 60.0), (
             len(total), n, player.poll())
         ros.spin(0.5)

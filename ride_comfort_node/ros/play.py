@@ -50,7 +50,9 @@ def play(path, *, rate: float = 1.0, loop: bool = False, clock: bool = False,
     node = rclpy.create_node("ride_comfort_play")
     pubs = {}
     skipped = set()
-    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    # a deep reliable history: a subscriber slowed down by a loaded machine still gets every
+    # recorded message (keep-last 100 overwrote unacknowledged ones under load)
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     for m in msgs:
         if m.topic in pubs or m.topic in skipped:
             continue
