@@ -28,7 +28,8 @@ def test_play_into_the_node_matches_offline_replay(tmp_path):
     params = {"speed_topic": "/localization/kinematic_state", "speed_type": "nav_msgs/msg/Odometry",
               "accel_topic": "/localization/acceleration",
               "accel_type": "geometry_msgs/msg/AccelWithCovarianceStamped",
-              "n_frequencies": 64, "qos_reliability": "reliable", "qos_depth": 1000}
+              "n_frequencies": 64, "qos_reliability": "reliable", "qos_depth": 1000,
+              "output_qos_depth": 1000}
     # the offline reference first: computed while playing, it starved this process's DDS threads
     off = replay(log, params=NodeParams(**params).validate())
     n = off.t_s.size
