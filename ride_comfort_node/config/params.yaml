@@ -45,7 +45,7 @@
     qos_reliability: "best_effort"      # best_effort (sensor data) | reliable
     qos_depth: 10
     output_qos_depth: 100               # outputs are reliable
-    # --- fusion (scalar Kalman filter, see ride_comfort_node.inputs) ---------------------------
+    # --- fusion (scalar Kalman filter, see ride_comfort_node.online.fusion) --------------------
     fusion_trigger: "speed"     # speed: one state per speed sample; any: also per accel sample
     speed_noise_mps: 0.05       # speed measurement std; 0.0 = take speed samples as exact
     accel_noise_mps2: 0.5       # acceleration error std (bias-like between speed samples)
