@@ -1,6 +1,6 @@
 """Fleet replay on Dask: many drive logs in, one Parquet table of comfort results out.
 
-The per-log job (:func:`replay_row`) is the offline replay (``ride_comfort_node.replay``) of one
+The per-log job (:func:`replay_row`) is the offline replay (``ride_comfort_node.recording.replay``) of one
 log with an engine built once per worker thread, reduced to one row of figures; it never
 raises: a corrupt, empty or unusable log becomes a row whose ``error`` column holds a one-line
 reason. The driver (:func:`run_fleet`) expands the inputs, hashes every log (SHA-256 of its

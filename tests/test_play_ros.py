@@ -53,7 +53,10 @@ def test_play_into_the_node_matches_offline_replay(tmp_path):
             len(total), n, player.poll())
         ros.spin(0.5)
         assert player.returncode == 0, player.stdout.read()
-        assert len(odom) == off.log.speed.t_s.size  # every recorded message was published
+        # every recorded speed message was published and reached the node: one state each (the
+        # probe's own subscription may match the player after its first messages on a loaded
+        # machine, so its count is only a lower bound)
+        assert n == off.log.speed.t_s.size and 0 < len(odom) <= n
         assert clock, "--clock published no /clock"
         # same states, same numbers (arrival order of speed vs acceleration with equal stamps can
         # differ over DDS, which moves the fused acceleration of a state: compare the a_v curve)
