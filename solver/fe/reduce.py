@@ -48,19 +48,27 @@ import tomllib
 from pathlib import Path
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
-from ..modal import build_table
 from ..models import DEFAULT_UNITS, G_STANDARD, QUANTITIES, Contact, LinearModel, Response
-from .assemble import FEModel, assemble
-from .eigen import Modes, solve_modes
-from .elements import rigid_offset
+from . import budget
+from .assemble import SUPPORTED_CARDS, FEModel, assemble
+from .deck import read_deck
+from .eigen import (
+    Modes,
+    ShiftedFactor,
+    default_shift,
+    factor_shifted,
+    solve_modes,
+    static_solve,
+)
+from .stages import StageLog, check_fits
 
 __all__ = [
     "effective_masses",
     "file_sha256",
+    "gravity_load",
     "load_declaration",
+    "model_from_bdf",
     "prescribed_dofs",
     "reduced_model",
     "sidecar_path",
@@ -175,17 +183,25 @@ def _contact_vectors(fe: FEModel, decl: dict):
     return out
 
 
-def _static_loads(fe: FEModel, contacts) -> list[float]:
-    """Static tyre loads (N, compression positive) under gravity along basic −z."""
-    r = np.zeros(fe.K_all.shape[0])
-    for i in range(fe.grid_ids.size):
-        r[6 * i:6 * i + 3] = fe.beta[i][:, 2]
-    f = -G_STANDARD * (fe.red.T_f.T @ (fe.M_all @ r))
+def gravity_load(fe: FEModel) -> np.ndarray:
+    """(nf,) free-DOF load (N) of gravity along basic −z on the model's mass."""
+    r = np.zeros((fe.grid_ids.size, 6))
+    r[:, :3] = fe.beta[:, :, 2]   # basic z in each grid's CD components
+    return -G_STANDARD * (fe.red.T_f.T @ (fe.M_all @ r.ravel()))
+
+
+def _static_loads(fe: FEModel, contacts, factor: ShiftedFactor | None = None,
+                  modes: Modes | None = None) -> list[float]:
+    """Static tyre loads (N, compression positive) under gravity along basic −z.
+
+    Solved with the build's factor of K − σM and its modes (:func:`static_solve`); without
+    one (OP2 import), K itself is factored. Zero loads when K is singular (free-free)."""
+    f = gravity_load(fe)
     try:
-        z = spla.spsolve(sp.csc_matrix(fe.K), f)
-    except Exception:
-        return [0.0] * len(contacts)
-    if not np.all(np.isfinite(z)):
+        if factor is None:
+            factor, modes = factor_shifted(fe.K, fe.M, 0.0), None
+        z = static_solve(fe.K, fe.M, factor, f, modes)
+    except Exception:  # noqa: BLE001 - singular K: no static equilibrium on the tyres
         return [0.0] * len(contacts)
     return [float(-kt * (g @ z)) for g, kt, _, _ in contacts]
 
@@ -195,6 +211,8 @@ def rigid_vectors(fe: FEModel, ref_point=(0.0, 0.0, 0.0)) -> np.ndarray:
     through ``ref_point``, m) over the free DOFs."""
     nd = fe.K_all.shape[0]
     R = np.zeros((nd, 6))
+    from .elements import rigid_offset
+
     for i in range(fe.grid_ids.size):
         blk = np.zeros((6, 6))
         blk[:3, :3] = fe.beta[i]
@@ -213,9 +231,10 @@ def effective_masses(fe: FEModel, modes: Modes, ref_point=(0.0, 0.0, 0.0)):
 
 
 def reduced_model(fe: FEModel, modes: Modes, decl: dict, name: str | None = None,
-                  modal_damping_ratio: float | None = None, params: dict | None = None
-                  ) -> LinearModel:
-    """Reduced LinearModel in modal coordinates (see module docstring)."""
+                  modal_damping_ratio: float | None = None, params: dict | None = None,
+                  factor: ShiftedFactor | None = None) -> LinearModel:
+    """Reduced LinearModel in modal coordinates (see module docstring). ``factor``: the
+    build's factor of K − σM, reused for the static tyre loads."""
     decl = load_declaration(decl)
     phi, w2 = modes.phi, np.clip(modes.eigenvalues, 0.0, None)
     m = phi.shape[1]
@@ -225,7 +244,7 @@ def reduced_model(fe: FEModel, modes: Modes, decl: dict, name: str | None = None
     C = 0.5 * (C + C.T) + np.diag(2 * zeta * np.sqrt(w2))
     dofs = [f"mode_{k + 1}" for k in range(m)]
     cv = _contact_vectors(fe, decl)
-    loads = _static_loads(fe, cv)
+    loads = _static_loads(fe, cv, factor, modes if factor is not None else None)
     contacts = [Contact(c["name"], pos, kt, ct, load, phi.T @ g)
                 for c, (g, kt, ct, pos), load in zip(decl["contacts"], cv, loads)]
     responses = []
@@ -258,27 +277,65 @@ def reduced_model(fe: FEModel, modes: Modes, decl: dict, name: str | None = None
 
 def model_from_bdf(path, decl=None, fmax_hz: float = 30.0, mass: str | None = None,
                    spc_id: int | None = None, method: str = "auto",
-                   modal_damping_ratio: float | None = None, progress: bool = False):
+                   modal_damping_ratio: float | None = None, progress: bool = False,
+                   stages: StageLog | None = None, memory_limit_bytes: float | None = None):
     """BDF -> (LinearModel in modal coordinates, FEModel, Modes). ``decl`` defaults to the
-    sidecar next to the BDF (see :func:`sidecar_path`)."""
+    sidecar next to the BDF (see :func:`sidecar_path`).
+
+    One factorisation of K − σM serves Lanczos and the statics. ``stages`` (a
+    :class:`~solver.fe.stages.StageLog`) receives wall time and peak RSS of the stages
+    read, assemble, factor, lanczos, reduce. Before assembling and before factoring, the
+    predicted memory (:mod:`solver.fe.budget`) is checked against ``memory_limit_bytes``
+    (default: the memory available now): :class:`~solver.fe.stages.ModelTooLargeError`.
+    """
     path = Path(path)
     decl = load_declaration(sidecar_path(path) if decl is None else decl)
-    fe = assemble(path, prescribed=prescribed_dofs(decl), mass=mass, spc_id=spc_id)
-    modes = solve_modes(fe.K, fe.M, fmax_hz=fmax_hz, method=method, progress=progress)
-    model = reduced_model(fe, modes, decl, name=decl.get("name", path.stem),
-                          modal_damping_ratio=modal_damping_ratio,
-                          params={"source_bdf": path.name, "bdf_sha256": file_sha256(path),
-                                  "fmax_hz": float(fmax_hz)})
+    log = StageLog() if stages is None else stages
+    with log.stage("read") as st:
+        bdf = read_deck(path, SUPPORTED_CARDS)
+        st["grids"] = len(bdf.model.nodes)
+        st["elements"] = len(bdf.model.elements) + len(bdf.model.masses)
+    check_fits(budget.predict_bytes(6 * st["grids"], fmax_hz)["assemble"],
+               f"{path.name} ({6 * st['grids']:,} DOF) assembly", memory_limit_bytes)
+    with log.stage("assemble") as st:
+        fe = assemble(bdf, prescribed=prescribed_dofs(decl), mass=mass, spc_id=spc_id,
+                      progress=progress)
+        del bdf
+        st["dof"] = fe.n_free
+        st["nnz_K"] = int(fe.K.nnz)
+    need = budget.predict_bytes(fe.n_free, fmax_hz)
+    check_fits(need["factor"] + need["lanczos"], f"{path.name} ({fe.n_free:,} free DOF) "
+               "factor and Lanczos", memory_limit_bytes)
+    with log.stage("factor") as st:
+        factor = factor_shifted(fe.K, fe.M, default_shift(fmax_hz), method)
+        st["method"] = factor.method
+    with log.stage("lanczos") as st:
+        modes = solve_modes(fe.K, fe.M, fmax_hz=fmax_hz, progress=progress, factor=factor)
+        st.update(modes=int(modes.freq_hz.size), requests=modes.info["requests"],
+                  solves=modes.info["operator_solves"])
+    with log.stage("reduce") as st:
+        n0 = factor.n_solves
+        model = reduced_model(fe, modes, decl, name=decl.get("name", path.stem),
+                              modal_damping_ratio=modal_damping_ratio,
+                              params={"source_bdf": path.name, "bdf_sha256": file_sha256(path),
+                                      "fmax_hz": float(fmax_hz)}, factor=factor)
+        st["solves"] = factor.n_solves - n0
     return model, fe, modes
 
 
 def table_from_bdf(path, decl=None, fmax_hz: float = 30.0, band_hz=(0.1, 15.0),
                    residual: bool = True, mass: str | None = None, spc_id: int | None = None,
                    method: str = "auto", modal_damping_ratio: float | None = None,
-                   progress: bool = False):
+                   progress: bool = False, stages: StageLog | None = None,
+                   memory_limit_bytes: float | None = None):
     """BDF (+ declaration) -> :class:`solver.table.PoleResidueTable` (the lumped models'
     table format): modes up to ``fmax_hz`` (Hz), reduced modal model, complex modes kept
-    in ``band_hz`` (Hz) by :func:`solver.modal.build_table`, residual correction optional."""
+    in ``band_hz`` (Hz) by :func:`solver.modal.build_table`, residual correction optional.
+    ``stages``/``memory_limit_bytes``: see :func:`model_from_bdf` (plus stage "table")."""
+    from ..modal import build_table
+
+    log = StageLog() if stages is None else stages
     model, _, _ = model_from_bdf(path, decl, fmax_hz, mass, spc_id, method,
-                                 modal_damping_ratio, progress)
-    return build_table(model, band_hz=band_hz, residual=residual)
+                                 modal_damping_ratio, progress, log, memory_limit_bytes)
+    with log.stage("table"):
+        return build_table(model, band_hz=band_hz, residual=residual)
