@@ -55,7 +55,7 @@ class Kernels:
         quasi-stationary state of a real form (pairs λ = sig + i·wd, c = |λ|², real poles lr,
         polynomial powers) at speed v: basis, |W|², product, contraction.
     qs_complex(two_pi_n, v, poles, powers, sections, coef_t, xr, xi, widx, q,
-               phic, hc, w2, ybuf, psd, aw2)
+               phic, hc, h_t, w2, ybuf, psd, aw2)
         the same for a complex pole–residue form (tabulated tables).
     evo_advance(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t0, t1, v0, v1, a0, a1,
                 has_a, max_step)
@@ -63,7 +63,8 @@ class Kernels:
         next; returns the distance travelled, m.
     evo_state(z1, z2, zr, two_pi_n, s, v, a, powers, coef_t, xr, xi, widx, w2, q,
               phi, h_t, ybuf, psd, aw2)
-        PSD and a_w² from the mode states at distance s, speed v, acceleration a.
+        PSD and a_w² from the mode states at distance s, speed v, acceleration a: the pair
+        columns (g₁ + g₂, i(g₁ − g₂)) of the basis, one product, the contraction.
     """
 
     name: str
@@ -121,9 +122,9 @@ def _np_weights(omega, sections, w2):
         w2 *= (nr * nr + b1 * b1 * o2) / (dr * dr + a1 * a1 * o2)
 
 
-def _np_contract(hr, hi, xr, xi, widx, w2, q, psd, aw2):
-    n_in = xr.shape[0]
-    h = (hr + 1j * hi).reshape(-1, n_in, hr.shape[1])  # (O, I, N)
+def _np_contract(h_t, xr, xi, widx, w2, q, psd, aw2):
+    n_in, nn = xr.shape[0], xr.shape[2]
+    h = (h_t[:, :nn] + 1j * h_t[:, nn:]).reshape(-1, n_in, nn)  # (O, I, N)
     y = np.einsum("oin,ijn->ojn", h, xr + 1j * xi)
     g = (y.real**2 + y.imag**2).sum(axis=1)
     for o in range(g.shape[0]):
@@ -160,11 +161,11 @@ def _np_qs_real(two_pi_n, v, sig, wd, c, lr, powers, sections, coef_t, xr, xi, w
     _np_weights(w, sections, w2)
     n = two_pi_n.size
     np.matmul(coef_t, phi.reshape(phi.shape[0], 2 * n), out=h_t)
-    _np_contract(h_t[:, :n], h_t[:, n:], xr, xi, widx, w2, q, psd, aw2)
+    _np_contract(h_t, xr, xi, widx, w2, q, psd, aw2)
 
 
 def _np_qs_complex(two_pi_n, v, poles, powers, sections, coef_t, xr, xi, widx, q,
-                   phic, hc, w2, ybuf, psd, aw2):
+                   phic, hc, h_t, w2, ybuf, psd, aw2):
     w = two_pi_n * v
     s = 1j * w
     r = poles.size
@@ -173,7 +174,9 @@ def _np_qs_complex(two_pi_n, v, poles, powers, sections, coef_t, xr, xi, widx, q
         phic[col] = s**k
     _np_weights(w, sections, w2)
     np.matmul(coef_t, phic, out=hc)
-    _np_contract(hc.real, hc.imag, xr, xi, widx, w2, q, psd, aw2)
+    n = two_pi_n.size
+    h_t[:, :n], h_t[:, n:] = hc.real, hc.imag
+    _np_contract(h_t, xr, xi, widx, w2, q, psd, aw2)
 
 
 def _np_forced(lam, iw, e_lam, e_iw, h):
@@ -220,7 +223,7 @@ def _np_evo_state(z1, z2, zr, two_pi_n, s, v, a, powers, coef_t, xr, xi, widx, w
             phi[col, 0], phi[col, 1] = factors[k].real, factors[k].imag
     n = two_pi_n.size
     np.matmul(coef_t, phi.reshape(phi.shape[0], 2 * n), out=h_t)
-    _np_contract(h_t[:, :n], h_t[:, n:], xr, xi, widx, w2, q, psd, aw2)
+    _np_contract(h_t, xr, xi, widx, w2, q, psd, aw2)
 
 
 NUMPY = Kernels("numpy", _np_qs_real, _np_qs_complex, _np_evo_advance, _np_evo_state)
@@ -259,10 +262,58 @@ def _nb_weights(two_pi_n, v, sections, w2):
 
 
 @_jit
-def _nb_contract(hr, hi, xr, xi, widx, w2, q, ybuf, psd, aw2):
+def _nb_contract_4x2(h_t, xr, xi, psd):
+    """Σ_j |Σ_i H X|² for I = 4 inputs and J = 2 pseudo-excitations into psd (O, N)."""
+    nn = xr.shape[2]
+    x0r, x1r, x2r, x3r = xr[0, 0], xr[1, 0], xr[2, 0], xr[3, 0]
+    x0i, x1i, x2i, x3i = xi[0, 0], xi[1, 0], xi[2, 0], xi[3, 0]
+    u0r, u1r, u2r, u3r = xr[0, 1], xr[1, 1], xr[2, 1], xr[3, 1]
+    u0i, u1i, u2i, u3i = xi[0, 1], xi[1, 1], xi[2, 1], xi[3, 1]
+    for o in range(psd.shape[0]):
+        r0, r1, r2, r3 = h_t[4 * o], h_t[4 * o + 1], h_t[4 * o + 2], h_t[4 * o + 3]
+        g = psd[o]
+        for n in range(nn):
+            a0, a1, a2, a3 = r0[n], r1[n], r2[n], r3[n]
+            b0, b1, b2, b3 = r0[nn + n], r1[nn + n], r2[nn + n], r3[nn + n]
+            yr = a0 * x0r[n] - b0 * x0i[n] + a1 * x1r[n] - b1 * x1i[n] \
+                + a2 * x2r[n] - b2 * x2i[n] + a3 * x3r[n] - b3 * x3i[n]
+            yi = a0 * x0i[n] + b0 * x0r[n] + a1 * x1i[n] + b1 * x1r[n] \
+                + a2 * x2i[n] + b2 * x2r[n] + a3 * x3i[n] + b3 * x3r[n]
+            zr = a0 * u0r[n] - b0 * u0i[n] + a1 * u1r[n] - b1 * u1i[n] \
+                + a2 * u2r[n] - b2 * u2i[n] + a3 * u3r[n] - b3 * u3i[n]
+            zi = a0 * u0i[n] + b0 * u0r[n] + a1 * u1i[n] + b1 * u1r[n] \
+                + a2 * u2i[n] + b2 * u2r[n] + a3 * u3i[n] + b3 * u3r[n]
+            g[n] = (yr * yr + yi * yi) + (zr * zr + zi * zi)
+
+
+@_jit
+def _nb_weigh_sum(widx, w2, q, psd, aw2):
+    """psd[o] *= |W|² of its weighting (if any); aw2[o] = Σ_n q_n psd[o, n]."""
+    nn = psd.shape[1]
+    for o in range(psd.shape[0]):
+        g = psd[o]
+        k = widx[o]
+        if k >= 0:
+            wk = w2[k]
+            for n in range(nn):
+                g[n] *= wk[n]
+        acc = 0.0
+        for n in range(nn):
+            acc += q[n] * g[n]
+        aw2[o] = acc
+
+
+@_jit
+def _nb_contract(h_t, xr, xi, widx, w2, q, ybuf, psd, aw2):
+    # h_t is one C-contiguous (O·I, 2N) array, [Re | Im] per row: with unit strides known to
+    # the compiler the loops over n vectorise (strided views of it would not)
     n_in, n_j = xr.shape[0], xr.shape[1]
-    nn = hr.shape[1]
+    nn = xr.shape[2]
     n_out = psd.shape[0]
+    if n_in == 4 and n_j == 2:  # the four-wheel road: sums unrolled, y kept in registers
+        _nb_contract_4x2(h_t, xr, xi, psd)
+        _nb_weigh_sum(widx, w2, q, psd, aw2)
+        return
     yr, yi = ybuf[0], ybuf[1]
     for o in range(n_out):
         g = psd[o]
@@ -273,11 +324,13 @@ def _nb_contract(hr, hi, xr, xi, widx, w2, q, ybuf, psd, aw2):
                 yr[n] = 0.0
                 yi[n] = 0.0
             for i in range(n_in):
-                ar, ai = hr[o * n_in + i], hi[o * n_in + i]
+                row = h_t[o * n_in + i]
                 br, bi = xr[i, j], xi[i, j]
                 for n in range(nn):
-                    yr[n] += ar[n] * br[n] - ai[n] * bi[n]
-                    yi[n] += ar[n] * bi[n] + ai[n] * br[n]
+                    ar = row[n]
+                    ai = row[nn + n]
+                    yr[n] += ar * br[n] - ai * bi[n]
+                    yi[n] += ar * bi[n] + ai * br[n]
             for n in range(nn):
                 g[n] += yr[n] * yr[n] + yi[n] * yi[n]
         k = widx[o]
@@ -328,12 +381,12 @@ def _nb_qs_real(two_pi_n, v, sig, wd, c, lr, powers, sections, coef_t, xr, xi, w
                 r0[n], r1[n] = -(w * w), 0.0
     _nb_weights(two_pi_n, v, sections, w2)
     np.dot(coef_t, phi.reshape((phi.shape[0], 2 * nn)), h_t)
-    _nb_contract(h_t[:, :nn], h_t[:, nn:], xr, xi, widx, w2, q, ybuf, psd, aw2)
+    _nb_contract(h_t, xr, xi, widx, w2, q, ybuf, psd, aw2)
 
 
 @_jit
 def _nb_qs_complex(two_pi_n, v, poles, powers, sections, coef_t, xr, xi, widx, q,
-                   phic, hc, w2, ybuf, psd, aw2):
+                   phic, hc, h_t, w2, ybuf, psd, aw2):
     nn = two_pi_n.size
     r = poles.size
     for k in range(r):
@@ -356,7 +409,11 @@ def _nb_qs_complex(two_pi_n, v, poles, powers, sections, coef_t, xr, xi, widx, q
                 row[n] = -(w * w)
     _nb_weights(two_pi_n, v, sections, w2)
     np.dot(coef_t, phic, hc)
-    _nb_contract(hc.real, hc.imag, xr, xi, widx, w2, q, ybuf, psd, aw2)
+    for r_ in range(hc.shape[0]):
+        for n in range(nn):
+            h_t[r_, n] = hc[r_, n].real
+            h_t[r_, nn + n] = hc[r_, n].imag
+    _nb_contract(h_t, xr, xi, widx, w2, q, ybuf, psd, aw2)
 
 
 @_jit
@@ -377,37 +434,49 @@ def _nb_speed(f, dt, v0, v1, a0, a1, cubic):
 @_jit
 def _nb_step(z, lam, sc, h):
     """One exact sub-step over h of the mode states z (2, r, N) of the poles lam (r,);
-    sc holds ω, w₀ and e^{iωh} per frequency (rows 0-4) and room for the forced term (5-6)."""
+    sc holds ω, w₀ and e^{iωh} per frequency (rows 0-4)."""
     nn = z.shape[2]
-    om, w0r, w0i, er_, ei_, fr, fi = sc[0], sc[1], sc[2], sc[3], sc[4], sc[5], sc[6]
+    om, w0r, w0i, er_, ei_ = sc[0], sc[1], sc[2], sc[3], sc[4]
     s2 = SERIES_SWITCH * SERIES_SWITCH
+    h2 = h * h
     for k in range(lam.size):
         lr_, li = lam[k].real, lam[k].imag
         mag = math.exp(lr_ * h)
         elr, eli = mag * math.cos(li * h), mag * math.sin(li * h)
-        # forced term by the quotient (E − e^{λh})/(iω − λ), vectorisable
+        zr_, zi_ = z[0, k], z[1, k]
+        dr = -lr_
+        n_small = 0
+        # z ← e^{λh} z + w₀ (E − e^{λh})/(iω − λ): one vectorised pass
         for n in range(nn):
-            dr = -lr_
             di = om[n] - li
             nr = er_[n] - elr
             ni = ei_[n] - eli
-            inv = 1.0 / (dr * dr + di * di)
-            fr[n] = (nr * dr + ni * di) * inv
-            fi[n] = (ni * dr - nr * di) * inv
-        # where |x| = |iω − λ|·h is small, h·e^{λh}·φ₁(x) instead (few points near resonance)
-        for n in range(nn):
-            xr_ = -lr_ * h
-            xi_ = (om[n] - li) * h
-            if xr_ * xr_ + xi_ * xi_ < s2:
-                x = complex(xr_, xi_)
-                phi1 = 1.0 + x * (1 / 2 + x * (1 / 6 + x * (1 / 24 + x * (1 / 120 + x / 720))))
-                f = h * complex(elr, eli) * phi1
-                fr[n], fi[n] = f.real, f.imag
-        zr_, zi_ = z[0, k], z[1, k]
-        for n in range(nn):
+            d2 = dr * dr + di * di
+            inv = 1.0 / d2
+            fr = (nr * dr + ni * di) * inv
+            fi = (ni * dr - nr * di) * inv
             a, b = zr_[n], zi_[n]
-            zr_[n] = elr * a - eli * b + (w0r[n] * fr[n] - w0i[n] * fi[n])
-            zi_[n] = elr * b + eli * a + (w0r[n] * fi[n] + w0i[n] * fr[n])
+            zr_[n] = elr * a - eli * b + (w0r[n] * fr - w0i[n] * fi)
+            zi_[n] = elr * b + eli * a + (w0r[n] * fi + w0i[n] * fr)
+            n_small += d2 * h2 < s2
+        if n_small:
+            # where |x| = |iω − λ|·h is small (a few points near resonance) the quotient
+            # loses digits: swap its forced term for h·e^{λh}·φ₁(x), recomputing the quotient
+            # with the same operations so that it cancels
+            e = complex(elr, eli)
+            for n in range(nn):
+                di = om[n] - li
+                d2 = dr * dr + di * di
+                if d2 * h2 < s2:
+                    nr = er_[n] - elr
+                    ni = ei_[n] - eli
+                    inv = 1.0 / d2
+                    f_q = complex((nr * dr + ni * di) * inv, (ni * dr - nr * di) * inv)
+                    x = complex(dr * h, di * h)
+                    phi1 = 1.0 + x * (1 / 2 + x * (1 / 6 + x * (1 / 24 + x * (1 / 120 + x / 720))))
+                    zn = complex(zr_[n], zi_[n]) + complex(w0r[n], w0i[n]) * (h * e * phi1 - f_q)
+                    zr_[n] = zn.real
+                    zi_[n] = zn.imag
 
 
 @_jit
@@ -477,7 +546,7 @@ def _nb_evo_state(z1, z2, zr, two_pi_n, s, v, a, powers, coef_t, xr, xi, widx, w
                 f = (iwn * iwn + complex(0.0, two_pi_n[n] * a)) * w
             r0[n], r1[n] = f.real, f.imag
     np.dot(coef_t, phi.reshape((phi.shape[0], 2 * nn)), h_t)
-    _nb_contract(h_t[:, :nn], h_t[:, nn:], xr, xi, widx, w2, q, ybuf, psd, aw2)
+    _nb_contract(h_t, xr, xi, widx, w2, q, ybuf, psd, aw2)
 
 
 NUMBA = (None if _numba is None else

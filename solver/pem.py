@@ -233,6 +233,7 @@ class QuasiStationaryEngine(_Engine):
             self._coef_t = np.ascontiguousarray(form.coef.T)
             self._phic = np.zeros((m, self.n.size), dtype=complex)
             self._hc = np.empty((oi, self.n.size), dtype=complex)
+            self._h_t = np.empty((oi, 2 * self.n.size))
 
     def evaluate(self, v_mps: float, psd: np.ndarray, aw2: np.ndarray) -> None:
         """(O, N) PSD into ``psd`` and its trapezoid integral over n into ``aw2`` (O,)."""
@@ -244,7 +245,8 @@ class QuasiStationaryEngine(_Engine):
         else:
             self.k.qs_complex(self.two_pi_n, float(v_mps), self._poles, self._powers,
                               self._sections, self._coef_t, self.xr, self.xi, self._widx,
-                              self.q, self._phic, self._hc, self._w2, self._ybuf, psd, aw2)
+                              self.q, self._phic, self._hc, self._h_t, self._w2, self._ybuf,
+                              psd, aw2)
 
     def warm_up(self) -> None:
         """Load (or compile) the kernels now, not on the first state (one throwaway call)."""
