@@ -52,8 +52,8 @@ def drive_cycle(duration_s: float, seed: int, dt_s: float = 0.01):
 def write_simulated_log(path, duration_s: float = 30.0, seed: int = 0, speed_hz: float = 10.0,
                         accel_hz: float = 20.0) -> Path:
     """One simulated drive log (see the module docstring); returns its path."""
-    from .drivelog import typestore
-    from .mcap_sink import McapSink
+    from .messages.cdr import typestore
+    from .recording.mcap_sink import McapSink
 
     ts = typestore()
     T = ts.types
@@ -102,7 +102,7 @@ def simulated_fleet(folder, n: int, duration_s: float = 30.0, seed: int = 0) -> 
 def _sumo_fleet(folder: Path, n: int, duration_s: float) -> list[Path] | None:
     """Logs from the SUMO co-simulation (issue 14), when its command is available."""
     try:
-        from .commands import sim  # noqa: F401 - present once the SUMO work has merged
+        from .cli import sim  # noqa: F401 - present once the SUMO work has merged
     except ImportError:
         return None
     import subprocess
@@ -117,7 +117,7 @@ def _sumo_fleet(folder: Path, n: int, duration_s: float) -> list[Path] | None:
 
 def case_fleet(cfg, ctx: dict) -> list[dict]:
     """1000 logs (quick: 40) on a LocalCluster of 1 and 2 workers, and replayed directly."""
-    from .bench import entry, unavailable
+    from .bench.timing import entry, unavailable
     from .fleet import FleetConfig, run_fleet
 
     try:
@@ -182,8 +182,9 @@ def case_fleet(cfg, ctx: dict) -> list[dict]:
 
 def _direct(logs) -> float:
     """Wall time of replaying the logs one after another in this process (one engine)."""
-    from .params import NodeParams, build_estimator
-    from .replay import replay
+    from .online.engine import build_estimator
+    from .online.params import NodeParams
+    from .recording.replay import replay
 
     p = NodeParams().validate()
     c0 = time.perf_counter()
@@ -195,11 +196,11 @@ def _direct(logs) -> float:
 
 def _urban_replay() -> float | None:
     """Median wall time of a replay of the bundled urban stop-and-go log (3 runs)."""
-    from .bench import REPO
-    from .params import NodeParams, build_estimator
-    from .replay import replay
+    from .online.engine import build_estimator
+    from .online.params import NodeParams
+    from .recording.replay import replay
 
-    log = REPO / "bags" / "urban_stop_and_go"
+    log = Path("bags") / "urban_stop_and_go"  # relative to the working directory (the repository)
     if not log.exists():
         return None
     p = NodeParams().validate()

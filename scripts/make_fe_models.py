@@ -17,10 +17,14 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from solver.fe.generator import (  # noqa: E402 - after the sys.path set-up
+from solver.fe.assemble import assemble  # noqa: E402 - after the sys.path set-up
+from solver.fe.eigen import solve_modes  # noqa: E402
+from solver.fe.generator import (  # noqa: E402
     classify_vehicle_modes,
     density_for_dof,
     generate_vehicle,
@@ -31,11 +35,6 @@ BUNDLED_DENSITY = 5.0   # elements per metre: a few thousand DOF, fast tests
 
 
 def check(path: Path, deck, fmax_hz: float) -> None:
-    import numpy as np
-
-    from solver.fe.assemble import assemble
-    from solver.fe.eigen import solve_modes
-
     t0 = time.perf_counter()
     roads = [(g, 3) for g in deck.params["grid_base"] + 31 + np.arange(4)]
     fe = assemble(path, prescribed=roads)

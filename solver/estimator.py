@@ -22,12 +22,16 @@ from .pem import (
     Interval,
     QuasiStationaryEngine,
     apply_weightings,
+    check_n_frequencies,
     road_inputs,
-    seat_groups,
     spatial_grid,
     table_response,
     valid_speed_mps,
 )
+from .seats import seat_groups, seat_rows, weighted_seat_outputs
+from .weighting import weighting
+
+__all__ = ["Estimator", "EstimatorConfig", "Metrics"]
 
 
 @dataclass(frozen=True)
@@ -37,7 +41,7 @@ class EstimatorConfig:
     method : "evolutionary" (exact, default) or "quasi-stationary" (the paper's form).
     n_frequencies : size of the log-spaced spatial grid over the road band.
     outputs : table output names to evaluate; None = every weighted acceleration output at a
-        location named "*seat" (e.g. driver_seat; not driver_seat_floor).
+        seat (`solver.seats`: driver_seat, not driver_seat_floor).
     max_substep_s : largest evolutionary sub-step, s.
     backend : per-state kernels: "auto" (compiled with numba when importable), "numba" or
         "numpy" (the reference path; same numbers to rounding).
@@ -55,8 +59,7 @@ class EstimatorConfig:
         if self.backend not in ("auto",) + BACKENDS:
             raise ValueError(f"backend must be one of {('auto',) + BACKENDS}, got "
                              f"{self.backend!r}")
-        if not 8 <= int(self.n_frequencies) <= 1_000_000:
-            raise ValueError(f"n_frequencies must be in [8, 1e6], got {self.n_frequencies}")
+        check_n_frequencies(self.n_frequencies)
         if not (self.max_substep_s > 0 and np.isfinite(self.max_substep_s)):
             raise ValueError(f"max_substep_s must be > 0, got {self.max_substep_s}")
 
@@ -84,15 +87,9 @@ class Estimator:
     """Seat comfort from a pole–residue table and a road, one state at a time."""
 
     def __init__(self, table, road, config: EstimatorConfig = EstimatorConfig()):
-        from .weighting import weighting
-
         self.config = config
         meta = {o["name"]: o for o in table.outputs}
-        names = config.outputs or tuple(
-            k for k, m in meta.items()
-            if m.get("quantity") == "acceleration" and m.get("weighting")
-            and str(m.get("location", "")).endswith("seat") and m.get("axis") in ("x", "y", "z")
-        )
+        names = config.outputs or weighted_seat_outputs(list(meta.values()))
         if not names:
             raise ValueError("the table has no weighted seat acceleration outputs; name outputs")
         self.max_speed_mps = valid_speed_mps(table, road, config.method)
@@ -121,6 +118,8 @@ class Estimator:
                            for loc, (idx, ks) in self._groups.items()]
         self._axes = [(m["location"], m["axis"]) for m in self._metas]
         self.seats = tuple(self._groups)
+        #: seat -> axis -> row of `Metrics.psd` (`solver.seats.seat_rows`)
+        self.seat_rows = seat_rows(self._metas)
         self.reset()
 
     def reset(self) -> None:
@@ -173,7 +172,7 @@ class Estimator:
         a_w: dict[str, dict[str, float]] = {}
         for (loc, axis), value in zip(self._axes, a_w_all):
             a_w.setdefault(loc, {})[axis] = value
-        # point vibration total value √Σ k²·a_w² per seat (as solver.pem.seat_totals)
+        # point vibration total value √Σ k²·a_w² per seat (as solver.seats.seat_totals)
         a_v = {loc: math.sqrt(sum((k * a_w_all[i]) ** 2 for i, k in rows))
                for loc, rows in self._seat_rows}
         return Metrics(t, v, a, a_w, a_v, {k: comfort_label(x) for k, x in a_v.items()}, psd)

@@ -42,7 +42,7 @@ import numpy as np
 import scipy.linalg as sla
 
 import solver
-from solver.models import LinearModel
+from solver.models import LinearModel, load_model
 from solver.table import PoleResidueTable, modal_parameters
 
 
@@ -275,8 +275,6 @@ def reduction_error(model: LinearModel, table: PoleResidueTable,
 
 def _main() -> None:  # pragma: no cover - measurement script
     """Print the 0.1-15 Hz (and 0.1-5 Hz) reduction errors for the built-in models."""
-    from solver.models import load_model
-
     for name in ("quarter_car", "full_car_7dof"):
         model = load_model(name)
         for band in ((0.1, 15.0), (0.1, 5.0)):

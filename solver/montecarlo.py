@@ -19,6 +19,7 @@ from scipy.linalg import expm
 
 from .profile import SpeedProfile
 from .road import realise_tracks
+from .weighting import weighting as get_weighting
 
 __all__ = ["MonteCarloResult", "TimeSeries", "simulate", "simulate_time_series"]
 
@@ -130,8 +131,6 @@ def simulate(
     dx_m : spatial step of the realised road, m; elevations between grid points are linearly
         interpolated (attenuates power at n by ≈ (π n dx)²/3: 1 % at 2.83 cycles/m, dx 0.02).
     """
-    from .weighting import weighting as get_weighting
-
     names = [r.name for r in model.responses] if outputs is None else list(outputs)
     model = model.select(names)
     wlist = [

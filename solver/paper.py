@@ -7,10 +7,16 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
+from . import montecarlo, pem
+from .modal import build_table
+from .models import load_model
 from .profile import SpeedProfile, constant_acceleration
+from .road import Road
+from .table import default_table_path, load
 
 #: the nine responses of the paper's Figures 4-5
 PAPER_RESPONSES = (
@@ -70,8 +76,6 @@ def _pyplot():
 
 def _save(plt, fig, out_dir, name: str):
     """Write a figure as out_dir/name (PNG, folders created) and close it; returns the path."""
-    from pathlib import Path
-
     fig.tight_layout()
     path = Path(out_dir) / name
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -100,11 +104,6 @@ def run(
     max_substep_s: float = 0.01,
 ) -> Verification:
     """Run the verification; all methods are timed in this one run."""
-    from . import montecarlo, pem
-    from .modal import build_table
-    from .models import load_model
-    from .road import Road
-
     model = load_model("full_car_7dof")
     names = response_names(model)
     road = Road.from_class(road_class)
@@ -144,8 +143,6 @@ def run(
 
 def write_figures(v: Verification, out_dir) -> list:
     """PNG figures: RMS curves PEM vs Monte Carlo, and the PSD surfaces G(n, t). Returns paths."""
-    from pathlib import Path
-
     plt = _pyplot()
 
     out = Path(out_dir)
@@ -197,12 +194,6 @@ def qs_departure(out_dir=None, n_frequencies: int = 256, road_class: str = "B") 
     case and response, the maximum relative difference |σ_QS − σ_exact| / σ_exact over
     t ≥ 1 s while moving, and writes a figure when ``out_dir`` is given.
     """
-    from . import pem
-    from .modal import build_table
-    from .models import load_model
-    from .profile import SpeedProfile
-    from .road import Road
-
     table = build_table(load_model("full_car_7dof"))
     road = Road.from_class(road_class)
     n = pem.spatial_grid(road, n_frequencies)
@@ -252,10 +243,6 @@ def fe_vehicle_run(out_dir=None, road_class: str = "B", n_frequencies: int = 256
     """The bundled flexible full-vehicle table, 0 → 30 m/s at 2 m/s² over 15 s (the paper's
     Section 6 run): seat a_w per axis and a_v, both methods. Returns the values at 15 s and
     writes the curves (PNG) when ``out_dir`` is given."""
-    from . import pem
-    from .road import Road
-    from .table import default_table_path, load
-
     table = load(default_table_path())
     road = Road.from_class(road_class)
     prof = constant_acceleration(0.0, 2.0, 15.0, 0.05)

@@ -33,9 +33,12 @@ import numpy as np
 from .frf import PoleResidue, RealForm
 from .kernels import kernels, substeps, weighting_sections
 from .profile import SpeedProfile
+from .seats import seat_totals
+from .weighting import weighting
 
 __all__ = [
     "METHODS",
+    "N_FREQUENCIES_RANGE",
     "EvolutionaryEngine",
     "Interval",
     "ModeState",
@@ -44,11 +47,10 @@ __all__ = [
     "RealForm",
     "TransientPSD",
     "apply_weightings",
+    "check_n_frequencies",
     "rms",
     "road_inputs",
     "run_profile",
-    "seat_groups",
-    "seat_totals",
     "spatial_grid",
     "substeps",
     "table_response",
@@ -59,6 +61,17 @@ __all__ = [
 
 #: the two PEM forms; the first is the default (exact), the second the paper's
 METHODS = ("evolutionary", "quasi-stationary")
+#: Allowed sizes of the spatial grid (inclusive): fewer than 8 points do not resolve a band;
+#: above 1e5 one state no longer fits any online budget (the node and the batch share it).
+N_FREQUENCIES_RANGE = (8, 100_000)
+
+
+def check_n_frequencies(size) -> int:
+    """`size` as an int when it is an allowed spatial grid size, else ValueError naming the range."""
+    lo, hi = N_FREQUENCIES_RANGE
+    if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or not lo <= size <= hi:
+        raise ValueError(f"n_frequencies must be an integer in [{lo}, {hi}], got {size!r}")
+    return int(size)
 
 
 def table_response(table, outputs=None) -> RealForm | PoleResidue:
@@ -425,9 +438,7 @@ def rms(psd: np.ndarray, n_cycles_per_m: np.ndarray) -> np.ndarray:
 
 def spatial_grid(road, size: int = 256) -> np.ndarray:
     """Log-spaced spatial frequencies over the road band, cycles/m."""
-    if size < 8:
-        raise ValueError(f"grid size must be >= 8, got {size}")
-    return np.geomspace(road.n_min, road.n_max, size)
+    return np.geomspace(road.n_min, road.n_max, check_n_frequencies(size))
 
 
 def transient_psd(
@@ -453,8 +464,6 @@ def transient_psd(
     max_substep_s : largest evolutionary sub-step, s.
     backend : per-state kernels, "auto" (numba when importable), "numba" or "numpy".
     """
-    from .weighting import weighting
-
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     n = spatial_grid(road) if n_cycles_per_m is None else np.asarray(n_cycles_per_m, float)
@@ -483,21 +492,3 @@ def transient_psd(
 def _weighting_name(meta: dict) -> str | None:
     """An output's ISO weighting when it is an acceleration that carries one."""
     return meta.get("weighting") if meta.get("quantity") == "acceleration" else None
-
-
-def seat_groups(metas) -> dict:
-    """Seat location → (output indices, multiplying factors k) of its x/y/z outputs."""
-    groups: dict[str, list[int]] = {}
-    for i, m in enumerate(metas):
-        if m.get("axis") in ("x", "y", "z") and "seat" in str(m.get("location", "")):
-            groups.setdefault(m["location"], []).append(i)
-    return {
-        loc: (np.array(idx), np.array([float(metas[i].get("factor", 1.0)) for i in idx]))
-        for loc, idx in groups.items()
-    }
-
-
-def seat_totals(a_w: np.ndarray, metas, groups=None) -> dict:
-    """Point vibration total value per seat, √Σ k²·a_w² over its axes (last axis of a_w = outputs)."""
-    groups = seat_groups(metas) if groups is None else groups
-    return {loc: np.sqrt(((k * a_w[..., idx]) ** 2).sum(axis=-1)) for loc, (idx, k) in groups.items()}

@@ -19,6 +19,7 @@ import numpy as np
 from scipy import special
 
 __all__ = [
+    "COHERENCES",
     "ISO8608_GD_N0",
     "N0_CYCLES_PER_M",
     "AmmonBormann",
@@ -28,6 +29,7 @@ __all__ = [
     "Independent",
     "Isotropic",
     "Road",
+    "coherence_model",
     "realise_tracks",
 ]
 
@@ -222,6 +224,23 @@ class AmmonBormann:
         b = _finite_positive(track_m, "track_m")
         x = 2.0 * np.pi * n * b ** float(self.a) / float(self.omega_p)
         return (1.0 + x ** float(self.w)) ** (-float(self.p))
+
+
+#: Names of the track coherence models (`coherence_model`), as the node and the CLI spell them.
+COHERENCES = ("isotropic", "independent", "identical", "ammon_bormann")
+
+
+def coherence_model(name: str, road_class: str = "A") -> CoherenceModel | None:
+    """The coherence model called `name` (one of `COHERENCES`); None for "isotropic", which
+    `Road` then builds with the road's own waviness. `road_class` selects the Ammon/Bormann preset.
+    """
+    if name not in COHERENCES:
+        raise ValueError(f"coherence must be one of {list(COHERENCES)}, got {name!r}")
+    if name == "isotropic":
+        return None
+    if name == "ammon_bormann":
+        return AmmonBormann.for_class(road_class)
+    return Independent() if name == "independent" else Identical()
 
 
 # --------------------------------------------------------------------------- road

@@ -17,7 +17,7 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 
-from ride_comfort_node.latency import domain_for, ros_env, start_node, stop_process, wait_until  # noqa: F401
+from ride_comfort_node.ros.process import domain_for, ros_env, start_node, stop_process, wait_until  # noqa: F401
 
 _OFFSETS = iter(range(1, 10_000))
 
@@ -133,7 +133,7 @@ def player_main(spec_path: str) -> int:
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-    from ride_comfort_node.inputs import message_class
+    from ride_comfort_node.messages.registry import message_class
 
     with open(spec_path) as f:
         spec = json.load(f)

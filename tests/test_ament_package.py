@@ -29,7 +29,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from ride_comfort_node.params import NodeParams, defaults
+from ride_comfort_node.online.params import NodeParams, defaults
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = "ride_comfort_node"
@@ -61,7 +61,7 @@ def test_package_xml_is_valid_format_3_and_declares_what_the_code_uses():
     pytest.importorskip("catkin_pkg")  # installed with colcon-common-extensions (test extra)
     from catkin_pkg.package import parse_package
 
-    from ride_comfort_node.inputs import ACCEL_TYPES, SPEED_TYPES
+    from ride_comfort_node.messages.registry import ACCEL_TYPES, SPEED_TYPES
 
     pkg = parse_package(str(ROOT / "package.xml"))
     pkg.validate()  # raises InvalidPackage with the reason

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from ride_comfort_node import bench
+from ride_comfort_node.bench import config, machine, markdown, rates, suite, tables, timing
 from ride_comfort_node.cli import main
 
 SUBSET = ("gemm", "estimator/quasi-stationary/7dof/N256", "estimator/evolutionary/7dof/N256",
@@ -17,8 +17,8 @@ SUBSET = ("gemm", "estimator/quasi-stationary/7dof/N256", "estimator/evolutionar
 
 @pytest.fixture(scope="module")
 def quick_result():
-    cfg = bench.BenchConfig(quick=True, only=SUBSET, states=20, mc_samples=20)
-    return bench.run_suite(cfg, log=lambda s: None)
+    cfg = config.BenchConfig(quick=True, only=SUBSET, states=20, mc_samples=20)
+    return suite.run_suite(cfg, log=lambda s: None)
 
 
 def test_suite_runs_and_records_each_selected_case(quick_result):
@@ -66,11 +66,11 @@ def test_machine_info_fields(quick_result):
 
 def test_json_round_trip_and_markdown_table(quick_result, tmp_path):
     p = tmp_path / "b.json"
-    bench.write_json(quick_result, p)
+    suite.write_json(quick_result, p)
     back = json.loads(p.read_text())
     assert back["format"] == "ride-comfort-bench" and back["version"] == 1
     assert [e["case"] for e in back["cases"]] == [e["case"] for e in quick_result["cases"]]
-    md = bench.to_markdown(back)
+    md = markdown.to_markdown(back)
     rows = [ln for ln in md.splitlines() if ln.startswith("| `")]
     assert len(rows) == len(back["cases"])
     assert all(ln.count("|") == 7 for ln in rows)  # six columns, no stray pipes from notes
@@ -80,9 +80,9 @@ def test_json_round_trip_and_markdown_table(quick_result, tmp_path):
 
 def test_markdown_shows_unavailable_cases_with_reason():
     res = {"quick": True, "command": "ride-comfort bench --quick", "elapsed_s": 1.0,
-           "machine": bench.machine_info() | {"loadavg_end": [0.0, 0.0, 0.0]},
-           "cases": [bench.unavailable("latency", "ride_comfort_node.latency not importable")]}
-    md = bench.to_markdown(res)
+           "machine": machine.machine_info() | {"loadavg_end": [0.0, 0.0, 0.0]},
+           "cases": [timing.unavailable("latency", "ride_comfort_node.ros.latency not importable")]}
+    md = markdown.to_markdown(res)
     row = next(ln for ln in md.splitlines() if ln.startswith("| `latency`"))
     assert "not available" in row and "not importable" in row
 
@@ -95,14 +95,14 @@ def test_work_count_follows_the_table_and_weighting_shapes():
     from solver.road import Road
     from solver.weighting import weighting
 
-    table = bench.seven_dof_table()
+    table = tables.seven_dof_table()
     metas = {o["name"]: o for o in table.outputs}
     n_complex = int(np.sum(np.abs(table.poles.imag) > 0))
     n_real = table.n_poles - n_complex
     qs = Estimator(table, Road.from_class("A"), EstimatorConfig("quasi-stationary", 64))
     distinct = {metas[k]["weighting"] for k in qs.output_names}
     o = len(qs.output_names)
-    w = bench.estimator_work(qs._engine, "quasi-stationary", 1)
+    w = rates.estimator_work(qs._engine, "quasi-stationary", 1)
     assert (w["N"], w["pairs"], w["real_poles"], w["O"], w["I"], w["J"]) == (
         64, n_complex // 2, n_real, o, 4, 2)
     assert w["real_form"] and w["cos"] == 0
@@ -111,7 +111,7 @@ def test_work_count_follows_the_table_and_weighting_shapes():
     assert w["divide_real"] == 64 * (n_complex // 2 + n_real) + 64 * len(distinct) * max(
         len(weighting(k).sections()) for k in distinct) >= 64 * n_sections
     ev = Estimator(table, Road.from_class("A"), EstimatorConfig("evolutionary", 64))
-    we = bench.estimator_work(ev._engine, "evolutionary", 3)
+    we = rates.estimator_work(ev._engine, "evolutionary", 3)
     w_pairs = sum(len(weighting(k).poles_residues()[0]) for k in distinct) // 2
     assert we["pairs"] == n_complex // 2 + w_pairs
     r = 2 * we["pairs"] + we["real_poles"]
@@ -121,7 +121,7 @@ def test_work_count_follows_the_table_and_weighting_shapes():
 
 
 def test_synthetic_table_is_a_valid_stable_60_mode_table():
-    t = bench.synthetic_table(60)
+    t = tables.synthetic_table(60)
     assert t.n_poles == 120 and np.all(t.poles.real < 0)
     assert [o["location"] for o in t.outputs].count("driver_seat") == 3
     # its FRF equals the pole-residue sum written out directly
@@ -129,15 +129,15 @@ def test_synthetic_table_is_a_valid_stable_60_mode_table():
     s = 2j * np.pi * f
     direct = np.einsum("fr,roi->foi", 1.0 / (s[:, None] - t.poles[None, :]), t.residues)
     np.testing.assert_allclose(t.frf(f), direct, rtol=1e-10, atol=1e-12 * np.abs(direct).max())
-    w = bench.frf_work(t, 512)
+    w = rates.frf_work(t, 512)
     assert (w["m"], w["OI"]) == (120, 6 * 4)  # 60 pairs x 2 real columns, no direct terms
 
 
 def test_bad_only_is_rejected():
     with pytest.raises(ValueError, match="only"):
-        bench.BenchConfig(only=("nonsense",))
+        config.BenchConfig(only=("nonsense",))
     with pytest.raises(ValueError, match="states"):
-        bench.BenchConfig(states=0)
+        config.BenchConfig(states=0)
 
 
 def test_cli_writes_json_and_markdown(tmp_path, capsys):

@@ -17,7 +17,7 @@ def test_demo_records_what_the_node_computed(tmp_path):
     from rosbags.highlevel import AnyReader
 
     from ride_comfort_node.cli import main
-    from ride_comfort_node.replay import replay
+    from ride_comfort_node.recording.replay import replay
 
     log = BAGS / "hard_braking_autoware.mcap"
     assert main(["demo", str(log), "--out", str(tmp_path), "--rate", "4"]) == 0

@@ -6,13 +6,19 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
-from ride_comfort_node.drivelog import DriveLogError, accel_from_msg, read_drive_log, speed_from_msg
+from ride_comfort_node.recording.drivelog import DriveLogError, read_drive_log
 
 BAGS = Path(__file__).resolve().parents[1] / "bags"
 LOGS = {
     "paper_accel_0_30.mcap": ("/carla/ego_vehicle/speedometer", "/carla/ego_vehicle/imu"),
     "hard_braking_autoware.mcap": ("/localization/kinematic_state", "/localization/acceleration"),
     "urban_stop_and_go": ("/vehicle/twist", "/imu/data"),
+}
+#: the speed field of the bundled logs' speed types, read directly (independent of the registry)
+SPEED_FIELD = {
+    "std_msgs/msg/Float32": lambda m: m.data,
+    "nav_msgs/msg/Odometry": lambda m: m.twist.twist.linear.x,
+    "geometry_msgs/msg/TwistWithCovarianceStamped": lambda m: m.twist.twist.linear.x,
 }
 
 
@@ -26,24 +32,9 @@ def test_bundled_logs_detected_and_equal_to_rosbags(name):
         conns = {c.topic: c for c in r.connections}
         assert log.speed.t_s.size == conns[log.speed.topic].msgcount
         assert log.accel.t_s.size == conns[log.accel.topic].msgcount
-        ref = [speed_from_msg(r.deserialize(raw, c.msgtype), c.msgtype)
+        ref = [float(SPEED_FIELD[c.msgtype](r.deserialize(raw, c.msgtype)))
                for c, _, raw in r.messages(connections=[conns[log.speed.topic]])]
     np.testing.assert_array_equal(log.speed.values, ref)
-
-
-def test_extraction_matches_node_registry():
-    """The node's rclpy-side extractors give the same values on rosbags messages."""
-    from ride_comfort_node.inputs import accel_input, speed_input
-
-    for name in LOGS:
-        with AnyReader([BAGS / name]) as r:
-            for c in r.connections:
-                for _, _, raw in list(r.messages(connections=[c]))[:20]:
-                    msg = r.deserialize(raw, c.msgtype)
-                    if "imu" in c.topic or "accel" in c.topic:
-                        assert accel_input(c.msgtype).extract(msg)[1] == accel_from_msg(msg, c.msgtype)
-                    else:
-                        assert speed_input(c.msgtype).extract(msg)[1] == speed_from_msg(msg, c.msgtype)
 
 
 def test_paper_log_profile():

@@ -39,8 +39,8 @@ RAMP = (2.0, 1.5, 10.0)  # v0 m/s, a m/s^2, duration s of the constant-accelerat
 
 def _ramp_log(path: Path) -> Path:
     """v = v0 + a t exactly, TwistStamped 10 Hz + AccelStamped 20 Hz, written by McapSink."""
-    from ride_comfort_node.drivelog import typestore
-    from ride_comfort_node.mcap_sink import McapSink
+    from ride_comfort_node.messages.cdr import typestore
+    from ride_comfort_node.recording.mcap_sink import McapSink
 
     T = typestore().types
     v0, a, dur = RAMP
@@ -72,7 +72,7 @@ def _ramp_log(path: Path) -> Path:
 
 
 def _no_speed_log(path: Path) -> Path:
-    from ride_comfort_node.mcap_sink import McapSink
+    from ride_comfort_node.recording.mcap_sink import McapSink
 
     with McapSink(path, psd_period_s=None) as sink:
         for k in range(20):
@@ -142,7 +142,7 @@ def local_run(logs, client, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def engine():
-    from ride_comfort_node.params import build_estimator
+    from ride_comfort_node.online.engine import build_estimator
 
     return build_estimator(FleetConfig().params())
 
@@ -201,7 +201,7 @@ def test_rows_equal_direct_replay(logs, local_run, engine):
     """Every good row against `replay()` of the same log in this process, 1e-9; the series
     dataset against the replay's time histories; the band shares recomputed interval by
     interval from the ISO limits."""
-    from ride_comfort_node.replay import replay
+    from ride_comfort_node.recording.replay import replay
 
     rows = local_run["rows"]
     params = FleetConfig().params()

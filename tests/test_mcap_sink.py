@@ -15,23 +15,24 @@ import pytest
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
-from ride_comfort_node.drivelog import ReadReport, iter_raw
-from ride_comfort_node.mcap_sink import McapSink
+from ride_comfort_node.recording.drivelog import ReadReport, iter_raw
+from ride_comfort_node.recording.mcap_sink import McapSink
 
 BAGS = Path(__file__).resolve().parents[1] / "bags"
 
 
 @pytest.fixture(scope="module")
 def engine():
-    from ride_comfort_node.params import NodeParams, build_estimator
+    from ride_comfort_node.online.engine import build_estimator
+    from ride_comfort_node.online.params import NodeParams
 
     return build_estimator(NodeParams())
 
 
 @pytest.fixture(scope="module")
 def run(engine, tmp_path_factory):
-    from ride_comfort_node.params import NodeParams
-    from ride_comfort_node.replay import replay
+    from ride_comfort_node.online.params import NodeParams
+    from ride_comfort_node.recording.replay import replay
 
     out = tmp_path_factory.mktemp("mcap") / "run.mcap"
     res = replay(BAGS / "paper_accel_0_30.mcap", engine=engine, out_mcap=out,
@@ -136,7 +137,7 @@ CHILD = textwrap.dedent("""
     import sys, time
     from types import SimpleNamespace as NS
     import numpy as np
-    from ride_comfort_node.mcap_sink import McapSink
+    from ride_comfort_node.recording.mcap_sink import McapSink
     s = McapSink(sys.argv[1], {"crash": "test"}, chunk_size=4096, flush_interval_s=0.05)
     k = 0
     while True:

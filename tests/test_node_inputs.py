@@ -7,17 +7,17 @@ import math
 import numpy as np
 import pytest
 
-from ride_comfort_node.inputs import (
+from ride_comfort_node.messages.registry import (
     ACCEL_TYPES,
     G_MPS2,
     SPEED_TYPES,
-    SpeedAccelFilter,
     accel_input,
     imu_pitch_rad,
     message_class,
     normalise_type,
     speed_input,
 )
+from ride_comfort_node.online.fusion import SpeedAccelFilter
 
 pytest.importorskip("std_msgs.msg")
 

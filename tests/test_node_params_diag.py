@@ -8,9 +8,9 @@ import os
 import pytest
 import yaml
 
-from ride_comfort_node import diagnostics as diag
-from ride_comfort_node.params import ESTIMATOR_KEYS, READ_ONLY, NodeParams, defaults
-from ride_comfort_node.pipeline import Pipeline
+from ride_comfort_node.online import diagnostics as diag
+from ride_comfort_node.online.params import ESTIMATOR_KEYS, READ_ONLY, NodeParams, defaults
+from ride_comfort_node.online.pipeline import Pipeline
 
 PARAMS_YAML = os.path.join(os.path.dirname(__file__), "..", "ride_comfort_node", "config",
                            "params.yaml")
@@ -105,24 +105,27 @@ def test_diagnostic_levels():
     assert "falling behind" in s["ride_comfort: estimator"].message
 
 
-def test_to_msg_builds_a_diagnostic_array():
-    pytest.importorskip("diagnostic_msgs.msg")
+def test_diagnostics_msg_builds_a_diagnostic_array():
+    pytest.importorskip("rclpy")
     from builtin_interfaces.msg import Time
 
-    arr = diag.to_msg([diag.Status(diag.WARN, "n", "m", {"k": "v"})], Time(sec=3))
+    from ride_comfort_node.ros.node import diagnostics_msg
+
+    arr = diagnostics_msg([diag.Status(diag.WARN, "n", "m", {"k": "v"})], Time(sec=3))
     assert arr.header.stamp.sec == 3 and arr.status[0].level == bytes([1])
     assert arr.status[0].values[0].key == "k" and arr.status[0].hardware_id == diag.HARDWARE_ID
 
 
 def test_estimator_busy_is_reported_as_falling_behind():
-    import time
+    clock = [0.0]  # the pipeline's clock (s), advanced only by the estimator below
 
     class Slow(Const):
         def update(self, t, v, a):
-            time.sleep(0.009)
+            clock[0] += 0.009  # each state takes 9 ms of estimator time
             return super().update(t, v, a)
 
-    b, pipe = diag.DiagnosticsBuilder(), Pipeline(Slow())
+    b = diag.DiagnosticsBuilder()
+    pipe = Pipeline(Slow(), clock=lambda: clock[0])
     b.build(_snap(pipe, now_s=1.0))
     for k in range(10):  # 10 states of >= 9 ms in 0.1 s of node time: busy >= 90 %
         pipe.on_speed(1.0 + 0.01 * k, 10.0, 1.0 + 0.01 * k)

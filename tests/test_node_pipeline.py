@@ -7,10 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from ride_comfort_node.inputs import SpeedAccelFilter
-from ride_comfort_node.params import NodeParams, build_estimator
-from ride_comfort_node.pipeline import Pipeline, RateMeter, percentile
-from ride_comfort_node.policy import PolicyConfig
+from ride_comfort_node.online.engine import build_estimator
+from ride_comfort_node.online.fusion import SpeedAccelFilter
+from ride_comfort_node.online.params import NodeParams
+from ride_comfort_node.online.pipeline import Pipeline, RateMeter, percentile
+from ride_comfort_node.online.policy import PolicyConfig
 
 
 @pytest.fixture(scope="module")

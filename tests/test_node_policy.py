@@ -1,4 +1,4 @@
-"""Input validation policy: each rule of the table in ride_comfort_node.policy."""
+"""Input validation policy: each rule of the table in ride_comfort_node.online.policy."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from ride_comfort_node.policy import InputPolicy, PolicyConfig
+from ride_comfort_node.online.policy import InputPolicy, PolicyConfig
 
 
 def _policy(**kw):

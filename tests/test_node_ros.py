@@ -38,7 +38,8 @@ def _profile(n: int, dt: float):
 def test_e2e_matches_offline_estimator(tmp_path):
     from std_msgs.msg import Float64, Float64MultiArray
 
-    from ride_comfort_node.params import NodeParams, build_estimator
+    from ride_comfort_node.online.engine import build_estimator
+    from ride_comfort_node.online.params import NodeParams
 
     domain = new_domain()
     params = {"speed_topic": "/veh/speed", "speed_type": "geometry_msgs/msg/TwistStamped",
@@ -197,7 +198,7 @@ def test_bad_inputs_missing_table_wrong_type_and_parameters(tmp_path):
 def test_invalid_startup_parameter_exits_with_reason(tmp_path):
     import subprocess
 
-    from ride_comfort_node.latency import node_command, ros_env
+    from ride_comfort_node.ros.process import node_command, ros_env
 
     out = subprocess.run(node_command({"method": "magic"}), env=ros_env(new_domain()),
                          capture_output=True, text=True, timeout=60, check=False)

@@ -17,25 +17,27 @@ BAGS = Path(__file__).resolve().parents[1] / "bags"
 
 
 def test_play_into_the_node_matches_offline_replay(tmp_path):
-    from nav_msgs.msg import Odometry
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64
 
-    from ride_comfort_node.params import NodeParams
-    from ride_comfort_node.replay import replay
+    from ride_comfort_node.online.params import NodeParams
+    from ride_comfort_node.recording.replay import replay
 
     log = BAGS / "hard_braking_autoware.mcap"
     params = {"speed_topic": "/localization/kinematic_state", "speed_type": "nav_msgs/msg/Odometry",
               "accel_topic": "/localization/acceleration",
               "accel_type": "geometry_msgs/msg/AccelWithCovarianceStamped",
-              "n_frequencies": 64, "qos_reliability": "reliable", "qos_depth": 1000}
+              "n_frequencies": 64, "qos_reliability": "reliable", "qos_depth": 1000,
+              "output_qos_depth": 1000}
+    # the offline reference first: computed while playing, it starved this process's DDS threads
+    off = replay(log, params=NodeParams(**params).validate())
+    n = off.t_s.size
     domain = new_domain()
     node = start_node(domain, params, log_path=str(tmp_path / "node.log"))
     ros = RosTestContext(domain)
     player = None
     try:
         total = ros.collect(Float64, "/ride_comfort/driver_seat/a_w/total")
-        odom = ros.collect(Odometry, "/localization/kinematic_state")
         clock = ros.collect(Clock, "/clock")
         assert ros.spin_until(
             lambda: ros.node.count_publishers("/ride_comfort/driver_seat/a_w/total") > 0, 30.0
@@ -43,15 +45,17 @@ def test_play_into_the_node_matches_offline_replay(tmp_path):
         ros.spin(1.0)
         player = subprocess.Popen(
             [sys.executable, "-m", "ride_comfort_node.cli", "play", str(log), "--rate", "3",
-             "--clock"], env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+             "--clock", "--wait", "30"], env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
             text=True)
-        off = replay(log, params=NodeParams(**params).validate())
-        n = off.t_s.size
         assert ros.spin_until(lambda: len(total) >= n and player.poll() is not None, 60.0), (
             len(total), n, player.poll())
         ros.spin(0.5)
         assert player.returncode == 0, player.stdout.read()
-        assert len(odom) == off.log.speed.t_s.size  # every recorded message was published
+        # every recorded speed message was published and reached the node: one state each. (No
+        # probe on the input topics: play starts once each topic has a subscriber, and a probe
+        # matched before the node would let the node miss the first messages; --wait 30: on a
+        # loaded machine discovery of the node can take longer than play's default 2 s.)
+        assert n == off.log.speed.t_s.size
         assert clock, "--clock published no /clock"
         # same states, same numbers (arrival order of speed vs acceleration with equal stamps can
         # differ over DDS, which moves the fused acceleration of a state: compare the a_v curve)

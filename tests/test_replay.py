@@ -6,14 +6,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ride_comfort_node.replay import replay
+from ride_comfort_node.recording.replay import replay
 
 BAGS = Path(__file__).resolve().parents[1] / "bags"
 
 
 @pytest.fixture(scope="module")
 def engine():
-    from ride_comfort_node.params import NodeParams, build_estimator
+    from ride_comfort_node.online.engine import build_estimator
+    from ride_comfort_node.online.params import NodeParams
 
     return build_estimator(NodeParams())
 
@@ -84,7 +85,7 @@ def test_output_folders_are_created_or_the_error_is_reported_first(tmp_path):
 
 def test_sink_process_error_reaches_the_caller(tmp_path, monkeypatch):
     """An error inside the recording child process is raised in the parent, with its cause."""
-    from ride_comfort_node import mcap_sink
+    from ride_comfort_node.recording import mcap_sink
 
     def broken(self, *a, **k):
         raise OSError("disk full (simulated)")

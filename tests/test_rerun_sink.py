@@ -6,7 +6,7 @@ import numpy as np
 import pyarrow as pa
 import pytest
 
-from ride_comfort_node.rerun_sink import RerunSink
+from ride_comfort_node.recording.rerun_sink import RerunSink
 
 SEAT_ROWS = {"driver_seat": {"x": 0, "y": 1, "z": 2}, "rear_seat": {"z": 3}}
 

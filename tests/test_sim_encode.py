@@ -44,7 +44,7 @@ def test_sumo_heading_to_ros_yaw():
 def test_block_writer_merges_streams_and_indexes_chunks(tmp_path):
     from mcap.reader import make_reader
 
-    from ride_comfort_node.drivelog import iter_raw
+    from ride_comfort_node.recording.drivelog import iter_raw
 
     rng = np.random.default_rng(1)
     t1 = np.arange(1, 301) * 10_000_000  # 100 Hz

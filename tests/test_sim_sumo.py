@@ -145,7 +145,7 @@ def test_metadata_and_no_wall_clock_stamp(fleet, logs):
 
 def test_replay_reads_a_fleet_log(fleet):
     """The fleet consumer's path: auto-detected topics, one state per sample."""
-    from ride_comfort_node.drivelog import read_drive_log
+    from ride_comfort_node.recording.drivelog import read_drive_log
 
     out, index, ref, _ = fleet
     v = index["vehicles"][0]

@@ -45,12 +45,12 @@
     qos_reliability: "best_effort"      # best_effort (sensor data) | reliable
     qos_depth: 10
     output_qos_depth: 100               # outputs are reliable
-    # --- fusion (scalar Kalman filter, see ride_comfort_node.inputs) ---------------------------
+    # --- fusion (scalar Kalman filter, see ride_comfort_node.online.fusion) --------------------
     fusion_trigger: "speed"     # speed: one state per speed sample; any: also per accel sample
     speed_noise_mps: 0.05       # speed measurement std; 0.0 = take speed samples as exact
     accel_noise_mps2: 0.5       # acceleration error std (bias-like between speed samples)
     accel_timeout_s: 0.2        # older acceleration is not used
-    # --- input policy (see ride_comfort_node.policy) -------------------------------------------
+    # --- input policy (see ride_comfort_node.online.policy) ------------------------------------
     max_speed_mps: 100.0
     max_accel_mps2: 30.0
     negative_speed_tolerance_mps: 0.05  # -0.05 <= v < 0 repaired to 0; below rejected

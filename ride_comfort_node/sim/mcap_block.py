@@ -1,6 +1,6 @@
 """Write a whole drive log to MCAP in one call, building the message records with numpy.
 
-`ride_comfort_node.mcap_sink.McapSink` records as messages arrive and costs 8-30 µs per
+`ride_comfort_node.recording.mcap_sink.McapSink` records as messages arrive and costs 8-30 µs per
 message on this machine (the ``mcap`` writer's per-record Python path); a fleet of 1000
 simulated vehicles has about 4 million messages, so the fleet writer uses this module instead:
 when the whole trace is known, every Message record of a stream has the same layout, and the
@@ -14,7 +14,7 @@ metadata, data end, then a summary (schemas, channels, statistics, chunk indexes
 index, summary offsets) and the footer. The structural records are ``mcap.records`` objects;
 only the Message and MessageIndex records are built here. CRCs are 0 ("not computed", which
 the format allows). Readers: the ``mcap`` indexed and streaming readers, rosbags,
-``ride_comfort_node.drivelog``.
+``ride_comfort_node.recording.drivelog``.
 """
 
 from __future__ import annotations
@@ -25,6 +25,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from ride_comfort_node.messages.cdr import typestore
+from ride_comfort_node.messages.registry import normalise_type
+from ride_comfort_node.recording.mcap_sink import DEFAULT_QOS_YAML
+from solver import __version__
 
 __all__ = ["Stream", "write_drive_log"]
 
@@ -127,10 +132,6 @@ def write_drive_log(path: str | Path, streams: Sequence[Stream], metadata: Mappi
         SummaryOffset,
     )
 
-    from ride_comfort_node.drivelog import normalize_type, typestore
-    from ride_comfort_node.mcap_sink import DEFAULT_QOS_YAML
-    from solver import __version__
-
     if not chunk_bytes > 0:
         raise ValueError(f"chunk_bytes={chunk_bytes}: must be > 0")
     streams = [s for s in streams if np.asarray(s.t_ns).size]
@@ -138,7 +139,7 @@ def write_drive_log(path: str | Path, streams: Sequence[Stream], metadata: Mappi
     schemas: dict[str, Schema] = {}
     channels: list[Channel] = []
     for s in streams:
-        mt = normalize_type(s.msgtype)
+        mt = normalise_type(s.msgtype)
         if mt not in schemas:
             text, _ = ts.generate_msgdef(mt, ros_version=2)
             schemas[mt] = Schema(id=len(schemas) + 1, data=text.encode(), encoding="ros2msg", name=mt)

@@ -54,6 +54,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
+from ..modal import build_table
 from ..models import LinearModel
 from .assemble import FEModel, assemble
 from .constraints import Reduction
@@ -358,7 +359,5 @@ def table_from_op2(op2_path, decl, bdf=None, band_hz=(0.1, 15.0), residual: bool
     """OP2 (+ declaration, + BDF) -> :class:`solver.table.PoleResidueTable` through
     :func:`model_from_op2` and :func:`solver.modal.build_table` (modes kept in ``band_hz``,
     Hz; static residual of the other imported modes if ``residual``)."""
-    from ..modal import build_table
-
     model, _ = model_from_op2(op2_path, decl, bdf, subcase, modal_damping_ratio, mass, spc_id)
     return build_table(model, band_hz=band_hz, residual=residual)

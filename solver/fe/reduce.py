@@ -49,6 +49,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..modal import build_table
 from ..models import DEFAULT_UNITS, G_STANDARD, QUANTITIES, Contact, LinearModel, Response
 from . import budget
 from .assemble import SUPPORTED_CARDS, FEModel, assemble
@@ -61,6 +62,7 @@ from .eigen import (
     solve_modes,
     static_solve,
 )
+from .elements import rigid_offset
 from .stages import StageLog, check_fits
 
 __all__ = [
@@ -211,8 +213,6 @@ def rigid_vectors(fe: FEModel, ref_point=(0.0, 0.0, 0.0)) -> np.ndarray:
     through ``ref_point``, m) over the free DOFs."""
     nd = fe.K_all.shape[0]
     R = np.zeros((nd, 6))
-    from .elements import rigid_offset
-
     for i in range(fe.grid_ids.size):
         blk = np.zeros((6, 6))
         blk[:3, :3] = fe.beta[i]
@@ -332,8 +332,6 @@ def table_from_bdf(path, decl=None, fmax_hz: float = 30.0, band_hz=(0.1, 15.0),
     table format): modes up to ``fmax_hz`` (Hz), reduced modal model, complex modes kept
     in ``band_hz`` (Hz) by :func:`solver.modal.build_table`, residual correction optional.
     ``stages``/``memory_limit_bytes``: see :func:`model_from_bdf` (plus stage "table")."""
-    from ..modal import build_table
-
     log = StageLog() if stages is None else stages
     model, _, _ = model_from_bdf(path, decl, fmax_hz, mass, spc_id, method,
                                  modal_damping_ratio, progress, log, memory_limit_bytes)

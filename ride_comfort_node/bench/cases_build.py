@@ -1,0 +1,71 @@
+"""Benchmark case of the table build: lumped models in process, the FE generator in a child each."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from ride_comfort_node.bench import fe_child
+from ride_comfort_node.bench.config import BenchConfig
+from ride_comfort_node.bench.timing import entry, stats, time_calls, unavailable
+from solver.modal import build_table
+from solver.models import load_model
+
+__all__ = ["case_build"]
+
+
+def case_build(cfg: BenchConfig, ctx: dict) -> list[dict]:
+    """Table build: lumped models (in process, repeated) and the FE generator (subprocess each,
+    so its peak RSS is its own)."""
+    out = []
+    base = None
+    for mname in ("quarter_car", "full_car_7dof"):
+        name = f"build/lumped/{mname}"
+        if not cfg.wants(name):
+            continue
+        model = load_model(mname)
+        samples = time_calls(lambda m=model: build_table(m), 5 if cfg.quick else 30, 1)
+        t = build_table(model)
+        e = entry(name, **stats(samples), params={"dof": model.ndof},
+                  metrics={"modes_kept": len(t.modes), "poles_kept": t.n_poles,
+                           "outputs": t.n_out})
+        if mname == "full_car_7dof":
+            base = e
+        out.append(e)
+    with tempfile.TemporaryDirectory(prefix="rc-bench-fe-") as tmp:
+        for d in cfg.densities:
+            name = f"build/fe/density{d:g}"
+            if not cfg.wants(name):
+                continue
+            t0 = time.perf_counter()
+            try:
+                cp = subprocess.run([sys.executable, "-m", fe_child.__name__, str(d),
+                                     str(Path(tmp) / f"vehicle_{d:g}.bdf")],
+                                    check=False, capture_output=True, text=True,
+                                    timeout=cfg.fe_timeout_s)
+            except subprocess.TimeoutExpired:
+                out.append(unavailable(name, f"timed out after {cfg.fe_timeout_s:g} s", "error"))
+                continue
+            wall = time.perf_counter() - t0
+            line = [ln for ln in cp.stdout.splitlines() if ln.startswith(fe_child.PREFIX)]
+            if cp.returncode or not line:
+                tail = (cp.stderr.strip().splitlines() or ["no output"])[-1]
+                out.append(unavailable(name, f"child exited {cp.returncode}: {tail}", "error"))
+                continue
+            info = json.loads(line[0][len(fe_child.PREFIX):])
+            e = entry(name, median_s=wall, p99_s=None, repeats=1,
+                      params={"density_per_m": d, "note": "one run in a fresh subprocess "
+                              "(wall time includes interpreter start and imports)"},
+                      metrics=info)
+            if "table_error" in info:
+                e["status"] = "partial"
+                e["reason"] = "generator ran; FE table build failed: " + info["table_error"]
+            elif base is not None:
+                e["baseline"] = "build/lumped/full_car_7dof"
+                e["ratio_to_baseline"] = wall / base["median_s"]
+            out.append(e)
+    return out

@@ -1,0 +1,101 @@
+"""Child process of the FE build case: generate a vehicle deck and build its table, measuring
+this process's own peak RSS.
+
+Run as ``python -m ride_comfort_node.bench.fe_child DENSITY PATH`` (DENSITY in elements/m, PATH
+of the BDF to write); prints one line ``BENCH-JSON {...}`` with the timings (s), sizes and peak
+RSS (MB). A failed table build is reported in the JSON (``table_error``), not raised.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+from solver.fe.eigen import solve_modes
+from solver.fe.generator import generate_vehicle
+from solver.fe.reduce import model_from_bdf
+from solver.fe.stages import StageLog
+from solver.modal import build_table
+
+__all__ = ["CROSS_CHECK_MAX_DOF", "PREFIX", "build", "main", "peak_rss_mb", "stage_row"]
+
+#: up to this many free DOFs the block Lanczos frequencies are checked against ARPACK
+CROSS_CHECK_MAX_DOF = 60000
+
+#: marks the result line on stdout
+PREFIX = "BENCH-JSON "
+
+
+def peak_rss_mb() -> float | None:
+    """This process's peak RSS (VmHWM), MB; ru_maxrss would include the parent's, copied at fork."""
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    return None
+
+
+def build(density: float, path: str) -> dict:
+    """Generate the deck at `density` elements/m into `path` and build its table; the figures."""
+    out: dict = {}
+    t0 = time.perf_counter()
+    deck = generate_vehicle(density)
+    bdf, _ = deck.write(path)
+    out["generate_s"] = time.perf_counter() - t0
+    out["dof"] = deck.n_dof
+    out["grids"] = deck.n_grids
+    out["elements"] = deck.n_elements
+    out["rss_after_generate_mb"] = peak_rss_mb()
+    del deck
+    try:
+        log = StageLog()
+        t0 = time.perf_counter()
+        model, fe, modes = model_from_bdf(bdf, stages=log)
+        with log.stage("table"):
+            table = build_table(model, band_hz=(0.1, 15.0), residual=True)
+        out["table_s"] = time.perf_counter() - t0
+        out["stages"] = log.as_dict()["stages"]
+        out["eigen"] = {k: v for k, v in modes.info.items()
+                        if not isinstance(v, float) or k.startswith("t_")}
+        out["poles_kept"] = int(table.n_poles)
+        out["modes_kept"] = len(table.modes)
+        out["outputs"] = int(table.n_out)
+        out["modes_total"] = table.provenance.get("modes_total")
+        if fe.n_free <= CROSS_CHECK_MAX_DOF:
+            # an independent eigensolver on the same pencil: ARPACK (scipy eigsh), told the count
+            ref = solve_modes(fe.K, fe.M, 30.0, solver="arpack", n_below=len(modes.freq_hz))
+            n = min(len(ref.freq_hz), len(modes.freq_hz))
+            out["arpack_cross_check"] = {
+                "modes": [len(modes.freq_hz), len(ref.freq_hz)],
+                "max_rel_freq_diff": float(max(abs(a - b) / max(b, 1e-3) for a, b in
+                                               zip(modes.freq_hz[:n], ref.freq_hz[:n])))}
+        out["stage_row"] = stage_row(out)
+    except Exception as exc:  # noqa: BLE001 - reported to the parent in the JSON
+        out["table_error"] = f"{type(exc).__name__}: {exc}"
+    out["peak_rss_mb"] = peak_rss_mb()
+    return out
+
+
+def stage_row(info: dict) -> dict:
+    """One row of the FE build stage table (README, docs/PERFORMANCE.md) from the figures of
+    :func:`build`: DOF, seconds per stage (reduce = reduction + table), total, peak RSS (GB)."""
+    st = info.get("stages", {})
+    sec = lambda k: st.get(k, {}).get("s")  # noqa: E731
+    return {"dof": info.get("dof"), "read_s": sec("read"), "assemble_s": sec("assemble"),
+            "factor_s": sec("factor"), "lanczos_s": sec("lanczos"),
+            "reduce_s": (sec("reduce") or 0.0) + (sec("table") or 0.0),
+            "total_s": info.get("table_s"),
+            "peak_rss_gb": max((v.get("peak_rss_mb") or 0.0) for v in st.values()) / 1024
+            if st else None}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: ``DENSITY PATH``; prints the result line."""
+    args = sys.argv[1:] if argv is None else argv
+    print(PREFIX + json.dumps(build(float(args[0]), args[1])))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

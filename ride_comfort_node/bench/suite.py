@@ -1,0 +1,76 @@
+"""Run the selected benchmark cases in one process and write the result as JSON."""
+
+from __future__ import annotations
+
+import gc
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ride_comfort_node.bench.cases_build import case_build
+from ride_comfort_node.bench.cases_kernel import case_estimator, case_frf, case_gemm
+from ride_comfort_node.bench.cases_runs import case_batch, case_latency, case_replay
+from ride_comfort_node.bench.config import FORMAT, VERSION, BenchConfig
+from ride_comfort_node.bench.machine import machine_info
+from ride_comfort_node.bench.markdown import one_line
+from ride_comfort_node.bench.timing import describe_error, unavailable
+from ride_comfort_node.fleet_bench import case_fleet
+
+__all__ = ["CASES", "run_suite", "write_json"]
+
+
+CASES = {
+    "gemm": case_gemm,
+    "estimator": case_estimator,
+    "frf": case_frf,
+    "batch": case_batch,
+    "replay": case_replay,
+    "latency": case_latency,
+    "build": case_build,
+    "fleet": case_fleet,
+}
+
+
+def run_suite(config: BenchConfig | None = None, log=print) -> dict:
+    """Run the selected cases (`config`, default all, full); returns the plain-JSON result."""
+    config = config or BenchConfig()
+    t_start = time.perf_counter()
+    result = {"format": FORMAT, "version": VERSION, "quick": config.quick,
+              "command": "ride-comfort bench" + (" --quick" if config.quick else ""),
+              "machine": machine_info(), "cases": []}
+    ctx: dict = {}
+    for group, fn in CASES.items():
+        if not config.wants_group(group):
+            continue
+        t0 = time.perf_counter()
+        log(f"[bench] {group} ...")
+        try:
+            entries = fn(config, ctx)
+        except Exception as exc:  # noqa: BLE001 - one broken case must not hide the others
+            entries = [unavailable(group, describe_error(exc), "error")]
+        gc.collect()
+        for e in entries:
+            log("[bench]   " + one_line(e))
+        result["cases"].extend(entries)
+        log(f"[bench] {group} done in {time.perf_counter() - t0:.1f} s")
+    result["machine"]["loadavg_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
+    result["elapsed_s"] = time.perf_counter() - t_start
+    return result
+
+
+
+def write_json(result: dict, path) -> None:
+    Path(path).write_text(json.dumps(result, indent=2, default=_json_default) + "\n")
+
+
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")

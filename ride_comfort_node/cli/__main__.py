@@ -1,0 +1,7 @@
+"""``python -m ride_comfort_node.cli``: the ``ride-comfort`` command."""
+
+import sys
+
+from ride_comfort_node.cli import main
+
+sys.exit(main())

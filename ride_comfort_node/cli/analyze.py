@@ -1,0 +1,147 @@
+"""``ride-comfort analyze TABLE --profile PROFILE.csv``: transient PSD along a speed profile (batch)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ride_comfort_node.recording.drivelog import read_drive_log
+from solver import pem, table
+from solver import road as rd
+from solver.modal import build_table
+from solver.models import BUILTIN_MODELS, load_model
+from solver.pem import METHODS
+from solver.profile import SpeedProfile, load_profile_csv
+from solver.road import COHERENCES
+
+
+def register(sub) -> None:
+    p = sub.add_parser("analyze", help="transient spatial PSD and RMS along a speed profile")
+    p.add_argument("table", help="FRF table file (.npz), or a built-in model name")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--profile", help="CSV with columns t (s), v (m/s)[, a (m/s^2)]")
+    src.add_argument("--drive-log", help="ROS 2 MCAP drive log (speed/acceleration topics)")
+    p.add_argument("--road", default="B", help="ISO 8608 class A-H (default B)")
+    p.add_argument("--gd-n0", type=float, help="custom G_d(n0) in m^3 (overrides --road)")
+    p.add_argument("--waviness", type=float, default=2.0)
+    p.add_argument(
+        "--band",
+        type=float,
+        nargs=2,
+        default=(0.011, 2.83),
+        metavar=("NMIN", "NMAX"),
+        help="spatial band, cycles/m",
+    )
+    p.add_argument(
+        "--coherence",
+        default="isotropic",
+        choices=COHERENCES,
+    )
+    p.add_argument("--frequencies", type=int, default=256, help="spatial grid size")
+    p.add_argument(
+        "--method", default=METHODS[0], choices=METHODS,
+        help="PEM form: evolutionary (exact, default) or quasi-stationary (the paper's)"
+    )
+    p.add_argument("--outputs", nargs="+", help="table outputs (default all)")
+    p.add_argument("--dt", type=float, help="resample the profile every DT s (linear in v)")
+    p.add_argument("--json", metavar="FILE", help="write sigma(t), a_w(t), a_v(t) as JSON")
+    p.add_argument("--arrays", metavar="FILE.npz", help="write the PSD surfaces G(n, t) (npz)")
+    p.set_defaults(func=run)
+
+
+def road_from_args(args):
+    """The Road described by the --road/--gd-n0/--waviness/--band/--coherence options."""
+    coherence = rd.coherence_model(args.coherence, args.road)
+    kw = {
+        "waviness": args.waviness,
+        "n_min": args.band[0],
+        "n_max": args.band[1],
+        "coherence": coherence,
+    }
+    if args.gd_n0 is not None:
+        return rd.Road(args.gd_n0, **kw)
+    return rd.Road.from_class(args.road, **kw)
+
+
+def load_table(spec: str):
+    """A table file, or the table of a built-in model built on the fly."""
+    if Path(spec).exists():
+        return table.load(spec)
+    if spec in BUILTIN_MODELS:
+        return build_table(load_model(spec))
+    raise FileNotFoundError(f"{spec}: no such table file or built-in model {BUILTIN_MODELS}")
+
+
+def resample(profile, dt_s: float):
+    """The profile at every dt_s, speed (and acceleration) linearly interpolated."""
+    if not dt_s > 0:
+        raise ValueError(f"--dt must be > 0, got {dt_s}")
+    t = np.arange(profile.t_s[0], profile.t_s[-1] + 1e-9 * dt_s, dt_s)
+    a = None if profile.a_mps2 is None else np.interp(t, profile.t_s, profile.a_mps2)
+    return SpeedProfile(t, np.interp(t, profile.t_s, profile.v_mps), a)
+
+
+def profile_from_log(path):
+    """The speed series of a drive log as a profile (batch use: bad samples are errors)."""
+    log = read_drive_log(path)
+    try:
+        return SpeedProfile(log.speed.t_s - log.speed.t_s[0], log.speed.values)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}; `ride-comfort replay` applies the node's input "
+                         "policy (rejects or repairs such samples) instead") from None
+
+
+def run(args) -> int:
+    table = load_table(args.table)
+    road = road_from_args(args)
+    if args.profile:
+        profile = load_profile_csv(args.profile)
+    else:
+        profile = profile_from_log(args.drive_log)
+    if args.dt:
+        profile = resample(profile, args.dt)
+    n = pem.spatial_grid(road, args.frequencies)
+    res = pem.transient_psd(table, road, profile, n, args.method, outputs=args.outputs)
+    print(
+        f"{len(profile.t_s)} states over {profile.t_s[-1] - profile.t_s[0]:.2f} s, "
+        f"v {profile.v_mps.min():.2f}-{profile.v_mps.max():.2f} m/s, method {args.method}, "
+        f"road G_d(n0) = {road.gd_n0_m3:.3g} m^3, {n.size} spatial frequencies"
+    )
+    units = {o["name"]: o.get("unit", "") for o in table.outputs}
+    print(f"{'response':30s} {'max RMS':>12s} {'at t (s)':>9s}  unit")
+    for i, k in enumerate(res.names):
+        j = int(np.argmax(res.sigma[:, i]))
+        print(f"{k:30s} {res.sigma[j, i]:12.4g} {res.t_s[j]:9.2f}  {units.get(k, '')}")
+    for i, k in enumerate(res.weighted_names):
+        j = int(np.argmax(res.a_w[:, i]))
+        print(f"{k + ' (weighted a_w)':30s} {res.a_w[j, i]:12.4g} {res.t_s[j]:9.2f}  m/s^2")
+    for seat, av in res.a_v.items():
+        print(f"{seat + ' a_v':30s} {av.max():12.4g} {res.t_s[int(np.argmax(av))]:9.2f}  m/s^2")
+    if args.json:
+        doc = {
+            "method": args.method,
+            "t_s": res.t_s.tolist(),
+            "v_mps": res.v_mps.tolist(),
+            "sigma": {k: res.sigma[:, i].tolist() for i, k in enumerate(res.names)},
+            "units": {k: units.get(k, "") for k in res.names},
+            "a_w_mps2": {k: res.a_w[:, i].tolist() for i, k in enumerate(res.weighted_names)},
+            "a_v_mps2": {k: v.tolist() for k, v in res.a_v.items()},
+        }
+        with open(args.json, "w") as fh:
+            json.dump(doc, fh)
+        print(f"wrote {args.json}")
+    if args.arrays:
+        np.savez_compressed(
+            args.arrays,
+            t_s=res.t_s,
+            v_mps=res.v_mps,
+            n_cycles_per_m=n,
+            names=np.array(res.names),
+            psd=res.psd,
+            weighted_names=np.array(res.weighted_names),
+            weighted_psd=res.weighted_psd,
+        )
+        print(f"wrote {args.arrays}")
+    return 0

@@ -1,0 +1,58 @@
+"""``ride-comfort bench``: the benchmark suite (JSON + the README's Markdown table)."""
+
+from __future__ import annotations
+
+import sys
+
+from ride_comfort_node.bench.config import GROUPS, BenchConfig
+from ride_comfort_node.bench.markdown import to_markdown
+from ride_comfort_node.bench.suite import run_suite, write_json
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "bench", help="benchmark suite: estimator per state, FRF, batch vs Monte Carlo, replay, "
+        "node latency, table build",
+        description="Run the benchmark suite in one process and write JSON and Markdown. "
+        "Each case reports the median and p99 of repeated runs and a ratio to a baseline "
+        "measured in the same run. --quick (CI, < 2 min) proves the suite runs and asserts "
+        "nothing about speed.")
+    p.add_argument("--quick", action="store_true",
+                   help="few repeats, Monte Carlo N=100 on a 3 s profile, one FE size, 2 s latency")
+    p.add_argument("--json", metavar="FILE", help="write the full result as JSON")
+    p.add_argument("--markdown", metavar="FILE", help="write the Markdown table")
+    p.add_argument("--only", nargs="+", metavar="CASE",
+                   help=f"groups ({', '.join(GROUPS)}) or case-name prefixes, "
+                        "e.g. estimator/evolutionary")
+    p.add_argument("--states", type=int, help="estimator states timed per case (default 2000)")
+    p.add_argument("--mc-samples", type=int, help="Monte Carlo realisations (default 5000)")
+    p.add_argument("--latency-seconds", type=float, help="duration of each latency run, s "
+                   "(default 60)")
+    p.add_argument("--fe-densities", type=float, nargs="+", metavar="D",
+                   help="FE generator mesh densities, elements/m (default 5 20 46.67: 4k, 51k, 314k DOF)")
+    p.add_argument("--replay-log", metavar="LOG",
+                   help="drive log of the replay case (default bags/urban_stop_and_go, quick: "
+                        "bags/paper_accel_0_30.mcap, relative to the working directory)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    cfg = BenchConfig(
+        quick=args.quick, only=tuple(args.only) if args.only else None, states=args.states,
+        mc_samples=args.mc_samples, latency_s=args.latency_seconds,
+        fe_densities=tuple(args.fe_densities) if args.fe_densities else None,
+        replay_log=args.replay_log)
+    result = run_suite(cfg, log=lambda s: print(s, file=sys.stderr, flush=True))
+    md = to_markdown(result)
+    print(md)
+    if args.json:
+        write_json(result, args.json)
+        print(f"wrote {args.json}", file=sys.stderr)
+    if args.markdown:
+        with open(args.markdown, "w") as fh:
+            fh.write(md)
+        print(f"wrote {args.markdown}", file=sys.stderr)
+    bad = [e["case"] for e in result["cases"] if e["status"] == "error"]
+    if bad:
+        print(f"cases with errors: {bad}", file=sys.stderr)
+    return 0

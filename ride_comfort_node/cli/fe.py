@@ -1,0 +1,157 @@
+"""``ride-comfort fe``: finite element models (Nastran BDF) -> modes, reduced FRF table.
+
+    ride-comfort fe modes MODEL.bdf [--fmax 15] [--json]
+    ride-comfort fe table MODEL.bdf -o TABLE.npz [--decl MODEL.fe.toml] [--fmax 30] [--json]
+        [--max-memory GB]
+    ride-comfort fe import-op2 MODES.op2 --decl DECL.toml [--bdf MODEL.bdf] -o TABLE.npz
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from solver.fe import reduce as rd
+from solver.fe.assemble import assemble
+from solver.fe.deck import ignored_summary, read_deck
+from solver.fe.op2_import import table_from_op2
+from solver.fe.sol103 import requested_band, solve_requested_modes
+from solver.fe.weight import weight_summary
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("fe", help="Nastran BDF models: modes and reduced FRF tables")
+    sub = p.add_subparsers(dest="fe_command", required=True)
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("bdf", help="Nastran bulk data file")
+    common.add_argument("--mass", choices=("consistent", "lumped"), default=None,
+                        help="mass formulation (default: PARAM COUPMASS, else consistent)")
+    common.add_argument("--spc-id", type=int, default=None, help="SPC set id")
+    common.add_argument("--method", choices=("auto", "cholmod", "splu"), default="auto",
+                        help="sparse factorisation of K - sigma M")
+    m = sub.add_parser("modes", parents=[common],
+                       help="natural frequencies and modal effective masses (like SOL 103)")
+    m.add_argument("--fmax", type=float, default=None,
+                   help="cut-off frequency, Hz (default: the first subcase's EIGRL V2/ND, "
+                        "else 15)")
+    m.add_argument("--grdpnt", type=int, default=None, metavar="GRID",
+                   help="weight summary about this grid (0 = origin); default PARAM GRDPNT")
+    m.add_argument("--decl", default=None,
+                   help="declaration TOML; its road grids are then prescribed (tyres grounded)")
+    m.add_argument("--json", action="store_true", help="print JSON")
+    m.set_defaults(func=run)
+    t = sub.add_parser("table", parents=[common], help="build the reduced modal FRF table")
+    t.add_argument("-o", "--output", required=True, help="table file to write (.npz)")
+    t.add_argument("--decl", default=None,
+                   help="declaration TOML (default: MODEL.fe.toml next to the BDF)")
+    t.add_argument("--fmax", type=float, default=30.0, help="eigen cut-off, Hz")
+    t.add_argument("--band", type=float, nargs=2, default=(0.1, 15.0), metavar=("LO", "HI"),
+                   help="band of kept modes, Hz")
+    t.add_argument("--zeta", type=float, default=None, help="added modal damping ratio")
+    t.add_argument("--no-residual", action="store_true", help="no static residual correction")
+    t.add_argument("--json", action="store_true",
+                   help="print wall time and peak RSS per stage (read, assemble, factor, "
+                        "lanczos, reduce, table) as JSON")
+    t.add_argument("--max-memory", type=float, default=None, metavar="GB",
+                   help="refuse to start a stage predicted to need more (default: the "
+                        "memory available now)")
+    t.set_defaults(func=run)
+    o = sub.add_parser("import-op2",
+                       help="table from Nastran SOL 103 modes (OP2) + declaration [+ BDF]")
+    o.add_argument("op2", help="OP2 with real eigenvectors and the LAMA eigenvalue table")
+    o.add_argument("--decl", required=True, help="declaration TOML (solver.fe.op2_import)")
+    o.add_argument("--bdf", default=None,
+                   help="the model's BDF: tyres, dampers, static loads from it")
+    o.add_argument("-o", "--output", required=True, help="table file to write (.npz)")
+    o.add_argument("--subcase", type=int, default=None, help="eigenvector subcase")
+    o.add_argument("--band", type=float, nargs=2, default=(0.1, 15.0), metavar=("LO", "HI"),
+                   help="band of kept modes, Hz")
+    o.add_argument("--zeta", type=float, default=None, help="added modal damping ratio")
+    o.add_argument("--no-residual", action="store_true", help="no static residual correction")
+    o.add_argument("--mass", choices=("consistent", "lumped"), default=None,
+                   help="mass formulation of the BDF (for the mass-orthogonality check)")
+    o.add_argument("--spc-id", type=int, default=None, help="SPC set id of the BDF")
+    o.set_defaults(func=run)
+
+
+def run(args) -> int:
+    if args.fe_command == "import-op2":
+        table = table_from_op2(args.op2, args.decl, bdf=args.bdf, band_hz=tuple(args.band),
+                               residual=not args.no_residual, subcase=args.subcase,
+                               modal_damping_ratio=args.zeta, mass=args.mass,
+                               spc_id=args.spc_id)
+        table.save(args.output)
+        print(f"wrote {args.output}: {len(table.poles)} poles, {len(table.outputs)} outputs")
+        return 0
+    if args.fe_command == "modes":
+        return _modes(args)
+    from solver.fe.stages import StageLog
+
+    log = StageLog()
+    limit = None if args.max_memory is None else args.max_memory * 2**30
+    table = rd.table_from_bdf(args.bdf, decl=args.decl, fmax_hz=args.fmax,
+                              band_hz=tuple(args.band), residual=not args.no_residual,
+                              mass=args.mass, spc_id=args.spc_id, method=args.method,
+                              modal_damping_ratio=args.zeta, progress=sys.stderr.isatty(),
+                              stages=log, memory_limit_bytes=limit)
+    table.save(args.output)
+    if args.json:
+        print(json.dumps({"model": args.bdf, "output": args.output,
+                          "poles": len(table.poles), "outputs": len(table.outputs),
+                          **log.as_dict()}, indent=1))
+        return 0
+    print(f"wrote {args.output}: {len(table.poles)} poles, {len(table.outputs)} outputs")
+    for name, st in log.stages.items():
+        print(f"  {name:9s} {st['s']:8.2f} s  peak RSS {st['peak_rss_mb'] or 0:8.0f} MB")
+    return 0
+
+
+def _modes(args) -> int:
+    prescribed = []
+    if args.decl:
+        prescribed = rd.prescribed_dofs(rd.load_declaration(args.decl))
+    deck = read_deck(args.bdf)
+    fe = assemble(deck, prescribed=prescribed, mass=args.mass, spc_id=args.spc_id)
+    grdpnt = deck.params.grdpnt if args.grdpnt is None else args.grdpnt
+    weight = None
+    if grdpnt >= 0:
+        weight = weight_summary(fe.M_all, fe.xyz, fe.beta, fe.grid_ids, grdpnt,
+                                fe.info["wtmass"], fe.info["spoints"])
+    band = requested_band(deck.eigen, args.fmax)
+    modes = solve_requested_modes(fe.K, fe.M, band, method=args.method,
+                                  progress=sys.stderr.isatty())
+    meff, total = rd.effective_masses(fe, modes)
+    if args.json:
+        print(json.dumps({
+            "model": args.bdf, "info": fe.info, "eigen": modes.info,
+            "files": [str(f) for f in deck.files],
+            "weight": None if weight is None else weight.to_dict(),
+            "rigid_body_mass": total.tolist(),
+            "modes": [{"mode": i + 1, "freq_hz": float(f),
+                       "effective_mass": dict(zip(("T1", "T2", "T3", "R1", "R2", "R3"),
+                                                  map(float, meff[i])))}
+                      for i, f in enumerate(modes.freq_hz)]}, indent=1))
+        return 0
+    info = fe.info
+    print(f"{args.bdf}: {info['n_grids']} grids, {info['n_dof_free']} free DOFs "
+          f"({info['n_dependent']} dependent, {info['n_spc']} SPC, "
+          f"{info['n_autospc']} AUTOSPC), mass {info['mass']}"
+          + (f", WTMASS {info['wtmass']:g}" if info["wtmass"] != 1.0 else ""))
+    line = ignored_summary(deck)
+    if line:
+        print(line)
+    if weight is not None:
+        print("\n".join(weight.lines()))
+    b = band
+    print(f"band ({b.source}): " + (f"{b.fmin_hz:g} Hz to " if b.fmin_hz is not None else "")
+          + (f"{b.fmax_hz:g} Hz" if b.fmax_hz is not None else "open")
+          + (f", at most {b.nd} roots" if b.nd is not None else ""))
+    print(f"eigen: {modes.info['method']}, factor {modes.info['t_factor_s']:.2f} s, "
+          f"Lanczos {modes.info['t_eigsh_s']:.2f} s")
+    frac = meff / total.clip(1e-300)
+    print("mode   freq (Hz)   effective mass fraction T1 T2 T3 R1 R2 R3 (origin)")
+    for i, f in enumerate(modes.freq_hz):
+        print(f"{i + 1:4d} {f:11.4f}   " + " ".join(f"{x:6.3f}" for x in frac[i]))
+    print("sum              " + " ".join(f"{x:6.3f}" for x in frac.sum(axis=0)))
+    return 0

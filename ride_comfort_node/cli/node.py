@@ -1,0 +1,27 @@
+"""``ride-comfort node``: run the ROS 2 node (arguments after ``--ros-args`` go to rclpy)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(subparsers) -> None:
+    """Add the ``node`` sub-command."""
+    p = subparsers.add_parser(
+        "node",
+        help="run the ROS 2 ride-comfort node",
+        description=(
+            "Online ride-comfort estimation from speed (and acceleration) topics. "
+            "Parameters: ride-comfort node --ros-args -p key:=value --params-file params.yaml "
+            "(example: ride_comfort_node/config/params.yaml). Stops on Ctrl-C or SIGTERM."
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    """Start the node with ``args.ros_args``; returns its exit code."""
+    from ride_comfort_node.ros.node import main  # lazy: needs rclpy, only this command does
+
+    return main(list(getattr(args, "ros_args", []) or []))

@@ -1,0 +1,26 @@
+"""``ride-comfort play LOG``: publish a drive log into ROS 2 topics at recorded pace."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(sub) -> None:
+    p = sub.add_parser("play", help="publish a ROS 2 MCAP drive log into ROS (needs rclpy)",
+                       description=__doc__)
+    p.add_argument("log", help="drive log: a .mcap file or a rosbag2 folder")
+    p.add_argument("--rate", type=float, default=1.0, help="pace factor (2 = twice as fast)")
+    p.add_argument("--loop", action="store_true", help="start over at the end")
+    p.add_argument("--clock", action="store_true",
+                   help="publish /clock (rosgraph_msgs/Clock) from the log times, for use_sim_time")
+    p.add_argument("--topics", nargs="*", help="only these topics (default: all supported)")
+    p.add_argument("--wait", type=float, default=2.0, metavar="S",
+                   help="wait up to S seconds for subscribers before playing (default 2)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ride_comfort_node.ros.play import play  # lazy: needs rclpy, only this command does
+
+    return play(args.log, rate=args.rate, loop=args.loop, clock=args.clock, topics=args.topics,
+                ros_args=getattr(args, "ros_args", []), wait_s=args.wait)

@@ -1,0 +1,57 @@
+"""``ride-comfort replay LOG``: run a recorded drive log through the estimator offline (no ROS)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from ride_comfort_node.online.engine import build_estimator
+from ride_comfort_node.online.params import NodeParams
+from ride_comfort_node.recording.replay import format_summary, replay
+from ride_comfort_node.recording.sinks import rerun_sink
+from solver.pem import METHODS
+
+
+def register(sub) -> None:
+    p = sub.add_parser("replay", help="replay a ROS 2 MCAP drive log offline (no ROS needed)",
+                       description=__doc__)
+    p.add_argument("log", help="drive log: a .mcap file or a rosbag2 folder")
+    p.add_argument("--speed-topic", help="speed topic (default: auto-detect)")
+    p.add_argument("--accel-topic", help="acceleration topic (default: auto-detect)")
+    p.add_argument("--table", default="", help="FRF table .npz (default: bundled / built 7-DOF)")
+    p.add_argument("--road", default="A", help="ISO 8608 road class A..H (default A)")
+    p.add_argument("--method", default=METHODS[0], choices=METHODS,
+                   help="PEM form: evolutionary (exact, default) or quasi-stationary (the paper's)")
+    p.add_argument("--n-frequencies", type=int, default=256, help="spatial grid size (default 256)")
+    p.add_argument("--psd-rate", type=float, default=10.0,
+                   help="PSD messages per second of log time in --out-mcap (node default 1; 0 = none)")
+    p.add_argument("--out-mcap", help="write inputs, metrics and PSD to this ROS 2 MCAP file")
+    p.add_argument("--rrd", help="save a Rerun recording to this .rrd file")
+    p.add_argument("--rerun", choices=("spawn", "connect", "serve"),
+                   help="stream to Rerun live instead (spawn a viewer, connect, serve web viewer)")
+    p.add_argument("--rerun-url", help="gRPC url for --rerun connect")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    params = NodeParams(table_path=args.table, road_class=args.road, method=args.method,
+                        n_frequencies=args.n_frequencies, psd_rate_hz=args.psd_rate).validate()
+    engine = build_estimator(params)
+    sink = None
+    if args.rerun:
+        sink = rerun_sink(args.rerun, engine, url=args.rerun_url)
+    try:
+        res = replay(args.log, speed_topic=args.speed_topic, accel_topic=args.accel_topic,
+                     params=params, engine=engine, out_mcap=args.out_mcap, rrd=args.rrd,
+                     rerun_sink=sink, progress=not args.no_progress and sys.stderr.isatty())
+    finally:
+        if sink is not None:
+            sink.close()
+    if args.json:
+        print(json.dumps(res.to_dict(), indent=2))
+    else:
+        print(format_summary(res))
+    return 0

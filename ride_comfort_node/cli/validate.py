@@ -1,0 +1,67 @@
+"""``ride-comfort validate paper-7dof``: the paper's Section 5 verification, timed in one run."""
+
+from __future__ import annotations
+
+import json
+
+from solver import paper
+
+
+def register(sub) -> None:
+    p = sub.add_parser("validate", help="PEM vs Monte Carlo verification (the paper's Section 5)")
+    p.add_argument("case", choices=["paper-7dof", "qs-departure", "fe-vehicle"])
+    p.add_argument("--samples", type=int, default=5000, help="Monte Carlo realisations N")
+    p.add_argument("--road", default="A", help="ISO 8608 class (default A, as the paper)")
+    p.add_argument("--frequencies", type=int, default=256, help="spatial grid size")
+    p.add_argument("--dt", type=float, default=1e-3, help="Monte Carlo time step, s")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="out/validate", help="folder for the PNG figures")
+    p.add_argument("--json", metavar="FILE", help="write the summary as JSON")
+    p.set_defaults(func=run)
+
+
+def _write_json(path, doc) -> int:
+    if path:
+        with open(path, "w") as fh:
+            json.dump(doc, fh, indent=2)
+        print(f"wrote {path}")
+    return 0
+
+
+def run(args) -> int:
+    if args.case == "fe-vehicle":
+        res = paper.fe_vehicle_run(args.out, road_class=args.road if args.road != "A" else "B")
+        print("bundled full-vehicle table, 0 -> 30 m/s at 2 m/s^2: a_v at 15 s (m/s^2)")
+        for m, seats in res.items():
+            print(f"  {m:17s} " + "  ".join(f"{k} {v:.3f}" for k, v in seats.items()))
+        print(f"wrote {args.out}/fe_vehicle_seats.png (paper, its car: driver 0.64, passenger 0.77)")
+        return _write_json(args.json, res)
+    if args.case == "qs-departure":
+        res = paper.qs_departure(args.out)
+        print("max |sigma_QS - sigma_exact| / sigma_exact over t >= 1 s while moving (road B)")
+        for case, errs in res.items():
+            print(f"  {case:18s} " + "  ".join(f"{k} {e:6.1%}" for k, e in errs.items()))
+        print(f"wrote {args.out}/qs_departure.png")
+        return _write_json(args.json, res)
+    v = paper.run(args.samples, args.road, args.frequencies, args.dt, args.seed)
+    s = v.summary()
+    lo, hi = v.window_s
+    print(f"7-DOF car, class {args.road}, 0 -> 30 m/s at 2 m/s^2, N = {args.samples}; "
+          f"max relative RMS error over t in [{lo:g}, {hi:g}] s vs Monte Carlo")
+    print("(z = the same deviation in units of the Monte Carlo standard error at that time)")
+    print("(bias = mean signed deviation over the window)")
+    print(f"{'response':28s} {'quasi-stat.':>11s} {'z':>5s} {'bias':>6s} {'evolution.':>11s} {'z':>5s}"
+          f" {'bias':>6s} {'MC s.e.':>8s}")
+    for name, r in s["responses"].items():
+        print(f"{name:28s} {r['max_error_quasi-stationary']:11.2%} {r['max_z_quasi-stationary']:5.1f}"
+              f" {r['mean_dev_quasi-stationary']:6.2%}"
+              f" {r['max_error_evolutionary']:11.2%} {r['max_z_evolutionary']:5.1f}"
+              f" {r['mean_dev_evolutionary']:6.2%} {r['mc_max_rel_std_error']:8.2%}")
+    mc = v.seconds["monte-carlo"]
+    for m in ("quasi-stationary", "evolutionary"):
+        print(f"{m:17s} {v.seconds[m]:9.4f} s   ratio to Monte Carlo {v.seconds[m] / mc:.2e}"
+              f"   ({mc / v.seconds[m]:,.0f}x faster)")
+    print(f"{'monte-carlo':17s} {mc:9.2f} s   (paper: PEM 239 s / MC 2480 s = 0.096, max error 5.32 %)")
+    for path in paper.write_figures(v, args.out):
+        print(f"wrote {path}")
+    return _write_json(args.json, s)

@@ -1,0 +1,197 @@
+"""Diagnostic status content of the node: ROS-free logic plus a thin message builder.
+
+`DiagnosticsBuilder.build(snapshot)` returns a list of `Status` (level, name, message, values)
+from a `Snapshot` of the node's state; the node (`ride_comfort_node.ros.node`) turns them into
+a ``diagnostic_msgs/DiagnosticArray``. Statuses and their levels:
+
+``ride_comfort: inputs``
+    values: topics and types, input rates (Hz), received counts, every rejection/repair
+    counter of the policy, messages that could not be decoded (``unreadable.<stream>``),
+    failed recording writes (``record_errors``), publishers of a wrong type seen on the input
+    topics.
+    ERROR: a publisher of another type is on an input topic (its messages never arrive), or
+    more than half of the samples received since the last report were rejected (implausible).
+    WARN: no valid speed yet or none for ``stale_timeout_s`` (stale); acceleration topic
+    configured but silent or stale; some samples rejected since the last report.
+``ride_comfort: estimator``
+    values: table source and provenance, method, grid size, states processed, dropped
+    counts, estimator time per state (p50/p99/max, ms), input lag receive-stamp (p50, ms),
+    CPU utilisation of the estimator since the last report.
+    ERROR: no estimator (table missing or corrupt; the message gives the reason).
+    WARN: falling behind: lag p50 above ``max_lag_s`` or utilisation above 0.8.
+``ride_comfort: <seat>``
+    values: ISO 2631-1 comfort label, a_w per axis and a_v (m/s^2), state time and speed.
+    OK once metrics exist, STALE before.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+
+from ride_comfort_node.online.pipeline import Pipeline, percentile
+
+__all__ = ["ERROR", "HARDWARE_ID", "OK", "STALE", "WARN", "DiagnosticsBuilder", "Snapshot", "Status"]
+
+OK, WARN, ERROR, STALE = 0, 1, 2, 3
+HARDWARE_ID = "ride_comfort"
+
+
+@dataclass
+class Status:
+    """One diagnostic status: level (OK/WARN/ERROR/STALE), name, message, key/value strings."""
+
+    level: int
+    name: str
+    message: str
+    values: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass
+class Snapshot:
+    """What the diagnostics need from the node at one instant (times in s on the node clock)."""
+
+    now_s: float
+    pipeline: Pipeline
+    speed_topic: str
+    speed_type: str
+    accel_topic: str = ""
+    accel_type: str = ""
+    stale_timeout_s: float = 1.0
+    max_lag_s: float = 0.1
+    engine_error: str = ""  # why there is no estimator, "" when there is one
+    table_source: str = ""
+    provenance: dict = field(default_factory=dict)
+    method: str = ""
+    n_frequencies: int = 0
+    seats: tuple = ()
+    last_metrics: object = None  # solver.estimator.Metrics
+    wrong_types: list = field(default_factory=list)  # "topic: type" strings
+
+
+def _fmt(x: float, scale: float = 1.0) -> str:
+    return "nan" if x is None or not math.isfinite(x) else f"{x * scale:.6g}"
+
+
+class DiagnosticsBuilder:
+    """Builds the statuses; remembers counters between calls to report per-period changes."""
+
+    def __init__(self) -> None:
+        self._prev_received: Counter = Counter()
+        self._prev_rejected = 0
+        self._prev_now: float | None = None
+        self._prev_proc_total = 0.0
+
+    def build(self, snap: Snapshot) -> list[Status]:
+        """All statuses for `snap` (see the module docstring)."""
+        statuses = [self._inputs(snap), self._estimator(snap)]
+        statuses += self._seats(snap)
+        self._prev_now = snap.now_s
+        return statuses
+
+    def _inputs(self, snap: Snapshot) -> Status:
+        p = snap.pipeline
+        st, counters = p.stats, p.policy.counters
+        received = Counter(st.received)
+        n_recv = sum(received.values()) - sum(self._prev_received.values())
+        rejected_total = sum(v for k, v in counters.items() if k in _REJECTS)
+        n_rej = rejected_total - self._prev_rejected
+        self._prev_received, self._prev_rejected = received, rejected_total
+        values = {
+            "speed_topic": snap.speed_topic, "speed_type": snap.speed_type,
+            "speed_rate_hz": _fmt(p.rates["speed"].rate_hz(snap.now_s)),
+            "speed_received": str(received["speed"]),
+            "accel_topic": snap.accel_topic or "(none)",
+        }
+        if snap.accel_topic:
+            values["accel_type"] = snap.accel_type
+            values["accel_rate_hz"] = _fmt(p.rates["accel"].rate_hz(snap.now_s))
+            values["accel_received"] = str(received["accel"])
+        values["rejected_total"] = str(rejected_total)
+        for k in sorted(counters):
+            values[f"policy.{k}"] = str(counters[k])
+        for k in sorted(st.unreadable):
+            values[f"unreadable.{k}"] = str(st.unreadable[k])
+        if st.record_errors:
+            values["record_errors"] = str(st.record_errors)
+        if snap.wrong_types:
+            values["wrong_type_publishers"] = "; ".join(snap.wrong_types)
+        level, msgs = OK, []
+        if snap.wrong_types:
+            level = ERROR
+            msgs.append("publisher of a wrong type on an input topic: " + "; ".join(snap.wrong_types))
+        if n_recv > 0 and n_rej > 0.5 * n_recv:
+            level = ERROR
+            msgs.append(f"implausible input: {n_rej} of {n_recv} samples rejected")
+        elif n_rej > 0:
+            level = max(level, WARN)
+            msgs.append(f"{n_rej} samples rejected")
+        last = st.last_valid_speed_s
+        if last is None:
+            level = max(level, WARN)
+            msgs.append(f"waiting for speed on {snap.speed_topic}")
+        elif snap.now_s - last > snap.stale_timeout_s:
+            level = max(level, WARN)
+            msgs.append(f"speed stale for {snap.now_s - last:.3g} s")
+        if snap.accel_topic:
+            last_a = p.rates["accel"].last_s
+            if last_a is None:
+                level = max(level, WARN)
+                msgs.append(f"no acceleration on {snap.accel_topic}; using speed only")
+            elif snap.now_s - last_a > snap.stale_timeout_s:
+                level = max(level, WARN)
+                msgs.append(f"acceleration stale for {snap.now_s - last_a:.3g} s; using speed only")
+        return Status(level, "ride_comfort: inputs", "; ".join(msgs) or "ok", values)
+
+    def _estimator(self, snap: Snapshot) -> Status:
+        st = snap.pipeline.stats
+        proc = list(st.proc_s)
+        lag_p50 = percentile(st.lag_s, 50)
+        values = {
+            "table_source": snap.table_source or "(none)",
+            "method": snap.method, "n_frequencies": str(snap.n_frequencies),
+            "processed": str(st.processed),
+            "proc_ms_p50": _fmt(percentile(proc, 50), 1e3),
+            "proc_ms_p99": _fmt(percentile(proc, 99), 1e3),
+            "proc_ms_max": _fmt(max(proc) if proc else math.nan, 1e3),
+            "lag_ms_p50": _fmt(lag_p50, 1e3),
+        }
+        for k, v in sorted(snap.provenance.items()):
+            values[f"provenance.{k}"] = str(v)
+        for k in sorted(st.dropped):
+            values[f"dropped.{k}"] = str(st.dropped[k])
+        util = math.nan
+        total = st.proc_total_s
+        if self._prev_now is not None and snap.now_s > self._prev_now:
+            util = (total - self._prev_proc_total) / (snap.now_s - self._prev_now)
+        self._prev_proc_total = total
+        values["utilisation"] = _fmt(util)
+        if snap.engine_error:
+            return Status(ERROR, "ride_comfort: estimator", snap.engine_error, values)
+        msgs, level = [], OK
+        if math.isfinite(lag_p50) and lag_p50 > snap.max_lag_s:
+            level, msgs = WARN, [f"falling behind: input lag p50 {lag_p50 * 1e3:.3g} ms"]
+        if math.isfinite(util) and util > 0.8:
+            level = WARN
+            msgs.append(f"falling behind: estimator busy {util:.0%} of the time")
+        return Status(level, "ride_comfort: estimator", "; ".join(msgs) or "ok", values)
+
+    def _seats(self, snap: Snapshot) -> list[Status]:
+        m = snap.last_metrics
+        out = []
+        for seat in snap.seats:
+            name = f"ride_comfort: {seat}"
+            if m is None or seat not in m.a_v:
+                out.append(Status(STALE, name, "no metrics yet"))
+                continue
+            values = {"label": m.label[seat], "a_v_mps2": _fmt(m.a_v[seat]),
+                      "t_s": _fmt(m.t_s), "v_mps": _fmt(m.v_mps)}
+            for axis, v in sorted(m.a_w.get(seat, {}).items()):
+                values[f"a_w_{axis}_mps2"] = _fmt(v)
+            out.append(Status(OK, name, m.label[seat], values))
+        return out
+
+
+_REJECTS = frozenset({"non_finite", "negative_speed", "implausible_speed", "implausible_accel",
+                      "time_backwards", "duplicate_stamp", "burst"})

@@ -1,0 +1,76 @@
+"""The estimator the node and the replay run, built from `NodeParams` (ROS-free).
+
+`build_estimator(params)` loads the table named by ``table_path`` (else the bundled table,
+else builds the 7-DOF table), builds the road and a `solver.estimator.Estimator`, and returns
+an `Engine`: the estimator with its table's source and provenance (for diagnostics and the
+recorded metadata) and the seat -> axis -> PSD row map (`solver.seats.seat_rows`) that the node
+and the sinks use to lay out per-seat PSD topics.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from ride_comfort_node.online.params import NodeParams
+from solver import table as table_mod
+from solver.estimator import Estimator, EstimatorConfig
+from solver.modal import build_table
+from solver.models import load_model
+from solver.road import Road, coherence_model
+
+__all__ = ["Engine", "build_estimator", "load_table", "make_road"]
+
+
+@dataclass
+class Engine:
+    """An estimator with what the node needs to publish and diagnose it."""
+
+    estimator: Estimator
+    table_source: str  # path of the table file, or "built: full_car_7dof ..."
+    provenance: dict[str, str]  # flattened table provenance, for diagnostics
+    seat_rows: dict[str, dict[str, int]]  # seat -> axis -> row of Metrics.psd
+
+
+def load_table(params: NodeParams):
+    """Load the table named by `params.table_path`, else the bundled default, else build 7-DOF.
+
+    Returns ``(table, source)``. Raises FileNotFoundError / ValueError on a missing or corrupt
+    file (the node reports it in diagnostics and keeps running without an estimator).
+    """
+    path = params.table_path
+    if not path:
+        path = str(table_mod.default_table_path())
+        if not os.path.exists(path):
+            path = ""
+    if path:
+        if not os.path.exists(path):
+            raise FileNotFoundError(f"table_path: no such file: {path}")
+        try:
+            return table_mod.load(path), path
+        except (OSError, KeyError, ValueError, TypeError) as exc:
+            raise ValueError(f"table_path: cannot read table {path}: {exc}") from exc
+    return build_table(load_model("full_car_7dof")), "built: full_car_7dof (no bundled table file)"
+
+
+def make_road(params: NodeParams) -> Road:
+    """The `solver.road.Road` described by the parameters."""
+    return Road(
+        params.gd_n0, waviness=params.waviness, n_min=params.n_min_cycles_per_m,
+        n_max=params.n_max_cycles_per_m,
+        coherence=coherence_model(params.coherence, params.road_class),
+    )
+
+
+def build_estimator(params: NodeParams, table=None) -> Engine:
+    """Build the estimator the node runs (`table` overrides loading, e.g. in tests)."""
+    source = "given"
+    if table is None:
+        table, source = load_table(params)
+    config = EstimatorConfig(
+        method=params.method, n_frequencies=params.n_frequencies,
+        outputs=tuple(params.outputs) or None, max_substep_s=params.max_substep_s,
+    )
+    est = Estimator(table, make_road(params), config)
+    prov = {str(k): str(v) for k, v in dict(getattr(table, "provenance", {}) or {}).items()}
+    return Engine(est, source, prov, est.seat_rows)

@@ -1,0 +1,208 @@
+"""Parameters of the ride-comfort node: one plain dataclass, validated, ROS-free.
+
+`NodeParams` holds every ROS parameter of the node with its default; `NodeParams.validate()`
+raises `ValueError` naming the parameter and the allowed range. The node builds a candidate
+`NodeParams` from the current values plus the requested changes and rejects the change with
+that reason (``SetParametersResult(successful=False, reason=...)``), so invalid values never
+take effect.
+
+`READ_ONLY` lists the parameters that fix the node's subscriptions (topics, types, QoS):
+they can only be given at start-up. `ESTIMATOR_KEYS` lists those that rebuild the estimator
+when changed at run time (the transient history restarts).
+
+`NodeParams.policy_config()` and `NodeParams.fusion_filter()` give the input policy's and the
+fusion's settings; `ride_comfort_node.online.pipeline.Pipeline.from_params` builds the whole
+chain from them and `ride_comfort_node.online.engine.build_estimator` the estimator, for the
+node and the replay alike.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from ride_comfort_node.messages.registry import (
+    ACCEL_TYPES,
+    IMU_GRAVITY_MODES,
+    SPEED_TYPES,
+    normalise_type,
+)
+from ride_comfort_node.online.fusion import SpeedAccelFilter
+from ride_comfort_node.online.policy import PolicyConfig
+from solver.pem import METHODS, check_n_frequencies
+from solver.road import COHERENCES, ISO8608_GD_N0
+
+__all__ = [
+    "ESTIMATOR_KEYS",
+    "FUSION_TRIGGERS",
+    "READ_ONLY",
+    "RERUN_MODES",
+    "NodeParams",
+    "defaults",
+]
+
+ROAD_CLASSES = tuple(ISO8608_GD_N0)
+RELIABILITIES = ("best_effort", "reliable")
+FUSION_TRIGGERS = ("speed", "any")
+RERUN_MODES = ("", "save", "spawn", "connect", "serve")
+
+
+@dataclass
+class NodeParams:
+    """Every parameter of the node (units in the names; defaults are the node's defaults)."""
+
+    # --- engine -------------------------------------------------------------------------
+    table_path: str = ""  # "" = bundled table (solver.table.default_table_path) or 7-DOF built at start
+    road_class: str = "A"  # ISO 8608 class A..H
+    gd_n0_m3: float = 0.0  # G_d(n0) in m^3; 0 = the class's geometric mean
+    waviness: float = 2.0  # ISO 8608 exponent w
+    n_min_cycles_per_m: float = 0.011
+    n_max_cycles_per_m: float = 2.83
+    coherence: str = "isotropic"  # between the left and right tracks
+    outputs: list[str] = field(default_factory=list)  # table output names; [] = every seat output
+    method: str = "evolutionary"  # exact; "quasi-stationary" = the paper's steady-state form
+    n_frequencies: int = 256
+    max_substep_s: float = 0.01
+    # --- inputs ---------------------------------------------------------------------------
+    speed_topic: str = "speed"
+    speed_type: str = "std_msgs/msg/Float64"
+    accel_topic: str = ""  # "" = no acceleration input
+    accel_type: str = "sensor_msgs/msg/Imu"
+    imu_gravity_compensation: str = "none"  # "none" | "orientation"
+    use_header_stamp: bool = True  # False: always time by receive time
+    qos_reliability: str = "best_effort"
+    qos_depth: int = 10
+    output_qos_depth: int = 100
+    # --- fusion ---------------------------------------------------------------------------
+    fusion_trigger: str = "speed"  # "speed": a state per speed sample; "any": also per accel sample
+    speed_noise_mps: float = 0.05  # speed measurement standard deviation
+    accel_noise_mps2: float = 0.5  # acceleration noise standard deviation (process noise)
+    accel_timeout_s: float = 0.2  # older acceleration samples are not used
+    # --- policy ---------------------------------------------------------------------------
+    max_speed_mps: float = 100.0
+    max_accel_mps2: float = 30.0
+    negative_speed_tolerance_mps: float = 0.05  # -tol <= v < 0 is repaired to 0
+    max_gap_s: float = 1.0  # a longer gap between states resets the estimator
+    backwards_reset_s: float = 1.0  # a jump back in time by more than this resets (bag loop, sim restart)
+    min_interval_s: float = 0.0  # bursts: states closer than this to the last one are dropped
+    # --- outputs and diagnostics -----------------------------------------------------------
+    psd_rate_hz: float = 1.0  # 0 = no PSD output
+    diagnostics_rate_hz: float = 1.0
+    stale_timeout_s: float = 1.0  # WARN when no valid speed for this long
+    max_lag_s: float = 0.1  # WARN when receive time - stamp exceeds this (falling behind)
+    # --- recording (start-up only) -----------------------------------------------------------
+    record_mcap: str = ""  # ROS 2 MCAP file of inputs, metrics, PSD and metadata; "" = off
+    rerun: str = ""  # "" = off | save (rerun_path .rrd) | spawn | connect (rerun_url) | serve
+    rerun_path: str = ""
+    rerun_url: str = ""
+
+    def __post_init__(self) -> None:
+        # [""] is how a ROS params file spells an empty string array
+        self.outputs = [o for o in self.outputs if o != ""]
+
+    def validate(self) -> NodeParams:
+        """Check every value; return self or raise ValueError naming the parameter and range."""
+        _choice("road_class", self.road_class, ROAD_CLASSES)
+        _choice("coherence", self.coherence, COHERENCES)
+        _choice("method", self.method, METHODS)
+        _choice("qos_reliability", self.qos_reliability, RELIABILITIES)
+        _choice("fusion_trigger", self.fusion_trigger, FUSION_TRIGGERS)
+        _choice("rerun", self.rerun, RERUN_MODES)
+        if self.rerun == "save" and not self.rerun_path:
+            raise ValueError("rerun: 'save' needs rerun_path (an .rrd file)")
+        _choice("imu_gravity_compensation", self.imu_gravity_compensation, IMU_GRAVITY_MODES)
+        _choice("speed_type", normalise_type(self.speed_type), tuple(SPEED_TYPES))
+        _choice("accel_type", normalise_type(self.accel_type), tuple(ACCEL_TYPES))
+        _range("gd_n0_m3", self.gd_n0_m3, 0.0, 1.0, lo_open=False)
+        _range("waviness", self.waviness, 0.0, 10.0)
+        _range("n_min_cycles_per_m", self.n_min_cycles_per_m, 0.0, math.inf)
+        _range("n_max_cycles_per_m", self.n_max_cycles_per_m, 0.0, math.inf)
+        if not self.n_min_cycles_per_m < self.n_max_cycles_per_m:
+            raise ValueError(
+                f"n_min_cycles_per_m ({self.n_min_cycles_per_m}) must be < n_max_cycles_per_m "
+                f"({self.n_max_cycles_per_m})"
+            )
+        check_n_frequencies(self.n_frequencies)
+        for name in ("qos_depth", "output_qos_depth"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or not 1 <= v <= 100_000:
+                raise ValueError(f"{name} must be an integer in [1, 100000], got {v!r}")
+        if not all(isinstance(o, str) for o in self.outputs):
+            raise ValueError(f"outputs must be table output names, got {self.outputs!r}")
+        if not self.speed_topic:
+            raise ValueError("speed_topic must be a non-empty topic name")
+        _range("max_substep_s", self.max_substep_s, 0.0, 10.0)
+        _range("speed_noise_mps", self.speed_noise_mps, 0.0, 100.0, lo_open=False)
+        _range("accel_noise_mps2", self.accel_noise_mps2, 0.0, 100.0)
+        _range("accel_timeout_s", self.accel_timeout_s, 0.0, 3600.0)
+        _range("max_speed_mps", self.max_speed_mps, 0.0, 1000.0)
+        _range("max_accel_mps2", self.max_accel_mps2, 0.0, 1000.0)
+        _range("negative_speed_tolerance_mps", self.negative_speed_tolerance_mps, 0.0, 10.0,
+               lo_open=False)
+        _range("max_gap_s", self.max_gap_s, 0.0, 3600.0)
+        _range("backwards_reset_s", self.backwards_reset_s, 0.0, 3600.0)
+        _range("min_interval_s", self.min_interval_s, 0.0, 3600.0, lo_open=False)
+        _range("psd_rate_hz", self.psd_rate_hz, 0.0, 1000.0, lo_open=False)
+        _range("diagnostics_rate_hz", self.diagnostics_rate_hz, 0.0, 100.0)
+        _range("stale_timeout_s", self.stale_timeout_s, 0.0, 3600.0)
+        _range("max_lag_s", self.max_lag_s, 0.0, 3600.0)
+        return self
+
+    def replace(self, changes: dict[str, Any]) -> NodeParams:
+        """A validated copy with `changes` applied (unknown names raise ValueError)."""
+        unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
+        if unknown:
+            raise ValueError(f"unknown parameter(s): {sorted(unknown)}")
+        changes = {k: (list(v) if k == "outputs" else v) for k, v in changes.items()}
+        return dataclasses.replace(self, **changes).validate()
+
+    @property
+    def gd_n0(self) -> float:
+        """G_d(n0) in m^3 actually used: `gd_n0_m3`, or the class's geometric mean when 0."""
+        if self.gd_n0_m3 > 0.0:
+            return self.gd_n0_m3
+        return float(ISO8608_GD_N0[self.road_class])
+
+    def policy_config(self) -> PolicyConfig:
+        """The input policy's thresholds."""
+        return PolicyConfig(
+            max_speed_mps=self.max_speed_mps, max_accel_mps2=self.max_accel_mps2,
+            negative_speed_tolerance_mps=self.negative_speed_tolerance_mps,
+            max_gap_s=self.max_gap_s, backwards_reset_s=self.backwards_reset_s,
+            min_interval_s=self.min_interval_s,
+        )
+
+    def fusion_filter(self) -> SpeedAccelFilter:
+        """A fresh speed/acceleration filter with these noise levels and timeout."""
+        return SpeedAccelFilter(self.speed_noise_mps, self.accel_noise_mps2, self.accel_timeout_s)
+
+
+READ_ONLY = frozenset({
+    "speed_topic", "speed_type", "accel_topic", "accel_type", "qos_reliability", "qos_depth",
+    "output_qos_depth", "use_header_stamp", "record_mcap", "rerun", "rerun_path", "rerun_url",
+})
+ESTIMATOR_KEYS = frozenset({
+    "table_path", "road_class", "gd_n0_m3", "waviness", "n_min_cycles_per_m",
+    "n_max_cycles_per_m", "coherence", "outputs", "method", "n_frequencies", "max_substep_s",
+})
+
+
+def defaults() -> dict[str, Any]:
+    """Parameter name -> default value, in declaration order."""
+    p = NodeParams()
+    return {f.name: getattr(p, f.name) for f in dataclasses.fields(p)}
+
+
+def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise ValueError(f"{name} must be one of {list(allowed)}, got {value!r}")
+
+
+def _range(name: str, value: Any, lo: float, hi: float, lo_open: bool = True) -> None:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    ok = ok and (value > lo if lo_open else value >= lo) and value <= hi
+    if not ok:
+        bracket = "(" if lo_open else "["
+        raise ValueError(f"{name} must be a finite number in {bracket}{lo}, {hi}], got {value!r}")

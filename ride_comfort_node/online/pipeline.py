@@ -1,0 +1,210 @@
+"""The node's processing chain without ROS: policy -> fusion -> estimator, with statistics.
+
+`Pipeline.on_speed(t_s, v_mps, now_s)` and `Pipeline.on_accel(t_s, a_mps2, now_s)` take one
+input sample (stamp `t_s` in s on the node's clock; `now_s` the receive time on the same
+clock) and return the `Metrics` of the state it produced, or None when the sample was rejected
+or produced no state. The node is a thin wrapper that converts messages to these calls and
+metrics to messages; replaying the same samples through a `Pipeline` offline gives the same
+numbers. `Pipeline.from_params` is the one constructor from `NodeParams`, used by both;
+`Pipeline.configure` applies a run-time parameter change.
+
+States reach the estimator in strictly increasing time: a state not after the last
+processed one is dropped and counted as ``out_of_order`` (it can happen only between the two
+inputs, each of which the policy already keeps monotonic).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import Counter, deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from ride_comfort_node.online.fusion import SpeedAccelFilter
+from ride_comfort_node.online.params import FUSION_TRIGGERS, NodeParams
+from ride_comfort_node.online.policy import InputPolicy, PolicyConfig
+
+__all__ = ["Pipeline", "PipelineStats", "RateMeter", "percentile"]
+
+
+@dataclass
+class RateMeter:
+    """Sample rate (Hz) over a sliding window of receive times (s)."""
+
+    window_s: float = 5.0
+
+    def __post_init__(self) -> None:
+        self._t: deque[float] = deque()
+
+    def add(self, now_s: float) -> None:
+        """Record a sample received at `now_s`."""
+        self._t.append(now_s)
+        while self._t and now_s - self._t[0] > self.window_s:
+            self._t.popleft()
+
+    def rate_hz(self, now_s: float) -> float:
+        """Samples per second received in the window ending at `now_s`."""
+        while self._t and now_s - self._t[0] > self.window_s:
+            self._t.popleft()
+        if len(self._t) < 2:
+            return 0.0
+        span = max(now_s - self._t[0], self._t[-1] - self._t[0])
+        return (len(self._t) - 1) / span if span > 0 else 0.0
+
+    @property
+    def last_s(self) -> float | None:
+        """Receive time of the last sample, or None."""
+        return self._t[-1] if self._t else None
+
+
+@dataclass
+class PipelineStats:
+    """Counts and timings shown in diagnostics."""
+
+    received: Counter = field(default_factory=Counter)  # "speed"/"accel" -> samples received
+    processed: int = 0  # states evaluated by the estimator
+    dropped: Counter = field(default_factory=Counter)  # reason -> states not evaluated
+    proc_s: deque = field(default_factory=lambda: deque(maxlen=1000))  # estimator time per state
+    lag_s: deque = field(default_factory=lambda: deque(maxlen=1000))  # receive time - stamp
+    last_valid_speed_s: float | None = None  # receive time of the last accepted speed
+    proc_total_s: float = 0.0  # estimator time summed over all states
+    unreadable: Counter = field(default_factory=Counter)  # "speed"/"accel" -> messages not decoded
+    record_errors: int = 0  # writes to a recording sink that failed (the node keeps running)
+
+
+class Pipeline:
+    """Policy, fusion and estimator chained; see the module docstring.
+
+    Parameters
+    ----------
+    estimator : object or None
+        ``update(t_s, v_mps, a_mps2) -> Metrics`` and ``reset()``; None when no table is loaded
+        (every state is then dropped as ``no_estimator``).
+    policy : PolicyConfig, optional
+        Thresholds of the input policy.
+    fusion : SpeedAccelFilter, optional
+        The speed/acceleration filter.
+    trigger : {"speed", "any"}
+        "speed": a state per speed sample; "any": also one per acceleration sample.
+    clock : callable, optional
+        Seconds of a monotonic clock, used to time the estimator (default
+        `time.perf_counter`; tests pass a fake clock).
+    """
+
+    def __init__(self, estimator, policy: PolicyConfig | None = None,
+                 fusion: SpeedAccelFilter | None = None, trigger: str = "speed",
+                 clock: Callable[[], float] = time.perf_counter):
+        _check_trigger(trigger)
+        self.estimator = estimator
+        self.policy = InputPolicy(policy or PolicyConfig())
+        self.fusion = fusion or SpeedAccelFilter()
+        self.trigger = trigger
+        self.clock = clock
+        self.stats = PipelineStats()
+        self.rates = {"speed": RateMeter(), "accel": RateMeter()}
+        self._last_state_s: float | None = None
+
+    @classmethod
+    def from_params(cls, params: NodeParams, estimator=None,
+                    clock: Callable[[], float] = time.perf_counter) -> Pipeline:
+        """The chain the node and the replay run for `params` (policy, fusion, trigger)."""
+        return cls(estimator, params.policy_config(), params.fusion_filter(),
+                   params.fusion_trigger, clock)
+
+    def configure(self, params: NodeParams) -> None:
+        """Apply changed parameters (policy thresholds, fusion noise, trigger); the fusion's
+        state and the counters are kept. The estimator is swapped by `set_estimator`."""
+        _check_trigger(params.fusion_trigger)
+        self.policy.config = params.policy_config()
+        self.fusion.configure(params.speed_noise_mps, params.accel_noise_mps2,
+                              params.accel_timeout_s)
+        self.trigger = params.fusion_trigger
+
+    def count_unreadable(self, stream: str) -> None:
+        """Count a message of `stream` ("speed"/"accel") that could not be decoded."""
+        self.stats.unreadable[stream] += 1
+
+    def count_record_error(self) -> None:
+        """Count a failed write to a recording sink."""
+        self.stats.record_errors += 1
+
+    def set_estimator(self, estimator) -> None:
+        """Swap the estimator (parameters changed); the transient history restarts."""
+        self.estimator = estimator
+        self._last_state_s = None
+
+    def reset(self) -> None:
+        """Restart the estimator's and the fusion's history (after a time reset or a gap)."""
+        if self.estimator is not None:
+            self.estimator.reset()
+        self.fusion.reset()
+        self._last_state_s = None
+
+    def on_speed(self, t_s: float, v_mps: float, now_s: float):
+        """Process a speed sample; returns Metrics or None."""
+        self.stats.received["speed"] += 1
+        self.rates["speed"].add(now_s)
+        d = self.policy.check_speed(t_s, v_mps)
+        if not d.ok:
+            return None
+        self.stats.last_valid_speed_s = now_s
+        if d.action == "reset":
+            self.reset()
+        state = self.fusion.on_speed(float(t_s), d.value)
+        return self._evaluate(state, now_s)
+
+    def on_accel(self, t_s: float, a_mps2: float, now_s: float):
+        """Process an acceleration sample; returns Metrics (trigger "any") or None."""
+        self.stats.received["accel"] += 1
+        self.rates["accel"].add(now_s)
+        d = self.policy.check_accel(t_s, a_mps2)
+        if not d.ok:
+            return None
+        if d.action == "reset":
+            # an acceleration gap only invalidates the held acceleration, not the speed history
+            self.fusion.forget_accel()
+        state = self.fusion.on_accel(float(t_s), d.value)
+        if self.trigger != "any" or state is None:
+            return None
+        return self._evaluate(state, now_s)
+
+    def _evaluate(self, state, now_s: float):
+        t, v, a = state
+        if self.estimator is None:
+            self.stats.dropped["no_estimator"] += 1
+            return None
+        if self._last_state_s is not None and t <= self._last_state_s:
+            self.stats.dropped["out_of_order"] += 1
+            return None
+        if not self.policy.check_burst(t):  # counted by the policy as "burst"
+            return None
+        t0 = self.clock()
+        try:
+            metrics = self.estimator.update(t, v, a)
+        except ValueError:
+            self.stats.dropped["estimator_rejected"] += 1
+            return None
+        dt = self.clock() - t0
+        self.stats.proc_s.append(dt)
+        self.stats.proc_total_s += dt
+        self.stats.lag_s.append(now_s - t)
+        self.stats.processed += 1
+        self._last_state_s = t
+        return metrics
+
+
+def _check_trigger(trigger: str) -> None:
+    if trigger not in FUSION_TRIGGERS:
+        raise ValueError(f"fusion_trigger must be one of {list(FUSION_TRIGGERS)}, got {trigger!r}")
+
+
+def percentile(values, q: float) -> float:
+    """q-th percentile (0..100) of a sequence, NaN when empty (linear interpolation)."""
+    xs = sorted(values)
+    if not xs:
+        return math.nan
+    k = (len(xs) - 1) * q / 100.0
+    lo = math.floor(k)
+    hi = min(lo + 1, len(xs) - 1)
+    return xs[lo] + (xs[hi] - xs[lo]) * (k - lo)

@@ -1,0 +1,291 @@
+"""Read speed and acceleration from ROS 2 MCAP drive logs, without ROS.
+
+A drive log is a bare ``.mcap`` file or a rosbag2 folder (``metadata.yaml`` plus one or more
+``.mcap`` storage files). Messages are CDR-deserialised with the ``rosbags`` ROS 2 Jazzy type
+store. The reader streams records in file order, so it reads a truncated file (a recorder that
+was killed) up to the last complete record and reports the truncation instead of failing.
+
+The supported input types and the field each one maps to are those of the message registry
+(`ride_comfort_node.messages.registry`), the same the node reads; with
+``imu_gravity_compensation="orientation"`` an Imu's x acceleration is gravity-compensated as in
+the node. A message that cannot be decoded or read is skipped and counted in
+``ReadReport.problems``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+from mcap.records import Channel, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+
+from ride_comfort_node.messages.cdr import deserialize
+from ride_comfort_node.messages.registry import (
+    ACCEL_TYPES,
+    FLOAT_TYPES,
+    SPEED_TYPES,
+    InputType,
+    accel_input,
+    normalise_type,
+    speed_input,
+)
+from ride_comfort_node.messages.topics import OUTPUT_PREFIX
+
+__all__ = [
+    "DriveLog",
+    "DriveLogError",
+    "RawMessage",
+    "ReadReport",
+    "Series",
+    "detect_topics",
+    "iter_raw",
+    "read_drive_log",
+    "storage_files",
+]
+
+
+class DriveLogError(ValueError):
+    """The drive log cannot be used (missing file, no usable topic, unsupported type)."""
+
+
+# --------------------------------------------------------------------------- raw reading
+
+
+@dataclass
+class RawMessage:
+    """One message record: topic, type, log time (ns), publish time (ns) and CDR bytes."""
+
+    topic: str
+    msgtype: str
+    log_time_ns: int
+    publish_time_ns: int
+    data: bytes
+
+
+@dataclass
+class ReadReport:
+    """What a tolerant read found: files read, per-topic type and count, problems met."""
+
+    files: list[Path] = field(default_factory=list)
+    topics: dict[str, str] = field(default_factory=dict)  # topic -> msgtype
+    counts: dict[str, int] = field(default_factory=dict)  # topic -> messages read
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    truncated: bool = False
+    problems: list[str] = field(default_factory=list)
+
+
+def storage_files(path: str | Path) -> list[Path]:
+    """The ``.mcap`` files of a drive log: the file itself, or a rosbag2 folder's storage files.
+
+    For a folder, ``metadata.yaml`` ``relative_file_paths`` gives the order; without it (or if
+    it is unreadable) the folder's ``*.mcap`` files are taken in name order.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise FileNotFoundError(f"drive log {p} does not exist")
+    if p.is_file():
+        return [p]
+    meta = p / "metadata.yaml"
+    files: list[Path] = []
+    if meta.exists():
+        try:
+            info = yaml.safe_load(meta.read_text()) or {}
+            rel = info.get("rosbag2_bagfile_information", {}).get("relative_file_paths", [])
+            files = [p / r for r in rel if (p / r).exists()]
+        except Exception:  # a damaged metadata.yaml: fall back to globbing
+            files = []
+    if not files:
+        files = sorted(p.glob("*.mcap"))
+    if not files:
+        raise DriveLogError(f"drive log folder {p} holds no .mcap storage file")
+    return files
+
+
+def iter_raw(path: str | Path, report: ReadReport | None = None) -> Iterator[RawMessage]:
+    """Yield every message of a drive log in file order, tolerating truncation and damage.
+
+    Problems (truncated file, bad chunk, unknown record) end the read of that file; they are
+    recorded in ``report`` (if given) and the messages read so far stay valid.
+    """
+    report = report if report is not None else ReadReport()
+    for f in storage_files(path):
+        report.files.append(f)
+        schemas: dict[int, str] = {}
+        channels: dict[int, tuple[str, str]] = {}
+        with open(f, "rb") as fh:
+            try:
+                for rec in StreamReader(fh, record_size_limit=1 << 30).records:
+                    if isinstance(rec, Message):
+                        ch = channels.get(rec.channel_id)
+                        if ch is None:
+                            continue
+                        report.counts[ch[0]] = report.counts.get(ch[0], 0) + 1
+                        yield RawMessage(ch[0], ch[1], rec.log_time, rec.publish_time, rec.data)
+                    elif isinstance(rec, Schema):
+                        schemas[rec.id] = rec.name
+                    elif isinstance(rec, Channel):
+                        msgtype = schemas.get(rec.schema_id, "")
+                        if msgtype:
+                            msgtype = normalise_type(msgtype)
+                        channels[rec.id] = (rec.topic, msgtype)
+                        report.topics.setdefault(rec.topic, msgtype)
+                    elif isinstance(rec, Metadata):
+                        report.metadata[rec.name] = dict(rec.metadata)
+            except Exception as exc:  # noqa: BLE001 - any damage ends this file's read
+                report.truncated = True
+                pos = fh.tell()
+                report.problems.append(
+                    f"{f}: unreadable after byte {pos} ({type(exc).__name__}: {exc}); "
+                    "messages before that point were read"
+                )
+
+
+# --------------------------------------------------------------------------- series
+
+
+@dataclass
+class Series:
+    """A scalar signal from one topic: times (s) and values, in arrival order.
+
+    ``t_s`` is the header stamp when the type has one (and it is set), else the log (receive)
+    time; ``log_ns`` the log (receive) times in ns; ``data`` the raw CDR bytes of each message.
+    """
+
+    topic: str
+    msgtype: str
+    t_s: np.ndarray
+    values: np.ndarray
+    log_ns: np.ndarray
+    data: list[bytes]
+
+
+@dataclass
+class DriveLog:
+    """Speed (m/s) and acceleration (m/s^2) series read from a drive log, with the read report."""
+
+    path: Path
+    speed: Series
+    accel: Series | None
+    report: ReadReport
+
+
+def _pick(candidates: dict[str, str], counts: dict[str, int], registry: dict, word: str):
+    """Choose a topic: preferred type first, then the topic name hint, then message count."""
+    types = list(registry)
+
+    def score(topic: str):
+        t = candidates[topic]
+        typed = t not in FLOAT_TYPES
+        hinted = word in topic.lower()
+        return (hinted or typed, typed and hinted, -types.index(t), counts.get(topic, 0))
+
+    usable = [
+        tp
+        for tp, t in candidates.items()
+        if t in types and not tp.startswith(OUTPUT_PREFIX) and counts.get(tp, 0) > 0
+    ]
+    # A bare Float32/Float64 topic is only taken when its name says what it is.
+    usable = [tp for tp in usable if score(tp)[0]]
+    return max(usable, key=score) if usable else None
+
+
+def detect_topics(
+    report: ReadReport, speed_topic: str | None = None, accel_topic: str | None = None
+) -> tuple[str, str | None]:
+    """Resolve the speed and acceleration topics (given, or auto-detected among supported types).
+
+    Raises DriveLogError naming the topics present when no speed topic can be found, or when a
+    given topic is absent or of an unsupported type.
+    """
+    present = ", ".join(f"{t} [{m or 'unknown schema'}]" for t, m in sorted(report.topics.items()))
+    for role, topic, types in (("speed", speed_topic, SPEED_TYPES), ("accel", accel_topic, ACCEL_TYPES)):
+        if topic is None:
+            continue
+        if topic not in report.topics:
+            raise DriveLogError(f"--{role}-topic {topic!r} is not in the log; topics: {present}")
+        if report.topics[topic] not in types:
+            raise DriveLogError(
+                f"--{role}-topic {topic!r} has type {report.topics[topic]!r}; supported: {list(types)}"
+            )
+    if speed_topic is None:
+        speed_topic = _pick(report.topics, report.counts, SPEED_TYPES, "speed")
+        if speed_topic is None:
+            speed_topic = _pick(report.topics, report.counts, SPEED_TYPES, "vel")
+    if speed_topic is None:
+        raise DriveLogError(
+            f"no speed topic found (supported types {list(SPEED_TYPES)}; a Float32/Float64 topic "
+            f"needs 'speed' in its name or --speed-topic); topics: {present or 'none'}"
+        )
+    if accel_topic is None:
+        rest = {k: v for k, v in report.topics.items() if k != speed_topic}
+        accel_topic = _pick(rest, report.counts, ACCEL_TYPES, "accel")
+        if accel_topic is None:
+            accel_topic = _pick(rest, report.counts, ACCEL_TYPES, "imu")
+    return speed_topic, accel_topic
+
+
+def read_drive_log(
+    path: str | Path, speed_topic: str | None = None, accel_topic: str | None = None,
+    imu_gravity_compensation: str = "none",
+) -> DriveLog:
+    """Read the speed and (if present) acceleration series of a drive log.
+
+    Topics are auto-detected unless given. A truncated or damaged file is read up to the damage;
+    ``DriveLog.report.problems`` says what was lost. `imu_gravity_compensation` as the node's
+    parameter of that name. Raises FileNotFoundError or DriveLogError.
+    """
+    report = ReadReport()
+    wanted = set(SPEED_TYPES) | set(ACCEL_TYPES)
+    raw: dict[str, list[RawMessage]] = {}
+    for m in iter_raw(path, report):
+        if m.msgtype in wanted and not m.topic.startswith(OUTPUT_PREFIX):
+            raw.setdefault(m.topic, []).append(m)
+    if not report.topics and report.problems:
+        raise DriveLogError(f"drive log {path} is unreadable: {report.problems[0]}")
+    speed_topic, accel_topic = detect_topics(report, speed_topic, accel_topic)
+    speed = _series(raw.get(speed_topic, []), speed_topic, report,
+                    speed_input(report.topics[speed_topic]))
+    if speed.t_s.size == 0:
+        raise DriveLogError(f"speed topic {speed_topic!r} has no readable message")
+    accel = None
+    if accel_topic is not None:
+        accel = _series(raw.get(accel_topic, []), accel_topic, report,
+                        accel_input(report.topics[accel_topic], imu_gravity_compensation))
+    return DriveLog(Path(path), speed, accel, report)
+
+
+def _series(msgs: list[RawMessage], topic: str, report: ReadReport, spec: InputType) -> Series:
+    """The samples of one topic, read by the registry's `spec` exactly as the node reads them;
+    a message that cannot be deserialised or read is skipped and counted in the report."""
+    msgtype = report.topics[topic]
+    t = np.empty(len(msgs))
+    v = np.empty(len(msgs))
+    log_ns = np.empty(len(msgs), dtype=np.int64)
+    data: list[bytes] = []
+    k = 0
+    bad: dict[str, int] = {}
+    for m in msgs:
+        try:
+            msg = deserialize(m.data, msgtype)
+        except Exception:  # noqa: BLE001 - a corrupt message is skipped and counted
+            bad["failed to deserialise"] = bad.get("failed to deserialise", 0) + 1
+            continue
+        try:
+            stamp_s, v[k] = spec.extract(msg)
+        except (ValueError, AttributeError, TypeError) as exc:  # as the node: unreadable
+            why = f"unreadable ({exc})"
+            bad[why] = bad.get(why, 0) + 1
+            continue
+        # No or a zero header stamp (unset by the publisher): the log (receive) time instead.
+        t[k] = stamp_s if stamp_s is not None else m.log_time_ns * 1e-9
+        log_ns[k] = m.log_time_ns
+        data.append(m.data)
+        k += 1
+    for why, n in bad.items():
+        report.problems.append(f"{topic}: {n} message(s) of {msgtype} {why}, skipped")
+    return Series(topic, msgtype, t[:k], v[:k], log_ns[:k], data)
+

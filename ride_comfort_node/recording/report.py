@@ -1,0 +1,148 @@
+"""PNG report of a ride-comfort recording: a_w curves and the PSD surface G(n, t).
+
+Reads an MCAP written by ``McapSink`` (node or replay): the ``/ride_comfort/<seat>/a_w/*``
+and ``/ride_comfort/input/*`` Float64 topics, the ``/ride_comfort/<seat>/psd`` arrays and the
+``ride_comfort.psd`` metadata record (spatial grid). Plots with matplotlib's Agg backend.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ride_comfort_node.messages.cdr import deserialize
+from ride_comfort_node.messages.topics import ACCEL_INPUT_TOPIC, OUTPUT_PREFIX, SPEED_INPUT_TOPIC
+from ride_comfort_node.recording.drivelog import ReadReport, iter_raw
+
+__all__ = ["Recording", "read_recording", "write_report"]
+
+_P = re.escape(OUTPUT_PREFIX)
+_AW = re.compile(rf"^{_P}/(?P<seat>[^/]+)/a_w/(?P<axis>x|y|z|total)$")
+_PSD = re.compile(rf"^{_P}/(?P<seat>[^/]+)/psd$")
+
+
+@dataclass
+class Recording:
+    """Time histories read back from a recording (times in s since the first metric)."""
+
+    a_w: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = field(default_factory=dict)
+    speed: tuple[np.ndarray, np.ndarray] | None = None
+    accel: tuple[np.ndarray, np.ndarray] | None = None
+    psd: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)  # t, (T,3,N)
+    n_cycles_per_m: np.ndarray | None = None
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    problems: list[str] = field(default_factory=list)
+
+
+def read_recording(path) -> Recording:
+    """Read metrics and PSD of a ride-comfort MCAP (tolerant of truncation)."""
+    rep = ReadReport()
+    cols: dict[str, tuple[list, list]] = {}
+    psd: dict[str, tuple[list, list]] = {}
+    for m in iter_raw(path, rep):
+        if m.msgtype == "std_msgs/msg/Float64" and m.topic.startswith(OUTPUT_PREFIX + "/"):
+            c = cols.setdefault(m.topic, ([], []))
+            c[0].append(m.log_time_ns)
+            c[1].append(np.frombuffer(m.data, "<f8", 1, 4)[0])
+        elif m.msgtype == "std_msgs/msg/Float64MultiArray" and _PSD.match(m.topic):
+            msg = deserialize(m.data, m.msgtype)
+            shape = [d.size for d in msg.layout.dim]
+            p = psd.setdefault(_PSD.match(m.topic)["seat"], ([], []))
+            p[0].append(m.log_time_ns)
+            p[1].append(np.asarray(msg.data).reshape(shape))
+    rec = Recording(metadata=rep.metadata, problems=rep.problems)
+    t_all = [v[0][0] for v in cols.values() if v[0]]
+    if not t_all:
+        raise ValueError(f"{path}: no {OUTPUT_PREFIX} metric topic found (is it a ride-comfort recording?)")
+    t0 = min(t_all)
+
+    def series(c):
+        return (np.asarray(c[0]) - t0) * 1e-9, np.asarray(c[1], dtype=float)
+
+    for topic, c in cols.items():
+        if topic == SPEED_INPUT_TOPIC:
+            rec.speed = series(c)
+        elif topic == ACCEL_INPUT_TOPIC:
+            rec.accel = series(c)
+        elif (mt := _AW.match(topic)) is not None:
+            rec.a_w.setdefault(mt["seat"], {})[mt["axis"]] = series(c)
+    for seat, (t, arrays) in psd.items():
+        rec.psd[seat] = ((np.asarray(t) - t0) * 1e-9, np.stack(arrays))
+    grid = rep.metadata.get("ride_comfort.psd", {}).get("n_cycles_per_m")
+    if grid:
+        rec.n_cycles_per_m = np.asarray(json.loads(grid), dtype=float)
+    return rec
+
+
+def write_report(path, out_dir) -> list[Path]:
+    """Write ``a_w.png`` and ``psd_surface.png`` for a recording into ``out_dir``; returns paths."""
+    import matplotlib  # lazy: ~1.2 s to import, only the report draws
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+
+    rec = read_recording(path)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    md = rec.metadata.get("ride_comfort", {})
+    title = f"{Path(path).name}  road {md.get('road_class', '?')}, {md.get('method', '?')}"
+    files = []
+
+    seats = sorted(rec.a_w)
+    fig, axes = plt.subplots(len(seats) + 1, 1, figsize=(10, 2.6 * (len(seats) + 1)), sharex=True,
+                             constrained_layout=True)
+    axes = np.atleast_1d(axes)
+    for ax, seat in zip(axes, seats):
+        for axis in ("x", "y", "z", "total"):
+            if axis in rec.a_w[seat]:
+                t, y = rec.a_w[seat][axis]
+                ax.plot(t, y, lw=1.8 if axis == "total" else 1.0,
+                        label="a_v (total)" if axis == "total" else f"a_w,{axis}")
+        ax.set_ylabel(f"{seat}\nm/s²")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper left", fontsize=8, ncols=4)
+    ax = axes[-1]
+    if rec.speed is not None:
+        ax.plot(*rec.speed, color="k", label="speed (m/s)")
+    if rec.accel is not None:
+        ax.plot(*rec.accel, color="tab:red", lw=0.8, label="acceleration (m/s²)")
+    ax.set_xlabel("time (s)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", fontsize=8)
+    axes[0].set_title(f"ISO 2631-1 weighted RMS — {title}")
+    f = out / "a_w.png"
+    fig.savefig(f, dpi=110)
+    plt.close(fig)
+    files.append(f)
+
+    if rec.psd:
+        seats_p = sorted(rec.psd)
+        fig, axes = plt.subplots(1, len(seats_p), figsize=(6 * len(seats_p), 4.5),
+                                 constrained_layout=True, squeeze=False)
+        for ax, seat in zip(axes[0], seats_p):
+            t, g = rec.psd[seat]  # (T, 3, N), rows x, y, z
+            gz = g[:, 2 if g.shape[1] == 3 else 0, :]
+            n = rec.n_cycles_per_m if rec.n_cycles_per_m is not None else np.arange(gz.shape[1])
+            pos = gz[np.isfinite(gz) & (gz > 0)]
+            if pos.size == 0 or t.size < 2:
+                ax.text(0.5, 0.5, "no positive PSD values", transform=ax.transAxes, ha="center")
+                continue
+            vmax = pos.max()
+            im = ax.pcolormesh(t, n, np.where(gz > 0, gz, np.nan).T, shading="nearest",
+                               norm=LogNorm(vmin=vmax * 1e-6, vmax=vmax), cmap="viridis")
+            ax.set_yscale("log")
+            ax.set_xlabel("time (s)")
+            ax.set_ylabel("spatial frequency n (cycles/m)")
+            ax.set_title(f"{seat}: weighted G_z(n, t)")
+            fig.colorbar(im, ax=ax, label="(m/s²)²/(cycles/m)")
+        fig.suptitle(title)
+        f = out / "psd_surface.png"
+        fig.savefig(f, dpi=110)
+        plt.close(fig)
+        files.append(f)
+    return files

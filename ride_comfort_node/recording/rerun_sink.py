@@ -1,0 +1,270 @@
+"""Rerun logging of comfort metrics, inputs and the PSD evolution, with a default blueprint.
+
+Entities (``seat`` = an estimator seat, ``axis`` in x, y, z):
+
+- ``/ride_comfort/<seat>/a_w/{x,y,z,total}`` Scalars — weighted RMS a_w and a_v, m/s^2
+- ``/ride_comfort/<seat>/comfort`` TextLog — ISO 2631-1 Annex C label, logged when it changes
+- ``/vehicle/speed`` (m/s) and ``/vehicle/accel`` (m/s^2) Scalars — the state's inputs
+- ``/ride_comfort/<seat>/psd/<axis>`` BarChart — current weighted spatial PSD G(n),
+  (m/s^2)^2/(cycles/m), bars at ``log10(n / (cycles/m))``
+- ``/ride_comfort/<seat>/psd/spectrogram`` Tensor — ``log10 G(n, t)`` of the seat's vertical
+  (else first) axis, rows = spatial frequency (log-spaced, low n first), columns = the last
+  ``spectrogram_window_s`` of time, newest on the right (a scrolling heatmap)
+
+Timelines: ``time`` (duration since the first state) and ``stamp`` (the state's absolute time
+stamp). The sink keeps its own ``rr.RecordingStream`` (no global recording) and batches scalar
+rows, sending them with ``send_columns`` every ``max_batch`` states or ``flush_interval_s`` of
+wall time, so logging costs little per state when replaying fast and stays live on a node.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+
+import numpy as np
+
+MODES = ("save", "spawn", "connect", "serve")
+
+
+def blueprint(seats, axes_by_seat):
+    """Default layout: a_w per seat | speed, acceleration and labels | PSD bars and spectrogram."""
+    import rerun.blueprint as rrb  # lazy: rerun costs ~0.8 s to import, needed only when on
+
+    aw = [rrb.TimeSeriesView(origin=f"/ride_comfort/{s}/a_w", name=f"{s}: a_w, a_v (m/s²)")
+          for s in seats]
+    top = rrb.Horizontal(*aw) if len(aw) > 1 else aw[0]
+    mid = rrb.Horizontal(
+        rrb.TimeSeriesView(origin="/vehicle", name="speed (m/s), acceleration (m/s²)"),
+        rrb.TextLogView(origin="/ride_comfort", name="comfort (ISO 2631-1 Annex C)"),
+    )
+    psd_views = []
+    for s in seats:
+        psd_views.append(rrb.BarChartView(origin=f"/ride_comfort/{s}/psd",
+                                          contents=[f"/ride_comfort/{s}/psd/{a}" for a in axes_by_seat[s]],
+                                          name=f"{s}: G(n), x = log10 n"))
+        psd_views.append(rrb.TensorView(origin=f"/ride_comfort/{s}/psd/spectrogram",
+                                        name=f"{s}: log10 G(n, t)"))
+    bottom = rrb.Horizontal(*psd_views)
+    return rrb.Blueprint(rrb.Vertical(top, mid, bottom, row_shares=[2, 2, 3]),
+                         collapse_panels=True)
+
+
+class RerunSink:
+    """Log ``solver.estimator.Metrics`` to Rerun.
+
+    Parameters
+    ----------
+    mode : "save" (write ``path``, an .rrd file), "spawn" (start a viewer), "connect"
+        (to a viewer's gRPC ``url``, default ``rerun+http://127.0.0.1:9876/proxy``) or
+        "serve" (gRPC server plus web viewer on ``web_port``).
+    seat_rows : seat -> axis -> row of ``Metrics.psd`` (``params.Engine.seat_rows``); without it
+        no PSD is logged.
+    spectrogram_window_s : time span shown by the scrolling spectrogram, s (> 0).
+    spectrogram_columns : its number of columns (time resolution window/columns), >= 2.
+    psd_refresh_s : data time between re-logs of the PSD bars and the spectrogram image, s
+        (> 0); each re-log stores the whole image, so this sets the .rrd size and logging cost.
+    max_bins : at most this many spatial-frequency rows/bars (subsampled from the grid).
+    """
+
+    def __init__(
+        self,
+        mode: str = "save",
+        path=None,
+        url: str | None = None,
+        *,
+        seat_rows: dict[str, dict[str, int]] | None = None,
+        application_id: str = "ride_comfort",
+        recording_id: str | None = None,
+        spectrogram_window_s: float = 20.0,
+        spectrogram_columns: int = 100,
+        psd_refresh_s: float = 1.0,
+        max_bins: int = 128,
+        max_batch: int = 256,
+        flush_interval_s: float = 0.1,
+        web_port: int | None = None,
+        open_browser: bool = False,
+    ):
+        import rerun as rr  # lazy: ~0.8 s to import, needed only when recording to Rerun
+
+        if mode not in MODES:
+            raise ValueError(f"mode={mode!r}: allowed {MODES}")
+        if mode == "save" and not path:
+            raise ValueError("mode='save' needs path (an .rrd file)")
+        for name, value in (("spectrogram_window_s", spectrogram_window_s),
+                            ("psd_refresh_s", psd_refresh_s),
+                            ("flush_interval_s", flush_interval_s)):
+            if not value > 0:
+                raise ValueError(f"{name}={value}: must be > 0 s")
+        if int(spectrogram_columns) < 2:
+            raise ValueError(f"spectrogram_columns={spectrogram_columns}: must be >= 2")
+        if int(max_bins) < 2 or int(max_batch) < 1:
+            raise ValueError(f"max_bins={max_bins} must be >= 2 and max_batch={max_batch} >= 1")
+        self._rr = rr
+        self.rec = rr.RecordingStream(application_id, recording_id=recording_id)
+        self.mode = mode
+        self.url = url
+        if mode == "save":
+            self.rec.save(path)
+        elif mode == "spawn":
+            self.rec.spawn()
+        elif mode == "connect":
+            self.rec.connect_grpc(url)
+        else:
+            self.url = self.rec.serve_grpc()
+            rr.serve_web_viewer(web_port=web_port, open_browser=open_browser, connect_to=self.url)
+        self.seat_rows = seat_rows
+        self._win = float(spectrogram_window_s)
+        self._ncol = int(spectrogram_columns)
+        self._refresh = float(psd_refresh_s)
+        self._max_bins = int(max_bins)
+        self._max_batch = int(max_batch)
+        self._flush_interval = float(flush_interval_s)
+        self._t0: float | None = None
+        self._rows: list[tuple] = []  # (t, stamp, v, a, {entity: value})
+        self._texts: list[tuple[float, float, str, str]] = []
+        self._labels: dict[str, str] = {}
+        self._last_send = time.monotonic()
+        self._bins: np.ndarray | None = None
+        self._spec: dict[str, deque] = {}
+        self._next_col_t = -np.inf
+        self._next_spec_t = -np.inf
+        self._started = False
+        self.closed = False
+
+    # ------------------------------------------------------------------ helpers
+
+    def _start(self, metrics, n) -> None:
+        rr = self._rr
+        seats = list(metrics.a_w)
+        axes = {s: list(self.seat_rows.get(s, {})) if self.seat_rows else [] for s in seats}
+        self.rec.send_blueprint(blueprint(seats, axes), make_active=True, make_default=True)
+        for s in seats:
+            for ax in [*metrics.a_w[s], "total"]:
+                label = "a_v (total)" if ax == "total" else f"a_w {ax}"
+                self.rec.log(f"/ride_comfort/{s}/a_w/{ax}", rr.SeriesLines(names=label), static=True)
+        self.rec.log("/vehicle/speed", rr.SeriesLines(names="speed (m/s)"), static=True)
+        self.rec.log("/vehicle/accel", rr.SeriesLines(names="acceleration (m/s²)"), static=True)
+        if n is not None and self.seat_rows:
+            n = np.asarray(n, dtype=float)
+            self._bins = np.unique(np.linspace(0, n.size - 1, min(n.size, self._max_bins)).round().astype(int))
+            self._logn = np.log10(n[self._bins])
+            widths = np.gradient(self._logn) if self._logn.size > 1 else np.ones(1)
+            self._widths = widths.astype(np.float32)
+            self._logn32 = self._logn.astype(np.float32)
+            for s in seats:
+                self._spec[s] = deque(maxlen=self._ncol)
+                for ax in self.seat_rows.get(s, {}):
+                    self.rec.log(f"/ride_comfort/{s}/psd/{ax}",
+                                 rr.BarChart(np.zeros(self._bins.size, np.float32),
+                                             abscissa=self._logn32, widths=self._widths),
+                                 static=True)
+        self._started = True
+
+    def _spec_row(self, seat: str) -> int | None:
+        rows = self.seat_rows.get(seat, {})
+        if not rows:
+            return None
+        return rows.get("z", next(iter(rows.values())))
+
+    # ------------------------------------------------------------------ public API
+
+    def log_metrics(self, metrics, n=None) -> None:
+        """Log one state; ``n`` is the spatial grid (cycles/m) of ``metrics.psd``'s columns."""
+        if self.closed:
+            raise ValueError("RerunSink is closed")
+        if not self._started:
+            self._start(metrics, n)
+        t = float(metrics.t_s)
+        if self._t0 is None:
+            self._t0 = t
+        rel = t - self._t0
+        values = {}
+        for s, axes in metrics.a_w.items():
+            for ax, val in axes.items():
+                values[f"/ride_comfort/{s}/a_w/{ax}"] = val
+            if s in metrics.a_v:
+                values[f"/ride_comfort/{s}/a_w/total"] = metrics.a_v[s]
+        a = np.nan if metrics.a_mps2 is None else float(metrics.a_mps2)
+        self._rows.append((rel, t, float(metrics.v_mps), a, values))
+        for s, label in metrics.label.items():
+            if self._labels.get(s) != label:
+                self._labels[s] = label
+                self._texts.append((rel, t, s, label))
+        if self._bins is not None and metrics.psd is not None:
+            self._log_psd(rel, t, np.asarray(metrics.psd))
+        if len(self._rows) >= self._max_batch or time.monotonic() - self._last_send > self._flush_interval:
+            self.flush()
+
+    def _log_psd(self, rel: float, t: float, psd: np.ndarray) -> None:
+        rr = self._rr
+        if rel >= self._next_col_t:  # one spectrogram column per window/columns of time
+            self._next_col_t = rel + self._win / self._ncol
+            for s in self._spec:
+                r = self._spec_row(s)
+                if r is None:
+                    continue
+                g = psd[r, self._bins]
+                # log10 with a floor 12 decades below the peak: zeros (standstill) stay finite.
+                floor = max(float(g.max()), 1e-300) * 1e-12
+                self._spec[s].append(np.log10(np.maximum(g, floor)).astype(np.float32))
+        if rel < self._next_spec_t:
+            return
+        # Bars and the whole spectrogram image are re-logged every psd_refresh_s of data time.
+        self._next_spec_t = rel + self._refresh
+        self.rec.set_time("time", duration=rel)
+        self.rec.set_time("stamp", timestamp=t)
+        for s, rows in self.seat_rows.items():
+            for ax, row in rows.items():
+                # abscissa and widths were logged once, static: only values per refresh
+                self.rec.log(f"/ride_comfort/{s}/psd/{ax}",
+                             rr.BarChart.from_fields(values=psd[row, self._bins].astype(np.float32)))
+        for s, cols in self._spec.items():
+            img = np.full((self._bins.size, self._ncol), np.nan, dtype=np.float32)
+            if cols:
+                img[::-1, self._ncol - len(cols):] = np.stack(cols, axis=1)  # low n at bottom
+            self.rec.log(f"/ride_comfort/{s}/psd/spectrogram",
+                         rr.Tensor(img, dim_names=["n (log-spaced, high at top)", "time (newest right)"]))
+
+    def flush(self) -> None:
+        """Send the buffered scalar rows and text events."""
+        rr = self._rr
+        if self._rows:
+            rel = np.array([r[0] for r in self._rows])
+            stamp = np.array([r[1] for r in self._rows])
+            idx = [rr.TimeColumn("time", duration=rel), rr.TimeColumn("stamp", timestamp=stamp)]
+            self.rec.send_columns("/vehicle/speed", idx,
+                                  rr.Scalars.columns(scalars=np.array([r[2] for r in self._rows])))
+            acc = np.array([r[3] for r in self._rows])
+            ok = np.isfinite(acc)
+            if ok.any():
+                self.rec.send_columns(
+                    "/vehicle/accel",
+                    [rr.TimeColumn("time", duration=rel[ok]), rr.TimeColumn("stamp", timestamp=stamp[ok])],
+                    rr.Scalars.columns(scalars=acc[ok]))
+            for entity in self._rows[0][4]:
+                vals = np.array([r[4].get(entity, np.nan) for r in self._rows])
+                self.rec.send_columns(entity, idx, rr.Scalars.columns(scalars=vals))
+            self._rows.clear()
+        for rel, t, s, label in self._texts:
+            self.rec.set_time("time", duration=rel)
+            self.rec.set_time("stamp", timestamp=t)
+            self.rec.log(f"/ride_comfort/{s}/comfort", rr.TextLog(label, level="INFO"))
+        self._texts.clear()
+        self._last_send = time.monotonic()
+
+    def close(self) -> None:
+        """Send what is buffered and flush the recording stream (the .rrd is complete after)."""
+        if self.closed:
+            return
+        self.flush()
+        self.rec.flush()
+        if self.mode == "save":
+            self.rec.disconnect()
+        self.closed = True
+
+    def __enter__(self) -> RerunSink:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

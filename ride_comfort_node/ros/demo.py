@@ -1,0 +1,65 @@
+"""The online chain end to end, in one command: the node in one process, a drive log played into
+it over DDS from another (``play``), the node recording MCAP and Rerun, then the report.
+
+It stands in for a ``ros2 launch`` file (no launch in the ROS wheels). Both children get their
+own ROS domain id and UDPv4-only Fast DDS, so a demo does not see or disturb other ROS graphs.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from ride_comfort_node.recording.drivelog import read_drive_log
+from ride_comfort_node.recording.report import read_recording, write_report
+from ride_comfort_node.ros.process import domain_for, ros_env, start_node, stop_process
+
+__all__ = ["DemoResult", "demo"]
+
+
+@dataclass
+class DemoResult:
+    """Files written and the run's figures (max a_v per seat, m/s², from the recording)."""
+
+    recording: Path
+    rrd: Path
+    figures: list
+    max_a_v: dict
+    states: int
+    node_exit_code: int
+
+
+def demo(log_path, out_dir, *, rate: float = 1.0, road_class: str = "A",
+         method: str = "evolutionary", timeout_s: float = 600.0) -> DemoResult:
+    """Play ``log_path`` into a freshly started node that records into ``out_dir``."""
+    log = read_drive_log(log_path)  # topics and types, detected as replay does
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rec, rrd = out / "run.mcap", out / "run.rrd"
+    params = {"speed_topic": log.speed.topic, "speed_type": log.speed.msgtype,
+              "road_class": road_class, "method": method,
+              "qos_reliability": "reliable", "qos_depth": 1000,
+              "record_mcap": str(rec), "rerun": "save", "rerun_path": str(rrd)}
+    if log.accel is not None:
+        params |= {"accel_topic": log.accel.topic, "accel_type": log.accel.msgtype}
+    domain = domain_for(int(time.time()) % 97)
+    node = start_node(domain, params, log_path=str(out / "node.log"))
+    try:
+        play = subprocess.run(
+            [sys.executable, "-m", "ride_comfort_node.cli", "play", str(log_path),
+             "--rate", str(rate), "--wait", "30"],
+            env=ros_env(domain), capture_output=True, text=True, timeout=timeout_s)
+        if play.returncode != 0:
+            raise RuntimeError(f"play failed:\n{play.stdout}{play.stderr}")
+        time.sleep(1.0)  # the last states reach the node
+    finally:
+        code = stop_process(node)  # SIGTERM: the node finalises its recording
+    if code != 0 or not rec.exists():
+        raise RuntimeError(f"the node exited with {code}; its log: {out / 'node.log'}")
+    r = read_recording(rec)
+    max_a_v = {s: float(axes["total"][1].max()) for s, axes in r.a_w.items() if "total" in axes}
+    states = max((axes["total"][1].size for axes in r.a_w.values() if "total" in axes), default=0)
+    return DemoResult(rec, rrd, write_report(rec, out), max_a_v, states, code)

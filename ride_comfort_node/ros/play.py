@@ -1,0 +1,94 @@
+"""Publish a ROS 2 MCAP drive log into ROS topics at recorded pace (``ros2 bag play`` stand-in).
+
+The ``ros2 bag`` CLI is not part of the ROS 2 wheels, so this publishes each message's CDR
+bytes unchanged (rclpy publishes serialized messages) at its log time, scaled by ``rate``.
+With ``clock=True`` it also publishes ``/clock`` (rosgraph_msgs/Clock) with the log time, so
+nodes started with ``use_sim_time:=true`` follow the recording.
+"""
+
+from __future__ import annotations
+
+import time
+
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from ride_comfort_node.messages.registry import message_class
+from ride_comfort_node.recording.drivelog import ReadReport, iter_raw
+
+__all__ = ["play", "schedule"]
+
+
+def schedule(log_ns: list[int], rate: float) -> list[float]:
+    """Wall-clock offsets (s) at which to publish messages logged at ``log_ns`` (pace ``rate``)."""
+    if not rate > 0:
+        raise ValueError(f"rate={rate}: must be > 0")
+    t0 = log_ns[0] if log_ns else 0
+    return [(t - t0) * 1e-9 / rate for t in log_ns]
+
+
+def play(path, *, rate: float = 1.0, loop: bool = False, clock: bool = False,
+         topics=None, ros_args=(), wait_s: float = 2.0) -> int:
+    """Publish the log; returns 0 at the end (or on Ctrl-C). Raises ValueError on bad input.
+
+    Publishing starts when every topic has a subscriber or after ``wait_s`` seconds (DDS
+    discovery takes a moment: messages published before a subscriber is matched are lost),
+    and the node lingers briefly at the end so that reliable messages in flight arrive.
+    """
+    if not rate > 0:
+        raise ValueError(f"--rate {rate}: must be > 0")
+    report = ReadReport()
+    msgs = [m for m in iter_raw(path, report) if topics is None or m.topic in topics]
+    for p in report.problems:
+        print(f"warning: {p}")
+    msgs.sort(key=lambda m: m.log_time_ns)
+    if not msgs:
+        raise ValueError(f"{path}: no message to play (topics present: {sorted(report.topics)})")
+
+    rclpy.init(args=["play", *ros_args])
+    node = rclpy.create_node("ride_comfort_play")
+    pubs = {}
+    skipped = set()
+    # a deep reliable history: a subscriber slowed down by a loaded machine still gets every
+    # recorded message (keep-last 100 overwrote unacknowledged ones under load)
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    for m in msgs:
+        if m.topic in pubs or m.topic in skipped:
+            continue
+        try:
+            pubs[m.topic] = node.create_publisher(message_class(m.msgtype), m.topic, qos)
+        except (ImportError, AttributeError, ValueError):
+            skipped.add(m.topic)
+            print(f"warning: {m.topic}: type {m.msgtype!r} not available in this ROS install; skipped")
+    clock_pub = None
+    if clock:
+        clock_pub = node.create_publisher(Clock, "/clock", 10)
+    end = time.monotonic() + max(0.0, wait_s)
+    while time.monotonic() < end and not all(p.get_subscription_count() > 0 for p in pubs.values()):
+        time.sleep(0.05)
+    offsets = schedule([m.log_time_ns for m in msgs], rate)
+    print(f"playing {len(msgs)} messages on {len(pubs)} topics, {offsets[-1]:.1f} s at rate {rate}")
+    try:
+        while True:
+            start = time.monotonic()
+            for m, off in zip(msgs, offsets):
+                if m.topic not in pubs:
+                    continue
+                delay = start + off - time.monotonic()
+                if delay > 0:
+                    time.sleep(delay)
+                if clock_pub is not None:
+                    c = Clock()
+                    c.clock.sec, c.clock.nanosec = divmod(m.log_time_ns, 1_000_000_000)
+                    clock_pub.publish(c)
+                pubs[m.topic].publish(m.data)  # serialized CDR, published as is
+            if not loop:
+                break
+        time.sleep(0.5)  # let reliable messages in flight be delivered
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

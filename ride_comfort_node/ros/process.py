@@ -1,0 +1,77 @@
+"""Child processes on their own ROS domain: environment, the node's command line, start/stop.
+
+ROS-free (no rclpy import): the latency probe, the demo and the ROS tests start the node as a
+child process with these helpers.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+
+__all__ = ["domain_for", "node_command", "ros_env", "start_node", "stop_process", "wait_until"]
+
+#: ``python -m`` target that runs the node
+NODE_MODULE = "ride_comfort_node.ros.node"
+
+
+def ros_env(domain_id: int) -> dict[str, str]:
+    """Environment for an isolated child: own domain id, UDPv4 only (no shared memory)."""
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(int(domain_id))
+    env["FASTDDS_BUILTIN_TRANSPORTS"] = "UDPv4"
+    env.setdefault("RCUTILS_LOGGING_BUFFERED_STREAM", "0")
+    return env
+
+
+def domain_for(offset: int = 0) -> int:
+    """A ROS domain id in [1, 100] from the pid (valid ids for Fast DDS on Linux: 0..101)."""
+    return 1 + (os.getpid() * 7 + offset) % 100
+
+
+def node_command(params: dict | None = None, params_file: str | None = None) -> list[str]:
+    """Command line starting the node with `params` (name -> value) as ``-p`` overrides."""
+    cmd = [sys.executable, "-m", NODE_MODULE, "--ros-args"]
+    for k, v in (params or {}).items():
+        if isinstance(v, bool):
+            v = "true" if v else "false"
+        elif isinstance(v, (list, tuple)):
+            v = "[" + ",".join(f"'{x}'" for x in v) + "]"
+        elif isinstance(v, str):
+            v = f"'{v}'" if v else "''"
+        cmd += ["-p", f"{k}:={v}"]
+    if params_file:
+        cmd += ["--params-file", params_file]
+    return cmd
+
+
+def start_node(domain_id: int, params: dict | None = None, params_file: str | None = None,
+               log_path: str | None = None) -> subprocess.Popen:
+    """Start the node in a child process; stdout+stderr go to `log_path` (or are discarded)."""
+    out = open(log_path, "w") if log_path else subprocess.DEVNULL  # noqa: SIM115 - owned by Popen
+    return subprocess.Popen(node_command(params, params_file), env=ros_env(domain_id),
+                            stdout=out, stderr=subprocess.STDOUT)
+
+
+def stop_process(proc: subprocess.Popen, timeout_s: float = 10.0) -> int:
+    """SIGTERM `proc` and wait; SIGKILL if it does not exit. Returns its exit code."""
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return proc.returncode
+
+
+def wait_until(predicate, timeout_s: float, spin=None, step_s: float = 0.05) -> bool:
+    """Call `spin(step_s)` (or sleep) until `predicate()` or `timeout_s` elapses."""
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        spin(step_s) if spin else time.sleep(step_s)
+    return bool(predicate())
