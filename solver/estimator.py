@@ -72,6 +72,8 @@ class Metrics:
     a_v : seat → point vibration total value √Σ k²a_w², m/s².
     label : seat → ISO 2631-1 Annex C comfort reaction.
     psd : (len(output_names), N) weighted spatial PSD, (m/s²)²/(cycles/m).
+    road : the identified road level these metrics were scaled to
+        (``solver.road_id.RoadEstimate``), or None for the configured road.
     """
 
     t_s: float
@@ -81,6 +83,7 @@ class Metrics:
     a_v: dict = field(default_factory=dict)
     label: dict = field(default_factory=dict)
     psd: np.ndarray | None = None
+    road: object | None = None
 
 
 class Estimator:

@@ -65,6 +65,8 @@ __all__ = [
     "band_filter",
     "class_of",
     "default_imu_output",
+    "identify_series",
+    "scaled_metrics",
     "vertical_acceleration",
 ]
 
@@ -149,6 +151,21 @@ def vertical_acceleration(f_xyz_mps2, orientation_xyzw=None) -> np.ndarray:
     r21 = 2.0 * (y * z + w * x)
     r22 = 1.0 - 2.0 * (x * x + y * y)
     return r20 * f[..., 0] + r21 * f[..., 1] + r22 * f[..., 2] - G_MPS2
+
+
+def scaled_metrics(metrics, estimate: RoadEstimate, configured_gd_n0_m3: float):
+    """``solver.estimator.Metrics`` computed for the configured road, rescaled to the level of
+    ``estimate``: every response variance is linear in G_d(n0), so a_w and a_v scale by
+    √(Ĝ/G_c), the PSD by Ĝ/G_c; comfort labels are re-read; ``road`` is set to the estimate."""
+    from .comfort import comfort_label
+
+    ratio = float(estimate.gd_n0_m3) / float(configured_gd_n0_m3)
+    k = math.sqrt(ratio)
+    a_w = {seat: {ax: v * k for ax, v in axes.items()} for seat, axes in metrics.a_w.items()}
+    a_v = {seat: v * k for seat, v in metrics.a_v.items()}
+    psd = None if metrics.psd is None else metrics.psd * ratio
+    return replace(metrics, a_w=a_w, a_v=a_v, psd=psd,
+                   label={seat: comfort_label(v) for seat, v in a_v.items()}, road=estimate)
 
 
 # --------------------------------------------------------------------------- configuration
@@ -330,16 +347,31 @@ class UnitRoughnessPredictor:
             s = 0.0
         else:
             t0, v0, a0, s0 = self._last
-            given = (a0, a_mps2) if a0 is not None and a_mps2 is not None else (None, None)
-            tt, ss, _ = substeps(t0, t, v0, v, self.max_substep_s, *given)
-            for k in range(tt.size - 1):  # sub-steps of one state (1-3 typically)
-                self._step(s0 + ss[k], s0 + ss[k + 1], tt[k + 1] - tt[k])
-            s = s0 + float(ss[-1])
+            if a0 is not None and a_mps2 is not None:
+                tt, ss, _ = substeps(t0, t, v0, v, self.max_substep_s, a0, a_mps2)
+                for k in range(tt.size - 1):  # sub-steps of one state (1-3 typically)
+                    self._step(s0 + ss[k], s0 + ss[k + 1], tt[k + 1] - tt[k])
+                s = s0 + float(ss[-1])
+            else:
+                # speed linear between the states: the same sub-steps as solver.pem.substeps
+                # in plain floats (exact distances of a linear speed)
+                dt = t - t0
+                m = max(1, math.ceil(dt / self.max_substep_s - 1e-9))
+                h = dt / m
+                s_k = s0
+                for k in range(m):
+                    va, vb = v0 + (v - v0) * k / m, v0 + (v - v0) * (k + 1) / m
+                    s_next = s_k + 0.5 * (va + vb) * h
+                    self._step(s_k, s_next, h)
+                    s_k = s_next
+                s = s_k
         self._last = (t, v, a_mps2, s)
         a = 0.0 if a_mps2 is None else float(a_mps2)
         np.matmul(self._z[:, None, :], self._p, out=self._y)  # (N, 1, J)
         y = self._y[:, 0, :]
-        w = np.exp(1j * self._omega * s)
+        w = self._w
+        np.multiply(self._omega, 1j * s, out=w)
+        np.exp(w, out=w)
         iwv = 1j * self._omega * v
         # polynomial terms on u = X·w, u' = iΩv·u, u'' = (iΩa + (iΩv)²)·u
         for k, dk in self._d.items():
@@ -417,7 +449,8 @@ class RoadIdentifier:
         self._sos = None
         self.late = 0
         self._held: RoadEstimate | None = None
-        self.estimate = self._make(math.nan, "no_imu", None, 0.0, math.nan, math.nan)
+        # before the first block closes nothing is known yet: the configured level holds
+        self.estimate = self._make(math.nan, "configured", None, 0.0, math.nan, math.nan)
         self.reset()
 
     def _set_band(self, band_hz) -> None:
@@ -605,3 +638,22 @@ class RoadIdentifier:
         g = float(self.road.gd_n0_m3)
         return RoadEstimate(t_s, g, interval, class_of(g), dof, status, self.config.level,
                             meas_rms, pred_rms)
+
+
+def identify_series(identifier: RoadIdentifier, t_state_s, v_mps, t_imu_s, a_z_mps2,
+                    a_mps2=None) -> list[RoadEstimate]:
+    """Run an identifier over recorded streams (offline): states (t, v[, a]) and IMU vertical
+    accelerations (t, a_z), merged in time (a state after the IMU samples of its instant).
+    Returns the estimate in force at each state, in the order of ``t_state_s``."""
+    ts, tv = np.asarray(t_state_s, float), np.asarray(v_mps, float)
+    ti, ai = np.asarray(t_imu_s, float), np.asarray(a_z_mps2, float)
+    aa = None if a_mps2 is None else np.asarray(a_mps2, float)
+    order = np.lexsort((np.r_[np.ones(ts.size), np.zeros(ti.size)], np.r_[ts, ti]))
+    out: list[RoadEstimate] = []
+    for j in order.tolist():
+        if j < ts.size:
+            identifier.on_state(ts[j], tv[j], None if aa is None else aa[j])
+            out.append(identifier.estimate)
+        else:
+            identifier.on_imu(ti[j - ts.size], ai[j - ts.size])
+    return out

@@ -171,3 +171,24 @@ def test_class_of_uses_the_iso_limits():
     assert class_of(g / 1.99) == "C" and class_of(g / 2.01) == "B"
     assert class_of(1e-9) == "A" and class_of(10.0) == "H"
     assert math.isclose(ISO8608_GD_N0["B"] * 4, g)
+
+
+def test_scaled_metrics_equal_the_estimator_run_at_the_identified_level(car):
+    """Linearity in G_d(n0): metrics for class A rescaled to an identified 3.7e-4 m^3 equal
+    the estimator's own metrics on a road of that level (a second, independent run)."""
+    from solver.estimator import Estimator
+    from solver.road_id import RoadEstimate, scaled_metrics
+
+    _, table = car
+    g = 3.7e-4
+    est = RoadEstimate(1.0, g, (2e-4, 6e-4), class_of(g), 50.0, "identified", 0.9, 1.0, 1.0)
+    m_a = Estimator(table, Road.from_class("A")).update(1.0, 17.0)
+    m_g = Estimator(table, Road(g)).update(1.0, 17.0)
+    s = scaled_metrics(m_a, est, ISO8608_GD_N0["A"])
+    for seat in m_g.a_v:
+        assert s.a_v[seat] == pytest.approx(m_g.a_v[seat], rel=1e-12)
+        assert s.label[seat] == m_g.label[seat]
+        for ax in m_g.a_w[seat]:
+            assert s.a_w[seat][ax] == pytest.approx(m_g.a_w[seat][ax], rel=1e-12)
+    np.testing.assert_allclose(s.psd, m_g.psd, rtol=1e-12)
+    assert s.road is est and m_a.road is None
