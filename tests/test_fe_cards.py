@@ -291,3 +291,90 @@ ENDDATA
     M = np.diag([3.0 * 2.0, 0.5 * 4.0])
     w2 = np.sort(np.linalg.eigvals(np.linalg.solve(M, K)).real)
     assert np.allclose(f, np.sqrt(w2) / (2 * np.pi), rtol=1e-10)
+
+
+def _lap_joint(tmp_path, mode):
+    """Two 2 mm steel strips 0.6 × 0.2 m overlapping over x = 0.5 … 0.6 (coplanar), plate 1
+    clamped at x = 0. mode "merged": the overlap's grids shared; "node": a CFAST (TYPE ELEM)
+    at every overlap grid location; "centre": a CFAST (TYPE PROP, GS grids) at the centre of
+    every overlap element."""
+    h, ny = 0.05, 4
+    lines = ["$ lap joint", "SOL 103", "CEND", "SPC = 1", "METHOD = 1", "BEGIN BULK",
+             "EIGRL,1,,,4", "PSHELL,1,1,0.002,1", "PSHELL,2,1,0.002,1",
+             "MAT1,1,2.1e11,,0.3,7850.",
+             "PFAST,7,0.005,-1,0,1.e10,1.e10,1.e10,1.e6,\n,1.e6,1.e6"]
+    gid = {}
+
+    def grid(plate, i, j):
+        key = (1 if mode == "merged" and plate == 2 and i <= 12 else plate, i, j)
+        if key not in gid:
+            gid[key] = len(gid) + 1
+            lines.append(f"GRID,{gid[key]},,{i * h!r},{j * h!r},0.")
+        return gid[key]
+
+    eid = {}
+    for plate, i0, i1 in ((1, 0, 12), (2, 10, 22)):
+        for i in range(i0, i1):
+            for j in range(ny):
+                eid[(plate, i, j)] = len(eid) + 1
+                g = [grid(plate, i, j), grid(plate, i + 1, j), grid(plate, i + 1, j + 1),
+                     grid(plate, i, j + 1)]
+                lines.append(f"CQUAD4,{eid[(plate, i, j)]},{plate}," + ",".join(map(str, g)))
+    n = 1000
+    if mode == "node":
+        for i in range(10, 13):
+            for j in range(ny + 1):
+                ea = eid[(1, min(i, 11), min(j, ny - 1))]
+                eb = eid[(2, min(i, 11), min(j, ny - 1))]
+                n += 1
+                lines.append(f"CFAST,{n},7,ELEM,{ea},{eb},,,,\n,{i * h!r},{j * h!r},0.")
+    elif mode == "centre":
+        for i in range(10, 12):
+            for j in range(ny):
+                n += 1
+                lines.append(f"GRID,{n},,{(i + 0.5) * h!r},{(j + 0.5) * h!r},0.")
+                lines.append(f"CFAST,{n},7,PROP,1,2,{n}")
+    lines += [f"SPC1,1,123456,{grid(1, 0, j)}" for j in range(ny + 1)]
+    lines.append("ENDDATA")
+    p = tmp_path / f"lap_{mode}.bdf"
+    p.write_text("\n".join(lines) + "\n")
+    return p
+
+
+def test_cfast_lap_joint_against_merged_nodes(tmp_path):
+    """Stiff CFASTs at every overlap grid equal the merged-node joint (measured 3e-6); at the
+    element centres (shape-function patches, TYPE PROP) the joint is a little softer
+    (measured −0.23, −1.25, −0.01, −0.005 % on the first four modes)."""
+    f = {}
+    for mode in ("merged", "node", "centre"):
+        deck = read_deck(_lap_joint(tmp_path, mode))
+        fe = assemble(deck)
+        f[mode] = solve_requested_modes(fe.K, fe.M, requested_band(deck.eigen)).freq_hz
+    assert f["merged"].size == 4 and f["merged"][0] > 0.5
+    assert np.allclose(f["node"], f["merged"], rtol=2e-5)
+    err = f["centre"] / f["merged"] - 1
+    assert np.all(err < 0) and np.all(err > -0.02)
+
+
+def test_cbush1d_and_cvisc_along_a_skew_axis(tmp_path):
+    """CBUSH1D (K, C) and CVISC (CE) between a grounded grid and a mass on a skew line: the
+    stiffness and damping act along the line only (k e eᵀ, c e eᵀ)."""
+    k, c, ce, m = 5.0e3, 7.0, 11.0, 2.0
+    e = np.array([1.0, 2.0, 2.0]) / 3.0
+    p = _write(tmp_path, "b1.bdf", f"""BEGIN BULK
+GRID,1,,0.,0.,0.,,123456
+GRID,2,,1.,2.,2.,,456
+CBUSH1D,1,1,1,2
+PBUSH1D,1,{k},{c}
+CVISC,2,2,1,2
+PVISC,2,{ce},0.
+CONM2,3,2,,{m}
+CELAS2,4,1.e3,2,1
+ENDDATA
+""")
+    fe = assemble(p)
+    rows = [fe.dof(2, i) for i in (1, 2, 3)]
+    K = fe.K_all.toarray()[np.ix_(rows, rows)]
+    B = fe.B_all.toarray()[np.ix_(rows, rows)]
+    assert np.allclose(K, k * np.outer(e, e) + np.diag([1.0e3, 0, 0]), rtol=1e-12, atol=1e-9)
+    assert np.allclose(B, (c + ce) * np.outer(e, e), rtol=1e-12, atol=1e-12)

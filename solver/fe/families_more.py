@@ -12,6 +12,7 @@ import numpy as np
 
 from . import elements_mass as em
 from . import elements_rod as er
+from . import fastener
 from .families import ElementBatch, Family, GatherContext, mat1
 from .laminate import Ply, laminate, q_isotropic, q_orthotropic
 from .scatter import node_dofs
@@ -195,7 +196,145 @@ def _scalar_kernel(key):
     return matrices
 
 
+# --------------------------------------------------------------------------- CBUSH1D, CVISC
+
+def _axis(ctx: GatherContext, e, ia, ib) -> np.ndarray:
+    d = ctx.xyz[ib] - ctx.xyz[ia]
+    cid = getattr(e, "cid", None)
+    if cid not in (None, -1) and (cid > 0 or np.linalg.norm(d) < 1e-12):
+        return ctx.coord_beta(cid, f"{e.type} {e.eid} CID")[0]
+    L = np.linalg.norm(d)
+    if L < 1e-12:
+        raise ValueError(f"{e.type} {e.eid}: coincident grids need a CID for the axis")
+    return d / L
+
+
+def _gather_axial(ctx: GatherContext, cards, family: str) -> list[ElementBatch]:
+    """CBUSH1D/PBUSH1D (K, C along the axis) and CVISC/PVISC (CE, CR along the axis)."""
+    if not cards:
+        return []
+    rows = []
+    for e in cards:
+        p = e.pid_ref
+        ga, gb = e.nodes[0], e.nodes[1]
+        if gb in (None, 0):
+            raise ValueError(f"{e.type} {e.eid}: a grounded end is not supported")
+        ia, ib = (int(i) for i in ctx.index([ga, gb], f"{e.type} {e.eid}"))
+        if e.type == "CBUSH1D":
+            if p.type != "PBUSH1D":
+                raise ValueError(f"CBUSH1D {e.eid}: property {p.pid} is {p.type}")
+            if float(p.m or 0.0) != 0.0:
+                raise ValueError(f"PBUSH1D {p.pid}: the element mass M is not supported")
+            if getattr(p, "vars", None):
+                raise ValueError(f"PBUSH1D {p.pid}: nonlinear options "
+                                 f"({', '.join(map(str, p.vars))}) are not supported")
+            kv = (float(p.k or 0.0), 0.0, float(p.c or 0.0), 0.0)
+        else:
+            kv = (0.0, 0.0, float(p.ce or 0.0), float(p.cr or 0.0))
+        rows.append((e.eid, (ia, ib), _axis(ctx, e, ia, ib), kv))
+    nodes = np.array([r[1] for r in rows])
+    v = np.array([r[3] for r in rows])
+    return [ElementBatch(family, np.array([r[0] for r in rows]), nodes, node_dofs(nodes),
+                         {"axis": np.array([r[2] for r in rows]), "k": v[:, 0], "kr": v[:, 1],
+                          "c": v[:, 2], "cr": v[:, 3]})]
+
+
+def _axial_pair(P, a, b):
+    """(E, 12, 12) with a·P on the translations and b·P on the rotations, ±."""
+    n = P.shape[0]
+    out = np.zeros((n, 12, 12))
+    for (i, j), s in (((0, 0), 1.0), ((0, 1), -1.0), ((1, 0), -1.0), ((1, 1), 1.0)):
+        out[:, 6 * i:6 * i + 3, 6 * j:6 * j + 3] = s * a[:, None, None] * P
+        out[:, 6 * i + 3:6 * i + 6, 6 * j + 3:6 * j + 6] = s * b[:, None, None] * P
+    return out
+
+
+def _axial_kernel(X, props, mass):
+    P = np.einsum("ei,ej->eij", props["axis"], props["axis"])
+    return {"K": _axial_pair(P, props["k"], props["kr"]),
+            "B": _axial_pair(P, props["c"], props["cr"])}
+
+
+# --------------------------------------------------------------------------- CFAST
+
+def _patch_index(ctx: GatherContext, pid: int, cache: dict):
+    """(element cards, centroids KD-tree) of the CQUAD4/CTRIA3 of shell property ``pid``."""
+    if pid not in cache:
+        from scipy.spatial import cKDTree
+
+        els = [e for e in ctx.model.elements.values()
+               if e.type in ("CQUAD4", "CTRIA3") and e.pid == pid]
+        if not els:
+            raise ValueError(f"CFAST: property {pid} has no CQUAD4/CTRIA3 elements")
+        cent = np.array([ctx.xyz[ctx.index(e.nodes, e.type)].mean(axis=0) for e in els])
+        cache[pid] = (els, cKDTree(cent))
+    return cache[pid]
+
+
+def _patch(ctx: GatherContext, e, kind: str, ident: int, point, cache):
+    """(grid indices, weights, pierce point, normal) of one side of a CFAST."""
+    if kind == "ELEM":
+        el_card = ctx.model.elements.get(ident)
+        if el_card is None or el_card.type not in ("CQUAD4", "CTRIA3"):
+            raise ValueError(f"CFAST {e.eid}: element {ident} is not a CQUAD4/CTRIA3")
+        idx = ctx.index(el_card.nodes, f"CFAST {e.eid}")
+        w, q, nrm, inside = fastener.patch_weights(ctx.xyz[idx], point)
+        if not inside:
+            raise ValueError(f"CFAST {e.eid}: the point projects outside element {ident}")
+        return idx, w, q, nrm
+    els, tree = _patch_index(ctx, ident, cache)
+    _, near = tree.query(point, k=min(8, len(els)))
+    for k in np.atleast_1d(near):
+        idx = ctx.index(els[int(k)].nodes, f"CFAST {e.eid}")
+        w, q, nrm, inside = fastener.patch_weights(ctx.xyz[idx], point)
+        if inside:
+            return idx, w, q, nrm
+    raise ValueError(f"CFAST {e.eid}: no element of property {ident} under the point")
+
+
+def _gather_cfast(ctx: GatherContext, cards) -> list[ElementBatch]:
+    groups: dict = {}
+    cache: dict = {}
+    for e in cards:
+        p = e.pid_ref
+        if p.type != "PFAST":
+            raise ValueError(f"CFAST {e.eid}: property {p.pid} is {p.type}, not PFAST")
+        if float(p.mass or 0.0) != 0.0:
+            raise ValueError(f"PFAST {p.pid}: MASS is not supported")
+        if p.mcid not in (None, -1):
+            raise ValueError(f"PFAST {p.pid}: MCID {p.mcid} is not supported (only -1)")
+        k6 = np.array([float(x or 0.0) for x in (p.kt1, p.kt2, p.kt3, p.kr1, p.kr2, p.kr3)])
+        if k6[1] != k6[2] or k6[4] != k6[5]:
+            raise ValueError(f"PFAST {p.pid}: KT2 != KT3 or KR2 != KR3 needs an MCID, which "
+                             "is not supported")
+        kind = str(e.Type).upper()
+        if kind not in ("ELEM", "PROP"):
+            raise ValueError(f"CFAST {e.eid}: TYPE {e.Type} (ELEM or PROP)")
+        if e.gs not in (None, 0):
+            point = ctx.xyz[int(ctx.index(e.gs, f"CFAST {e.eid} GS"))]
+        else:
+            point = np.array([float(e.xs), float(e.ys), float(e.zs)])
+        ia, wa, qa, na = _patch(ctx, e, kind, e.ida, point, cache)
+        ib, wb, qb, _ = _patch(ctx, e, kind, e.idb, point, cache)
+        if e.ga not in (None, 0):
+            qa = ctx.xyz[int(ctx.index(e.ga, f"CFAST {e.eid} GA"))]
+        if e.gb not in (None, 0):
+            qb = ctx.xyz[int(ctx.index(e.gb, f"CFAST {e.eid} GB"))]
+        R = fastener.fastener_frame(qa, qb, na)
+        K = fastener.fastener_matrices(k6, R, qa, qb, wa, wb)
+        groups.setdefault((len(ia), len(ib)), []).append((e.eid, np.r_[ia, ib], K))
+    out = []
+    for rows in groups.values():
+        nodes = np.array([r[1] for r in rows])
+        out.append(ElementBatch("cfast", np.array([r[0] for r in rows]), nodes,
+                                node_dofs(nodes), {"K": np.array([r[2] for r in rows])}))
+    return out
+
+
 MORE_FAMILIES: tuple = (
+    Family("axial", ("CBUSH1D", "CVISC"), lambda c, e: _gather_axial(c, e, "axial"),
+           _axial_kernel, ("PBUSH1D", "PVISC")),
+    Family("cfast", ("CFAST",), _gather_cfast, lambda X, p, mass: {"K": p["K"]}, ("PFAST",)),
     Family("celas_s", ("CELAS3", "CELAS4"), lambda c, e: _gather_spoint_scalar(c, e, "celas_s"),
            _scalar_kernel("K")),
     Family("cdamp_s", ("CDAMP3", "CDAMP4"), lambda c, e: _gather_spoint_scalar(c, e, "cdamp_s"),
