@@ -213,3 +213,35 @@ def test_deck_read_from_another_folder(tmp_path, monkeypatch):
     shutil.copytree(HM.parent, dst)
     monkeypatch.chdir(tmp_path.parent)
     assert len(read_deck(dst / "main.bdf").model.nodes) == 22
+
+
+# MSC Nastran 2005r2 SOL 103 output (F06) for this cantilever — 9 CBAR + 1 CBEAM, solid round
+# section, tip CONM2, lumped mass — as published with pyNastran's test models
+# (models/beam_modes/beam_modes.f06): natural frequencies (Hz) and the GPWG print.
+NASTRAN_HZ = [456.6603, 456.6603, 2674.587, 2674.587, 3554.923, 4507.487, 6626.104, 6626.104,
+              11111.58, 11111.58]
+NASTRAN_GPWG = {"mass": 2.610514e-02, "x_cg": 5.496071e+00, "MO_rx": 3.765757e-03,
+                "MO_ry": 1.049347e+00, "MO_y_rz": 1.434757e-01, "I_S": [3.765757e-03,
+                                                                     2.607946e-01,
+                                                                     2.607946e-01]}
+
+
+def test_cantilever_against_msc_nastran_f06():
+    """I-DEAS-style deck (INCLUDE, XYPLOT case control, USET) of the model behind an MSC
+    Nastran F06: all ten frequencies within 1e-5 and the weight summary within 5e-6 of
+    Nastran's print (PARAM COUPMASS −1: Nastran's default lumped mass; the CBEAM's lumped
+    polar inertia, none on the CBAR)."""
+    deck = read_deck(DATA / "vendor" / "ideas" / "beam_modes_lumped.dat")
+    fe = assemble(deck)
+    assert fe.info["mass"] == "lumped"
+    f = solve_requested_modes(fe.K, fe.M, requested_band(deck.eigen)).freq_hz
+    assert np.allclose(f, NASTRAN_HZ, rtol=1e-5)
+    w = weight_summary(fe.M_all, fe.xyz, fe.beta, fe.grid_ids, deck.params.grdpnt)
+    ref = NASTRAN_GPWG
+    assert np.allclose(w.mass, ref["mass"], rtol=5e-6)
+    assert w.cg[1, 0] == pytest.approx(ref["x_cg"], rel=5e-6)
+    assert w.MO[3, 3] == pytest.approx(ref["MO_rx"], rel=5e-6)
+    assert w.MO[4, 4] == pytest.approx(ref["MO_ry"], rel=5e-6)
+    assert w.MO[1, 5] == pytest.approx(ref["MO_y_rz"], rel=5e-6)
+    assert w.MO[2, 4] == pytest.approx(-ref["MO_y_rz"], rel=5e-6)
+    assert np.allclose(np.diag(w.I_S), ref["I_S"], rtol=5e-6)

@@ -376,7 +376,7 @@ def _gather_beam(ctx: GatherContext, cards) -> list[ElementBatch]:
         row = beam_props(p, cards[pos[0]].eid)
         for key in _BEAM_KEYS:
             props[key][pos] = float(row[key])
-    props.update(wa=wa, wb=wb, v=v)
+    props.update(wa=wa, wb=wb, v=v, cbeam=np.array([e.type == "CBEAM" for e in cards]))
     return [ElementBatch("beam", np.array([e.eid for e in cards]), nodes, node_dofs(nodes),
                          props)]
 
@@ -388,6 +388,19 @@ def _beam_matrices(X, props, mass):
     K, M = el.beam_matrices(X[:, 0] + wa, X[:, 1] + wb, props["v"],
                             *(props[k] for k in _BEAM_KEYS[:8]), props["k1"], props["k2"],
                             mass)
+    cb = props.get("cbeam")
+    if mass == "lumped" and cb is not None and cb.any():
+        # Nastran's lumped CBEAM mass carries the polar inertia ρ (I1 + I2) L / 2 about the
+        # axis at each end (its CBAR has none; checked against MSC Nastran's GPWG output)
+        d = (X[cb, 1] + wb[cb]) - (X[cb, 0] + wa[cb])
+        L = np.linalg.norm(d, axis=1)
+        ax = d / L[:, None]
+        ip = props["rho"][cb] * (props["I1"][cb] + props["I2"][cb]) * L / 2
+        blk = ip[:, None, None] * np.einsum("ei,ej->eij", ax, ax)
+        Mc = M[cb]
+        Mc[:, 3:6, 3:6] += blk
+        Mc[:, 9:12, 9:12] += blk
+        M[cb] = Mc
     offs = np.any(wa, axis=1) | np.any(wb, axis=1)
     if offs.any():
         T = np.zeros((int(offs.sum()), 12, 12))
