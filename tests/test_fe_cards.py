@@ -378,3 +378,48 @@ ENDDATA
     B = fe.B_all.toarray()[np.ix_(rows, rows)]
     assert np.allclose(K, k * np.outer(e, e) + np.diag([1.0e3, 0, 0]), rtol=1e-12, atol=1e-9)
     assert np.allclose(B, (c + ce) * np.outer(e, e), rtol=1e-12, atol=1e-12)
+
+
+def test_nsm_selected_sets(tmp_path):
+    """NSM (per area, by property) through NSMADD with NSML1 (a total by element), selected
+    by NSM = in the case control; an unselected set is listed as ignored. With lumped mass a
+    uniform NSM scales every frequency by √(ρt / (ρt + nsm)); the GPWG mass is the hand sum."""
+    rho, t, nsm, extra = 2700.0, 0.002, 3.0, 0.25
+    grids, quads = [], []
+    n = 4
+    for j in range(n + 1):
+        for i in range(n + 1):
+            grids.append(f"GRID,{1 + i + (n + 1) * j},,{0.1 * i!r},{0.1 * j!r},0.")
+    for j in range(n):
+        for i in range(n):
+            g = 1 + i + (n + 1) * j
+            quads.append(f"CQUAD4,{1 + i + n * j},1,{g},{g + 1},{g + n + 2},{g + n + 1}")
+    clamp = ",".join(str(1 + (n + 1) * j) for j in range(n + 1))
+    body = "\n".join(grids + quads) + f"""
+PSHELL,1,1,{t},1
+MAT1,1,7.e10,,0.33,{rho}
+SPC1,1,123456,{clamp}
+PARAM,COUPMASS,-1
+EIGRL,1,,,4
+"""
+    base = _write(tmp_path, "base.bdf", "SOL 103\nCEND\nSPC = 1\nMETHOD = 1\nBEGIN BULK\n"
+                  + body + "ENDDATA\n")
+    both = _write(tmp_path, "nsm.bdf", "SOL 103\nCEND\nSPC = 1\nMETHOD = 1\nNSM = 9\n"
+                  "BEGIN BULK\n" + body + f"NSM,5,PSHELL,1,{nsm}\nNSML1,6,ELEMENT,{extra},16\n"
+                  "NSMADD,9,5,6\nNSM,7,PSHELL,1,100.\nENDDATA\n")
+    d0, d1 = read_deck(base), read_deck(both)
+    assert "NSM set 7 (not selected by NSM = in the case control)" in d1.ignored
+    f0 = solve_requested_modes(*(lambda fe: (fe.K, fe.M))(assemble(d0)),
+                               requested_band(d0.eigen)).freq_hz
+    fe = assemble(d1)
+    from solver.fe.weight import weight_summary
+
+    w = weight_summary(fe.M_all, fe.xyz, fe.beta, fe.grid_ids, 0)
+    area = 0.4 * 0.4
+    assert np.allclose(w.mass, (rho * t + nsm) * area + extra, rtol=1e-12)
+    # without the concentrated NSML1 the uniform NSM scales the frequencies exactly
+    d2 = read_deck(_write(tmp_path, "nsm2.bdf", both.read_text().replace("NSMADD,9,5,6",
+                                                                          "NSMADD,9,5")))
+    f2 = solve_requested_modes(*(lambda fe: (fe.K, fe.M))(assemble(d2)),
+                               requested_band(d2.eigen)).freq_hz
+    assert np.allclose(f2 / f0, np.sqrt(rho * t / (rho * t + nsm)), rtol=1e-10)

@@ -33,13 +33,14 @@ from .deck import Deck, deck_from_model, read_deck
 from .dmig import dmig_gset
 from .families import FAMILIES, ElementBatch, GatherContext, coord_beta, family_cards
 from .mpc import mpc_rows, rbar_rows, rrod_rows
+from .nsm import nsm_batches
 from .scatter import SparseAccumulator, chunks, rotate_to_cd
 
 __all__ = ["SUPPORTED_CARDS", "FEModel", "assemble", "assemble_matrices", "dof_index",
            "gather_batches", "grounded_scalars", "read_model"]
 
 #: Cards besides the element families' (grids, coordinate systems, materials, constraints).
-_MODEL_CARDS = frozenset(["GRID", "SPOINT", "DMIG", "MPC", "MPCADD", "RBAR", "RROD", "CORD1R", "CORD2R", "CORD1C", "CORD2C", "CORD1S", "CORD2S",
+_MODEL_CARDS = frozenset(["GRID", "SPOINT", "DMIG", "NSM", "NSM1", "NSML", "NSML1", "NSMADD", "MPC", "MPCADD", "RBAR", "RROD", "CORD1R", "CORD2R", "CORD1C", "CORD2C", "CORD1S", "CORD2S",
                           "MAT1", "RBE2", "RBE3", "SPC", "SPC1", "SPCADD", "PARAM", "EIGRL",
                           "EIGR", "ENDDATA"])
 SUPPORTED_CARDS = _MODEL_CARDS | family_cards()
@@ -325,6 +326,8 @@ def assemble(source, prescribed=(), mass: str | None = None, spc_id: int | None 
     ctx = _grids(model)
     nd = 6 * ctx.grid_ids.size
     batches = gather_batches(ctx)
+    if deck.case.nsm is not None:   # non-structural mass selected by the case control
+        batches += nsm_batches(ctx, deck.case.nsm)
     mats = assemble_matrices(ctx, batches, mass, progress)
     K_all, B_all = mats["K"], mats["B"]
     M_all = (wtmass * mats["M"]).tocsr() if wtmass != 1.0 else mats["M"]

@@ -85,6 +85,7 @@ class CaseControl:
     spc: int | None = None
     mpc: int | None = None
     method: int | None = None
+    nsm: int | None = None
     k2gg: list = field(default_factory=list)    # [(scale, DMIG name), ...]
     m2gg: list = field(default_factory=list)
     b2gg: list = field(default_factory=list)
@@ -280,6 +281,16 @@ def deck_from_model(model, supported=None, path=None, files=(), xref: bool = Fal
                         "define")
     for name in sorted(set(model.dmig) - selected):
         ignored[f"DMIG {name} (not selected by K2GG/M2GG/B2GG)"] = "dmig"
+    used_nsm = set()
+    if case.nsm is not None:
+        from .nsm import nsm_set_ids
+
+        try:
+            used_nsm = set(nsm_set_ids(model, case.nsm)) | {case.nsm}
+        except ValueError as exc:
+            raise DeckError(str(exc)) from exc
+    for sid in sorted((set(model.nsms) | set(model.nsmadds)) - used_nsm):
+        ignored[f"NSM set {sid} (not selected by NSM = in the case control)"] = "nsm"
     return Deck(model=model, path=path, files=list(files), cards=dict(sorted(counts.items())),
                 ignored=dict(sorted(ignored.items())), params=params, case=case, eigen=eigen)
 
@@ -420,7 +431,7 @@ def _case_control(model) -> CaseControl:
             return None
         return sc.get_parameter(name)[0]
 
-    for name in ("SPC", "MPC", "METHOD"):
+    for name in ("SPC", "MPC", "METHOD", "NSM"):
         v = get(name)
         if v is not None:
             try:

@@ -550,9 +550,9 @@ FAMILIES: tuple[Family, ...] = (
 def _more_families() -> tuple:
     # rods, scalar masses, CONM1 (solver.fe.families_more imports this module's classes,
     # which are defined above, so the import is done here, after them)
-    from .families_more import MORE_FAMILIES
+    from .families_more import more_families
 
-    return MORE_FAMILIES
+    return more_families()
 
 
 FAMILIES = FAMILIES + _more_families()

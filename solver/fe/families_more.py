@@ -1,23 +1,28 @@
 """More element families for the registry of :mod:`solver.fe.families`: rods, scalar
 masses, CONM1, and the laminate (PCOMP/PCOMPG) data of the shells.
 
-Each family is a gather function (pyNastran cards -> :class:`~solver.fe.families.ElementBatch`
+Imported by :mod:`solver.fe.families` at the end of its own definitions (import that
+module, not this one, to get the registry). Each family is a gather function (pyNastran cards -> :class:`~solver.fe.families.ElementBatch`
 arrays, properties looked up once per id) and a batched kernel from
 :mod:`solver.fe.elements_rod`, :mod:`solver.fe.elements_mass` or :mod:`solver.fe.laminate`.
 """
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from . import elements_mass as em
 from . import elements_rod as er
 from . import fastener
-from .families import ElementBatch, Family, GatherContext, mat1
+
+if TYPE_CHECKING:  # the registry module imports this one at its end: no import cycle
+    from .families import ElementBatch, GatherContext
 from .laminate import Ply, laminate, q_isotropic, q_orthotropic
 from .scatter import node_dofs
 
-__all__ = ["MORE_FAMILIES", "pcomp_laminate"]
+__all__ = ["more_families", "pcomp_laminate"]
 
 
 # --------------------------------------------------------------------------- rods
@@ -49,10 +54,10 @@ def _gather_rod(ctx: GatherContext, cards) -> list[ElementBatch]:
         key = ("CONROD", e.eid) if e.type == "CONROD" else (e.type, e.pid)
         if key not in cache:
             A, J, nsm, mat = _rod_section(e)
-            E, G, _, rho = mat1(mat, e.eid)
+            E, G, _, rho = _fam().mat1(mat, e.eid)
             cache[key] = (E * A, G * J, rho * A + nsm)
         EA[k], GJ[k], mpl[k] = cache[key]
-    return [ElementBatch("rod", np.array([e.eid for e in cards]), nodes, node_dofs(nodes),
+    return [_fam().ElementBatch("rod", np.array([e.eid for e in cards]), nodes, node_dofs(nodes),
                          {"EA": EA, "GJ": GJ, "mpl": mpl})]
 
 
@@ -86,7 +91,7 @@ def _gather_cmass(ctx: GatherContext, cards) -> list[ElementBatch]:
             grids = np.array([[g for g, _ in r[1]] for r in rows])
             comps = np.array([[c for _, c in r[1]] for r in rows])
             nodes = ctx.index(grids, "CMASS")
-            out.append(ElementBatch("cmass", np.array([r[0] for r in rows]), nodes,
+            out.append(_fam().ElementBatch("cmass", np.array([r[0] for r in rows]), nodes,
                                     6 * nodes + comps,
                                     {"m": np.array([r[2] for r in rows])}, "cd"))
     return out
@@ -105,7 +110,7 @@ def _gather_conm1(ctx: GatherContext, cards) -> list[ElementBatch]:
     M6 = np.array([np.asarray(e.mass_matrix, dtype=float) for e in cards])
     M6 = np.tril(M6) + np.transpose(np.tril(M6, -1), (0, 2, 1))   # the card is the lower half
     R = np.array([ctx.coord_beta(e.cid, f"CONM1 {e.eid} CID") for e in cards])
-    return [ElementBatch("conm1", np.array([e.eid for e in cards]), nodes, node_dofs(nodes),
+    return [_fam().ElementBatch("conm1", np.array([e.eid for e in cards]), nodes, node_dofs(nodes),
                          {"M6": M6, "R": R})]
 
 
@@ -121,7 +126,7 @@ def _ply(mat, t, theta, what) -> Ply:
                               float(mat.g12), None if not mat.g1z else float(mat.g1z),
                               None if not mat.g2z else float(mat.g2z))
     elif mat.type == "MAT1":
-        E, G, nu, _ = mat1(mat, what)
+        E, G, nu, _ = _fam().mat1(mat, what)
         Q, Gs = q_isotropic(E, nu, G)
     elif mat.type == "MAT2":
         Q = np.array([[mat.G11, mat.G12, mat.G13], [mat.G12, mat.G22, mat.G23],
@@ -180,7 +185,7 @@ def _gather_spoint_scalar(ctx: GatherContext, cards, family: str) -> list[Elemen
     for rows in (two, one):
         if rows:
             nodes = ctx.index(np.array([r[1] for r in rows]), family)
-            out.append(ElementBatch(family, np.array([r[0] for r in rows]), nodes, 6 * nodes,
+            out.append(_fam().ElementBatch(family, np.array([r[0] for r in rows]), nodes, 6 * nodes,
                                     {"value": np.array([r[2] for r in rows], dtype=float)},
                                     "cd"))
     return out
@@ -234,7 +239,7 @@ def _gather_axial(ctx: GatherContext, cards, family: str) -> list[ElementBatch]:
         rows.append((e.eid, (ia, ib), _axis(ctx, e, ia, ib), kv))
     nodes = np.array([r[1] for r in rows])
     v = np.array([r[3] for r in rows])
-    return [ElementBatch(family, np.array([r[0] for r in rows]), nodes, node_dofs(nodes),
+    return [_fam().ElementBatch(family, np.array([r[0] for r in rows]), nodes, node_dofs(nodes),
                          {"axis": np.array([r[2] for r in rows]), "k": v[:, 0], "kr": v[:, 1],
                           "c": v[:, 2], "cr": v[:, 3]})]
 
@@ -326,25 +331,36 @@ def _gather_cfast(ctx: GatherContext, cards) -> list[ElementBatch]:
     out = []
     for rows in groups.values():
         nodes = np.array([r[1] for r in rows])
-        out.append(ElementBatch("cfast", np.array([r[0] for r in rows]), nodes,
+        out.append(_fam().ElementBatch("cfast", np.array([r[0] for r in rows]), nodes,
                                 node_dofs(nodes), {"K": np.array([r[2] for r in rows])}))
     return out
 
 
-MORE_FAMILIES: tuple = (
-    Family("axial", ("CBUSH1D", "CVISC"), lambda c, e: _gather_axial(c, e, "axial"),
-           _axial_kernel, ("PBUSH1D", "PVISC")),
-    Family("cfast", ("CFAST",), _gather_cfast, lambda X, p, mass: {"K": p["K"]}, ("PFAST",)),
-    Family("celas_s", ("CELAS3", "CELAS4"), lambda c, e: _gather_spoint_scalar(c, e, "celas_s"),
-           _scalar_kernel("K")),
-    Family("cdamp_s", ("CDAMP3", "CDAMP4"), lambda c, e: _gather_spoint_scalar(c, e, "cdamp_s"),
-           _scalar_kernel("B")),
-    Family("cmass_s", ("CMASS3", "CMASS4"), lambda c, e: _gather_spoint_scalar(c, e, "cmass_s"),
-           _scalar_kernel("M")),
-    Family("rod", ("CROD", "CONROD", "CTUBE"), _gather_rod, _rod_kernel, ("PROD", "PTUBE")),
-    Family("cmass", ("CMASS1", "CMASS2"), _gather_cmass, _cmass_kernel, ("PMASS",)),
-    Family("conm1", ("CONM1",), _gather_conm1, _conm1_kernel),
-)
+def _fam():
+    from . import families
+
+    return families
+
+
+def more_families() -> tuple:
+    """The families of this module, for :data:`solver.fe.families.FAMILIES`."""
+    Family = _fam().Family
+    return (
+        Family("nsm", (), lambda c, e: [], lambda X, p, mass: {
+            "M": p["m"][:, None, None] * np.eye(3)[None]}),
+        Family("axial", ("CBUSH1D", "CVISC"), lambda c, e: _gather_axial(c, e, "axial"),
+               _axial_kernel, ("PBUSH1D", "PVISC")),
+        Family("cfast", ("CFAST",), _gather_cfast, lambda X, p, mass: {"K": p["K"]}, ("PFAST",)),
+        Family("celas_s", ("CELAS3", "CELAS4"), lambda c, e: _gather_spoint_scalar(c, e, "celas_s"),
+               _scalar_kernel("K")),
+        Family("cdamp_s", ("CDAMP3", "CDAMP4"), lambda c, e: _gather_spoint_scalar(c, e, "cdamp_s"),
+               _scalar_kernel("B")),
+        Family("cmass_s", ("CMASS3", "CMASS4"), lambda c, e: _gather_spoint_scalar(c, e, "cmass_s"),
+               _scalar_kernel("M")),
+        Family("rod", ("CROD", "CONROD", "CTUBE"), _gather_rod, _rod_kernel, ("PROD", "PTUBE")),
+        Family("cmass", ("CMASS1", "CMASS2"), _gather_cmass, _cmass_kernel, ("PMASS",)),
+        Family("conm1", ("CONM1",), _gather_conm1, _conm1_kernel),
+    )
 
 
 # --------------------------------------------------------------------------- PCOMP shells
@@ -376,5 +392,5 @@ def gather_laminate_shells(ctx: GatherContext, cards, family: str) -> list[Eleme
     out = {k: np.array(v, dtype=float) for k, v in props.items()}
     out.update(E=np.ones(n), nu=np.zeros(n), rho=np.zeros(n), nsm=np.zeros(n),
                offset=np.array([float(e.zoffset or 0.0) for e in cards]))
-    return [ElementBatch(family, np.array([e.eid for e in cards]), nodes, node_dofs(nodes),
-                         out)]
+    return [_fam().ElementBatch(family, np.array([e.eid for e in cards]), nodes, node_dofs(nodes),
+                                out)]
