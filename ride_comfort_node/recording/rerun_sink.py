@@ -4,12 +4,23 @@ Entities (``seat`` = an estimator seat, ``axis`` in x, y, z):
 
 - ``/ride_comfort/<seat>/a_w/{x,y,z,total}`` Scalars — weighted RMS a_w and a_v, m/s^2
 - ``/ride_comfort/<seat>/comfort`` TextLog — ISO 2631-1 Annex C label, logged when it changes
+- ``/ride_comfort/<seat>/comfort_level`` Scalars — the same label as a time series: the index
+  of the most severe Annex C band containing a_v (0 not uncomfortable ... 5 extremely
+  uncomfortable), one value per state
 - ``/vehicle/speed`` (m/s) and ``/vehicle/accel`` (m/s^2) Scalars — the state's inputs
-- ``/ride_comfort/<seat>/psd/<axis>`` BarChart — current weighted spatial PSD G(n),
-  (m/s^2)^2/(cycles/m), bars at ``log10(n / (cycles/m))``
+- ``/ride_comfort/<seat>/psd/<axis>`` BarChart — current weighted spatial PSD G(n) on log
+  scales: bars at ``log10(n / (cycles/m))``, heights ``log10(G / G_floor)`` in decades above
+  ``G_floor`` ((m/s^2)^2/(cycles/m), ``decades`` below the run's PSD peak so far, in whole
+  decades); nothing static (a static row would shadow the temporal ones)
 - ``/ride_comfort/<seat>/psd/spectrogram`` Tensor — ``log10 G(n, t)`` of the seat's vertical
-  (else first) axis, rows = spatial frequency (log-spaced, low n first), columns = the last
-  ``spectrogram_window_s`` of time, newest on the right (a scrolling heatmap)
+  (else first) axis, rows = spatial frequency (log-spaced, high n at the top), columns = the
+  last ``spectrogram_window_s`` of time, newest on the right; history not yet filled holds
+  ``log10 G_floor`` (the darkest colour); the value range is
+  ``[log10 G_floor, log10 G_floor + decades]``; the dimension
+  names carry the n range (cycles/m) and the temporal frequency f = v n (Hz) at the current
+  speed
+- ``/ride_comfort/legend`` TextDocument — how to read the PSD panels (axes, units, floor,
+  colour map and its range)
 
 Timelines: ``time`` (duration since the first state) and ``stamp`` (the state's absolute time
 stamp). The sink keeps its own ``rr.RecordingStream`` (no global recording) and batches scalar
@@ -24,7 +35,15 @@ from collections import deque
 
 import numpy as np
 
+from solver.comfort import COMFORT_BANDS
+
+__all__ = ["AXIS_COLORS", "COLORMAP", "MODES", "RerunSink", "blueprint", "comfort_level"]
+
 MODES = ("save", "spawn", "connect", "serve")
+#: series colours of the a_w axes and a_v: distinct hues (x red, y green, z blue, total amber)
+AXIS_COLORS = {"x": (228, 26, 28), "y": (77, 175, 74), "z": (55, 126, 184), "total": (255, 170, 0)}
+#: colour map of the spectrogram (also named in the legend)
+COLORMAP = "viridis"
 
 
 def blueprint(seats, axes_by_seat):
@@ -36,18 +55,30 @@ def blueprint(seats, axes_by_seat):
     top = rrb.Horizontal(*aw) if len(aw) > 1 else aw[0]
     mid = rrb.Horizontal(
         rrb.TimeSeriesView(origin="/vehicle", name="speed (m/s), acceleration (m/s²)"),
-        rrb.TextLogView(origin="/ride_comfort", name="comfort (ISO 2631-1 Annex C)"),
+        rrb.TimeSeriesView(origin="/ride_comfort", contents="/ride_comfort/*/comfort_level",
+                           name="comfort level (0 not ... 5 extremely uncomfortable)"),
+        rrb.Vertical(rrb.TextLogView(origin="/ride_comfort", name="comfort (ISO 2631-1 Annex C)"),
+                     rrb.TextDocumentView(origin="/ride_comfort/legend", name="how to read")),
     )
     psd_views = []
     for s in seats:
         psd_views.append(rrb.BarChartView(origin=f"/ride_comfort/{s}/psd",
                                           contents=[f"/ride_comfort/{s}/psd/{a}" for a in axes_by_seat[s]],
-                                          name=f"{s}: G(n), x = log10 n"))
+                                          name=f"{s}: log10 G(n)/G_floor (decades) vs log10 n (cycles/m)"))
         psd_views.append(rrb.TensorView(origin=f"/ride_comfort/{s}/psd/spectrogram",
-                                        name=f"{s}: log10 G(n, t)"))
+                                        name=f"{s}: log10 G(n, t), n up, time right",
+                                        scalar_mapping=rrb.TensorScalarMapping(colormap=COLORMAP)))
     bottom = rrb.Horizontal(*psd_views)
     return rrb.Blueprint(rrb.Vertical(top, mid, bottom, row_shares=[2, 2, 3]),
                          collapse_panels=True)
+
+
+def comfort_level(a_v: float) -> int:
+    """Index in ``solver.comfort.COMFORT_BANDS`` of the most severe band containing ``a_v``
+    (m/s^2): 0 not uncomfortable ... 5 extremely uncomfortable; -1 for a non-finite value."""
+    if not np.isfinite(a_v):
+        return -1
+    return max(i for i, (_, lo, _hi) in enumerate(COMFORT_BANDS) if a_v >= lo)
 
 
 class RerunSink:
@@ -65,6 +96,8 @@ class RerunSink:
     psd_refresh_s : data time between re-logs of the PSD bars and the spectrogram image, s
         (> 0); each re-log stores the whole image, so this sets the .rrd size and logging cost.
     max_bins : at most this many spatial-frequency rows/bars (subsampled from the grid).
+    decades : dynamic range of the PSD panels, decades (> 0): ``G_floor`` is this far below
+        the run's PSD peak so far.
     """
 
     def __init__(
@@ -80,6 +113,7 @@ class RerunSink:
         spectrogram_columns: int = 100,
         psd_refresh_s: float = 1.0,
         max_bins: int = 128,
+        decades: float = 8.0,
         max_batch: int = 256,
         flush_interval_s: float = 0.1,
         web_port: int | None = None,
@@ -96,6 +130,8 @@ class RerunSink:
                             ("flush_interval_s", flush_interval_s)):
             if not value > 0:
                 raise ValueError(f"{name}={value}: must be > 0 s")
+        if not decades > 0:
+            raise ValueError(f"decades={decades}: must be > 0")
         if int(spectrogram_columns) < 2:
             raise ValueError(f"spectrogram_columns={spectrogram_columns}: must be >= 2")
         if int(max_bins) < 2 or int(max_batch) < 1:
@@ -118,6 +154,8 @@ class RerunSink:
         self._ncol = int(spectrogram_columns)
         self._refresh = float(psd_refresh_s)
         self._max_bins = int(max_bins)
+        self._decades = float(decades)
+        self._log_floor: float | None = None  # log10 G_floor, rises with the run's PSD peak
         self._max_batch = int(max_batch)
         self._flush_interval = float(flush_interval_s)
         self._t0: float | None = None
@@ -142,7 +180,11 @@ class RerunSink:
         for s in seats:
             for ax in [*metrics.a_w[s], "total"]:
                 label = "a_v (total)" if ax == "total" else f"a_w {ax}"
-                self.rec.log(f"/ride_comfort/{s}/a_w/{ax}", rr.SeriesLines(names=label), static=True)
+                self.rec.log(f"/ride_comfort/{s}/a_w/{ax}",
+                             rr.SeriesLines(names=label, colors=[AXIS_COLORS.get(ax, (200, 200, 200))]),
+                             static=True)
+            self.rec.log(f"/ride_comfort/{s}/comfort_level",
+                         rr.SeriesLines(names=f"{s}: comfort level"), static=True)
         self.rec.log("/vehicle/speed", rr.SeriesLines(names="speed (m/s)"), static=True)
         self.rec.log("/vehicle/accel", rr.SeriesLines(names="acceleration (m/s²)"), static=True)
         if n is not None and self.seat_rows:
@@ -154,11 +196,6 @@ class RerunSink:
             self._logn32 = self._logn.astype(np.float32)
             for s in seats:
                 self._spec[s] = deque(maxlen=self._ncol)
-                for ax in self.seat_rows.get(s, {}):
-                    self.rec.log(f"/ride_comfort/{s}/psd/{ax}",
-                                 rr.BarChart(np.zeros(self._bins.size, np.float32),
-                                             abscissa=self._logn32, widths=self._widths),
-                                 static=True)
         self._started = True
 
     def _spec_row(self, seat: str) -> int | None:
@@ -185,6 +222,7 @@ class RerunSink:
                 values[f"/ride_comfort/{s}/a_w/{ax}"] = val
             if s in metrics.a_v:
                 values[f"/ride_comfort/{s}/a_w/total"] = metrics.a_v[s]
+                values[f"/ride_comfort/{s}/comfort_level"] = comfort_level(metrics.a_v[s])
         a = np.nan if metrics.a_mps2 is None else float(metrics.a_mps2)
         self._rows.append((rel, t, float(metrics.v_mps), a, values))
         for s, label in metrics.label.items():
@@ -192,22 +230,44 @@ class RerunSink:
                 self._labels[s] = label
                 self._texts.append((rel, t, s, label))
         if self._bins is not None and metrics.psd is not None:
-            self._log_psd(rel, t, np.asarray(metrics.psd))
+            self._log_psd(rel, t, np.asarray(metrics.psd), float(metrics.v_mps))
         if len(self._rows) >= self._max_batch or time.monotonic() - self._last_send > self._flush_interval:
             self.flush()
 
-    def _log_psd(self, rel: float, t: float, psd: np.ndarray) -> None:
+    def _update_floor(self, psd: np.ndarray) -> bool:
+        """Raise ``G_floor`` with the run's peak so far (``decades`` below it, whole decades);
+        log the legend when it changes. False while no PSD has been positive."""
+        peak = float(np.max(psd[:, self._bins])) if psd.size else 0.0
+        if np.isfinite(peak) and peak > 0:
+            top = float(np.ceil(np.log10(peak)))
+            if self._log_floor is None or top - self._decades > self._log_floor:
+                self._log_floor = top - self._decades
+                self._log_legend()
+        return self._log_floor is not None
+
+    def _log_legend(self) -> None:
+        lo, hi = self._log_floor, self._log_floor + self._decades
+        self.rec.log("/ride_comfort/legend", self._rr.TextDocument(
+            f"**G(n) bars**: x = log10 n (n in cycles/m), height = log10(G / G_floor) in decades, "
+            f"G_floor = 1e{lo:.0f} (m/s²)²/(cycles/m), {self._decades:g} decades below the "
+            f"run's peak so far.\n\n"
+            f"**Spectrogram**: rows = n, log-spaced, high n at the top (the temporal frequency "
+            f"f = v·n at the current speed is in the row axis name); columns = time, newest "
+            f"on the right, {self._win:g} s wide. Colour ({COLORMAP}) = log10 G from "
+            f"{lo:.0f} (dark) to {hi:.0f} (bright), (m/s²)²/(cycles/m); the darkest colour "
+            f"also marks history not yet recorded.", media_type="text/markdown"))
+
+    def _log_psd(self, rel: float, t: float, psd: np.ndarray, v_mps: float) -> None:
         rr = self._rr
+        if not self._update_floor(psd):
+            return
+        lo = self._log_floor
         if rel >= self._next_col_t:  # one spectrogram column per window/columns of time
             self._next_col_t = rel + self._win / self._ncol
             for s in self._spec:
                 r = self._spec_row(s)
-                if r is None:
-                    continue
-                g = psd[r, self._bins]
-                # log10 with a floor 12 decades below the peak: zeros (standstill) stay finite.
-                floor = max(float(g.max()), 1e-300) * 1e-12
-                self._spec[s].append(np.log10(np.maximum(g, floor)).astype(np.float32))
+                if r is not None:
+                    self._spec[s].append(self._log_g(psd[r, self._bins]))
         if rel < self._next_spec_t:
             return
         # Bars and the whole spectrogram image are re-logged every psd_refresh_s of data time.
@@ -216,15 +276,30 @@ class RerunSink:
         self.rec.set_time("stamp", timestamp=t)
         for s, rows in self.seat_rows.items():
             for ax, row in rows.items():
-                # abscissa and widths were logged once, static: only values per refresh
+                # the whole chart each refresh, nothing static: a static `values` would shadow
+                # every temporal row (flat bars), and rerun 0.41 cannot log a BarChart without
+                # values (its converter fails)
                 self.rec.log(f"/ride_comfort/{s}/psd/{ax}",
-                             rr.BarChart.from_fields(values=psd[row, self._bins].astype(np.float32)))
+                             rr.BarChart(self._log_g(psd[row, self._bins]) - lo,
+                                         abscissa=self._logn32, widths=self._widths,
+                                         color=AXIS_COLORS.get(ax, (200, 200, 200))))
+        n_lo, n_hi = 10.0 ** self._logn[0], 10.0 ** self._logn[-1]
+        dims = [f"n {n_lo:.3g}-{n_hi:.3g} cycles/m, log, high at top; f = v n "
+                f"{v_mps * n_lo:.2g}-{v_mps * n_hi:.2g} Hz at {v_mps:.1f} m/s",
+                f"time, last {self._win:g} s, newest right"]
         for s, cols in self._spec.items():
-            img = np.full((self._bins.size, self._ncol), np.nan, dtype=np.float32)
+            img = np.full((self._bins.size, self._ncol), lo, dtype=np.float32)
             if cols:
                 img[::-1, self._ncol - len(cols):] = np.stack(cols, axis=1)  # low n at bottom
+                np.maximum(img, lo, out=img)  # columns from before the floor last rose
             self.rec.log(f"/ride_comfort/{s}/psd/spectrogram",
-                         rr.Tensor(img, dim_names=["n (log-spaced, high at top)", "time (newest right)"]))
+                         rr.Tensor(img, dim_names=dims, value_range=(lo, lo + self._decades)))
+
+    def _log_g(self, g: np.ndarray) -> np.ndarray:
+        """log10 of a PSD row, float32, no lower than log10 G_floor at the time of the call."""
+        with np.errstate(divide="ignore"):
+            out = np.log10(np.maximum(g, 0.0))
+        return np.maximum(out, self._log_floor).astype(np.float32)
 
     def flush(self) -> None:
         """Send the buffered scalar rows and text events."""
