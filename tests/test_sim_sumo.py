@@ -193,3 +193,45 @@ def test_bad_settings_are_one_line_errors(tmp_path):
     res = _cli(["sim", "sumo", "--out", str(tmp_path), "--vehicles", "0"])
     assert res.returncode == 2 and "vehicles=0" in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
+
+
+def test_relative_output_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["sim", "sumo", "--out", "rel/fleet", "--vehicles", "2", "--duration", "20",
+                 "--grid", "3", "--spacing", "100", "--seed", "2"]) == 0
+    index = json.loads((tmp_path / "rel/fleet/fleet.json").read_text())
+    assert index["logs"] == 2 and all((tmp_path / "rel/fleet" / v["file"]).exists()
+                                      for v in index["vehicles"])
+
+
+def test_teleported_vehicle_log_ends_before_the_jump(tmp_path):
+    """SUMO teleports a vehicle that waits longer than time-to-teleport (here 3 s: any red
+    light); its log ends at the last step before the jump that SUMO's FCD shows."""
+    from mcap.reader import make_reader
+
+    from ride_comfort_node.sim.fleet import write_fleet
+    from ride_comfort_node.sim.scenario import ScenarioSettings
+
+    res = write_fleet(ScenarioSettings(grid_n=4, vehicles=6, duration_s=120.0, seed=3,
+                                       time_to_teleport_s=3.0), tmp_path)
+    fcd = tmp_path / "fcd.xml"
+    subprocess.run([str(binary("sumo")), "-c", str(res.scenario.config), "--fcd-output", str(fcd),
+                    "--no-step-log", "true"], check=True, capture_output=True,
+                   env={"SUMO_HOME": str(binary("sumo").parents[1])})
+    track: dict[str, list[tuple[float, float, float]]] = {}
+    for _, el in ET.iterparse(fcd):
+        if el.tag == "timestep":
+            for v in el.findall("vehicle"):
+                track.setdefault(v.get("id"), []).append(
+                    (float(el.get("time")), float(v.get("x")), float(v.get("y"))))
+            el.clear()
+    tele = [g for g in res.logs if g.end_reason == "teleported"]
+    assert tele, [g.end_reason for g in res.logs]
+    for g in tele:
+        t, x, y = np.array(track[g.vehicle_id]).T
+        # the jump: a move between two steps far beyond 50 km/h x 0.1 s (+ 1 m)
+        jump = np.flatnonzero(np.hypot(np.diff(x), np.diff(y)) > 13.89 * 0.1 + 1.0)
+        assert jump.size, g.vehicle_id
+        assert g.end_s == pytest.approx(t[jump[0]], abs=1e-9)
+        with open(g.path, "rb") as fh:
+            assert make_reader(fh).get_summary().statistics.message_count == 2 * g.samples

@@ -1,8 +1,11 @@
-"""``ride-comfort demo LOG``: the node over DDS on a bundled drive log, recording MCAP and Rerun."""
+"""``ride-comfort demo LOG`` or ``demo --sim sumo``: the node over DDS on a drive log (or on a
+live SUMO co-simulation, on its /clock), recording MCAP and Rerun, then the report."""
 
 from __future__ import annotations
 
 from ride_comfort_node.ros.demo import demo
+from ride_comfort_node.ros.sumo_demo import demo_sumo
+from ride_comfort_node.sim.scenario import ScenarioSettings
 from solver.comfort import comfort_label
 from solver.pem import METHODS
 
@@ -10,21 +13,51 @@ from solver.pem import METHODS
 def register(sub) -> None:
     p = sub.add_parser("demo", help="run the ROS 2 node on a drive log played over DDS "
                                     "(node + play + recording + report; needs rclpy)")
-    p.add_argument("log", help="drive log: a .mcap file or a rosbag2 folder")
+    p.add_argument("log", nargs="?", help="drive log: a .mcap file or a rosbag2 folder")
+    p.add_argument("--sim", choices=["sumo"],
+                   help="instead of a log: SUMO live (the `sim` extra), the node on its /clock")
+    p.add_argument("--vehicles", type=int, default=20, help="--sim: random trips")
+    p.add_argument("--duration", type=float, default=600.0, help="--sim: simulated time, s")
+    p.add_argument("--seed", type=int, default=1, help="--sim: random seed")
+    p.add_argument("--grid", type=int, default=6, help="--sim: junctions per side of the grid")
+    p.add_argument("--ego", help="--sim: vehicle to follow (default: the first to depart)")
     p.add_argument("--out", default="out/demo", help="folder for run.mcap, run.rrd, PNGs")
-    p.add_argument("--rate", type=float, default=1.0, help="play pace factor")
+    p.add_argument("--rate", type=float, default=1.0, help="play (or SUMO) pace factor")
     p.add_argument("--road", default="A", help="ISO 8608 class")
     p.add_argument("--method", default=METHODS[0], choices=METHODS)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    if (args.log is None) == (args.sim is None):
+        raise ValueError("give a drive log or --sim sumo (one of the two)")
+    if args.sim:
+        return _run_sim(args)
     res = demo(args.log, args.out, rate=args.rate, road_class=args.road, method=args.method)
     print(f"node processed {res.states} states from {args.log} over DDS")
     for seat, v in res.max_a_v.items():
         print(f"  {seat:16s} max a_v {v:.3f} m/s^2 ({comfort_label(v)})")
     print(f"recording {res.recording} (open in Foxglove, or `ride-comfort report`)")
     print(f"rerun view {res.rrd} (open with `rerun {res.rrd}`)")
+    for f in res.figures:
+        print(f"figure {f}")
+    return 0
+
+
+def _run_sim(args) -> int:
+    settings = ScenarioSettings(grid_n=args.grid, vehicles=args.vehicles, duration_s=args.duration,
+                                step_s=0.05, seed=args.seed).validate()
+    try:
+        res = demo_sumo(args.out, settings, ego=args.ego, rate=args.rate, road_class=args.road,
+                        method=args.method)
+    except RuntimeError as exc:
+        print(f"ride-comfort demo: error: {exc}")
+        return 2
+    print(res.sim_output.strip())
+    print(f"node processed {res.states} states from SUMO over DDS (use_sim_time)")
+    for seat, v in res.max_a_v.items():
+        print(f"  {seat:16s} max a_v {v:.3f} m/s^2 ({comfort_label(v)})")
+    print(f"recording {res.recording}; rerun view {res.rrd}")
     for f in res.figures:
         print(f"figure {f}")
     return 0

@@ -152,7 +152,9 @@ class Series:
     """A scalar signal from one topic: times (s) and values, in arrival order.
 
     ``t_s`` is the header stamp when the type has one (and it is set), else the log (receive)
-    time; ``log_ns`` the log (receive) times in ns; ``data`` the raw CDR bytes of each message.
+    time; ``log_ns`` the log (receive) times in ns; ``data`` the raw CDR bytes of each message;
+    ``file_pos`` each message's position among all messages of the log, in file order (the
+    recorder's write order, which breaks ties between equal log times).
     """
 
     topic: str
@@ -161,6 +163,7 @@ class Series:
     values: np.ndarray
     log_ns: np.ndarray
     data: list[bytes]
+    file_pos: np.ndarray | None = None
 
 
 @dataclass
@@ -241,34 +244,39 @@ def read_drive_log(
     report = ReadReport()
     wanted = set(SPEED_TYPES) | set(ACCEL_TYPES)
     raw: dict[str, list[RawMessage]] = {}
-    for m in iter_raw(path, report):
+    pos: dict[str, list[int]] = {}
+    for i, m in enumerate(iter_raw(path, report)):
         if m.msgtype in wanted and not m.topic.startswith(OUTPUT_PREFIX):
             raw.setdefault(m.topic, []).append(m)
+            pos.setdefault(m.topic, []).append(i)
     if not report.topics and report.problems:
         raise DriveLogError(f"drive log {path} is unreadable: {report.problems[0]}")
     speed_topic, accel_topic = detect_topics(report, speed_topic, accel_topic)
-    speed = _series(raw.get(speed_topic, []), speed_topic, report,
+    speed = _series(raw.get(speed_topic, []), pos.get(speed_topic, []), speed_topic, report,
                     speed_input(report.topics[speed_topic]))
     if speed.t_s.size == 0:
         raise DriveLogError(f"speed topic {speed_topic!r} has no readable message")
     accel = None
     if accel_topic is not None:
-        accel = _series(raw.get(accel_topic, []), accel_topic, report,
+        accel = _series(raw.get(accel_topic, []), pos.get(accel_topic, []), accel_topic, report,
                         accel_input(report.topics[accel_topic], imu_gravity_compensation))
     return DriveLog(Path(path), speed, accel, report)
 
 
-def _series(msgs: list[RawMessage], topic: str, report: ReadReport, spec: InputType) -> Series:
+def _series(msgs: list[RawMessage], positions: list[int], topic: str, report: ReadReport,
+            spec: InputType) -> Series:
     """The samples of one topic, read by the registry's `spec` exactly as the node reads them;
-    a message that cannot be deserialised or read is skipped and counted in the report."""
+    a message that cannot be deserialised or read is skipped and counted in the report.
+    ``positions`` are the messages' places in the whole log (file order)."""
     msgtype = report.topics[topic]
+    file_pos = np.empty(len(msgs), dtype=np.int64)
     t = np.empty(len(msgs))
     v = np.empty(len(msgs))
     log_ns = np.empty(len(msgs), dtype=np.int64)
     data: list[bytes] = []
     k = 0
     bad: dict[str, int] = {}
-    for m in msgs:
+    for m, at in zip(msgs, positions):
         try:
             msg = deserialize(m.data, msgtype)
         except Exception:  # noqa: BLE001 - a corrupt message is skipped and counted
@@ -283,9 +291,10 @@ def _series(msgs: list[RawMessage], topic: str, report: ReadReport, spec: InputT
         # No or a zero header stamp (unset by the publisher): the log (receive) time instead.
         t[k] = stamp_s if stamp_s is not None else m.log_time_ns * 1e-9
         log_ns[k] = m.log_time_ns
+        file_pos[k] = at
         data.append(m.data)
         k += 1
     for why, n in bad.items():
         report.problems.append(f"{topic}: {n} message(s) of {msgtype} {why}, skipped")
-    return Series(topic, msgtype, t[:k], v[:k], log_ns[:k], data)
+    return Series(topic, msgtype, t[:k], v[:k], log_ns[:k], data, file_pos[:k])
 

@@ -311,17 +311,20 @@ def replay(
         def make_rr():
             return recording.rerun_sink("save", engine, rrd, psd_refresh_s=max(1.0, span_s / 60.0))
 
-    # Receive order: merge both topics by log time (stable: speed first on ties).
+    # Receive order: merge both topics by log time; equal log times (a recorder on a coarse or
+    # simulated clock) keep the order the recorder wrote them in, else speed first.
     sp, ac = log.speed, log.accel
     kinds = [np.zeros(sp.t_s.size, dtype=np.int8)]
     logs = [sp.log_ns]
+    pos = [sp.file_pos if sp.file_pos is not None else np.zeros(sp.t_s.size, dtype=np.int64)]
     if ac is not None:
         kinds.append(np.ones(ac.t_s.size, dtype=np.int8))
         logs.append(ac.log_ns)
+        pos.append(ac.file_pos if ac.file_pos is not None else np.zeros(ac.t_s.size, dtype=np.int64))
     kind = np.concatenate(kinds)
     idx = np.concatenate([np.arange(x.size) for x in logs])
     lt = np.concatenate(logs)
-    order = np.lexsort((kind, lt))
+    order = np.lexsort((kind, np.concatenate(pos), lt))
     use_stamp = p.use_header_stamp
 
     def input_at(pos: int):

@@ -1,2 +1,3 @@
 """The rclpy adapters: the node (`node`), drive-log playback over DDS (`play`), the latency
-probe (`latency`) and the demo orchestration (`demo`). Only this package imports rclpy."""
+probe (`latency`), the demo orchestration (`demo`), and the SUMO co-simulation's live
+publisher (`sumo_live`) and demo (`sumo_demo`). Only this package imports rclpy."""

@@ -5,7 +5,7 @@ memory while it drives (speed, acceleration, position, heading at every step). W
 vehicle leaves the network (arrives), starts teleporting (SUMO's jam resolution: the log
 ends before the jump), or the run ends, its trace is encoded (`encode.TraceEncoder`) and
 written as a complete MCAP file in one call (`mcap_block`; `McapSink`'s per-message path is
-too slow for millions of messages, see there), so memory holds only
+too slow for millions of messages, see there) by a forked writer process, so memory holds only
 the vehicles on the road and every log is finished as soon as its drive is.
 
 A log has ``/odom`` (nav_msgs/Odometry) and ``/imu/data`` (sensor_msgs/Imu), one message each
@@ -18,6 +18,8 @@ run with the ``sumo`` binary.
 
 from __future__ import annotations
 
+import collections
+import functools
 import json
 import re
 import time
@@ -73,14 +75,15 @@ class FleetResult:
 
 
 class _Trace:
-    """A vehicle's samples so far: times and state tuples (two appends per step)."""
+    """A vehicle's samples so far: times, and the five state values of each step in one flat
+    list (extending a list of floats, then one ``np.array``, is the cheap path)."""
 
-    __slots__ = ("vid", "vtype", "vclass", "t", "states")
+    __slots__ = ("vid", "vtype", "vclass", "t", "flat")
 
     def __init__(self, vid: str, vtype: str, vclass: str):
         self.vid, self.vtype, self.vclass = vid, vtype, vclass
         self.t: list[float] = []
-        self.states: list[tuple] = []
+        self.flat: list[float] = []
 
 
 def _file_name(vid: str) -> str:
@@ -100,17 +103,81 @@ def write_trace(path: Path, encoder: TraceEncoder, t_s, speed_mps, accel_mps2, x
     return int(t_ns.size)
 
 
-def _finish(tr: _Trace, reason: str, out: Path, enc: TraceEncoder, base_md: dict) -> VehicleLog:
-    md = {**base_md, "vehicle_id": tr.vid, "vehicle_type": tr.vtype, "vehicle_class": tr.vclass,
-          "depart_s": tr.t[0], "end_s": tr.t[-1], "end_reason": reason}
-    path = out / _file_name(tr.vid)
-    v, a, x, y, ang = np.array(tr.states, dtype=float).T
-    n = write_trace(path, enc, tr.t, v, a, x, y, ang, md)
-    return VehicleLog(path, tr.vid, tr.vtype, tr.vclass, n, tr.t[0], tr.t[-1], reason)
+@functools.lru_cache(maxsize=1)
+def _encoder() -> TraceEncoder:
+    """One encoder per process (the writer child builds its own)."""
+    return TraceEncoder()
+
+
+def _write_job(path: Path, t_s: np.ndarray, flat: np.ndarray, md: dict) -> tuple[int, float]:
+    """Write one finished trace; returns (samples, seconds spent)."""
+    t0 = time.perf_counter()
+    v, a, x, y, ang = flat.reshape(-1, 5).T
+    n = write_trace(path, _encoder(), t_s, v, a, x, y, ang, md)
+    return n, time.perf_counter() - t0
+
+
+class _LogWriter:
+    """Writes finished traces, in this process or in one forked child process.
+
+    With the child, the simulation (libsumo holds the GIL while it steps) and the encoding,
+    compression and file writes run on two cores. At most ``MAX_PENDING`` traces wait for the
+    child, which bounds memory.
+    """
+
+    MAX_PENDING = 64
+
+    def __init__(self, out: Path, in_child: bool):
+        self.out, self.logs, self.write_s = out, [], 0.0
+        self._pending: collections.deque = collections.deque()
+        self._pool = None
+        if in_child:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            # fork now, before libsumo starts, so the child holds no simulation state
+            self._pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork"))
+            self._pool.submit(int).result()
+
+    def submit(self, tr: _Trace, reason: str, base_md: dict) -> None:
+        md = {**base_md, "vehicle_id": tr.vid, "vehicle_type": tr.vtype,
+              "vehicle_class": tr.vclass, "depart_s": tr.t[0], "end_s": tr.t[-1],
+              "end_reason": reason}
+        log = VehicleLog(self.out / _file_name(tr.vid), tr.vid, tr.vtype, tr.vclass, len(tr.t),
+                         tr.t[0], tr.t[-1], reason)
+        args = (log.path, np.array(tr.t), np.array(tr.flat, dtype=float), md)
+        if self._pool is None:
+            self._done(log, _write_job(*args))
+            return
+        self._pending.append((log, self._pool.submit(_write_job, *args)))
+        while len(self._pending) > self.MAX_PENDING:
+            self._collect()
+
+    def _collect(self) -> None:
+        log, fut = self._pending.popleft()
+        self._done(log, fut.result())
+
+    def _done(self, log: VehicleLog, result: tuple[int, float]) -> None:
+        self.write_s += result[1]
+        self.logs.append(log)
+
+    @property
+    def written(self) -> int:
+        return len(self.logs)
+
+    def close(self) -> None:
+        """Wait for every pending trace (an error of the child is raised here)."""
+        try:
+            while self._pending:
+                self._collect()
+        finally:
+            if self._pool is not None:
+                self._pool.shutdown(cancel_futures=True)
+                self._pool = None
 
 
 def write_fleet(settings: ScenarioSettings, out_dir: str | Path, *, net: str | Path | None = None,
-                progress=None) -> FleetResult:
+                progress=None, writer_process: bool = True) -> FleetResult:
     """Simulate the scenario and write one drive log per vehicle into ``out_dir``.
 
     Parameters
@@ -118,7 +185,9 @@ def write_fleet(settings: ScenarioSettings, out_dir: str | Path, *, net: str | P
     settings : the scenario (vehicles, duration, step, seed, grid).
     out_dir : folder for ``vehicle_<id>.mcap``, ``fleet.json`` and ``scenario/``.
     net : a SUMO network of one's own instead of the generated grid.
-    progress : optional callable(t_s, logs_written) called about once per simulated second.
+    progress : optional callable(t_s, logs_done) called about once per simulated second.
+    writer_process : write the logs in a forked child process (two cores: SUMO steps while
+        finished logs are written); False = in this process.
 
     Raises ValueError (bad settings), SumoError (SUMO missing or failing).
     """
@@ -127,55 +196,59 @@ def write_fleet(settings: ScenarioSettings, out_dir: str | Path, *, net: str | P
     out.mkdir(parents=True, exist_ok=True)
     scenario = build(settings, out / "scenario", net=net)
     t_built = time.perf_counter()
-    enc = TraceEncoder()
-    logs: list[VehicleLog] = []
-    write_s = 0.0
-    with Session(scenario.config) as sim:
-        base_md = {"source": "sumo", "scenario": scenario.label, "seed": settings.seed,
-                   "sumo_version": sim.version, "step_s": sim.step_s,
-                   "scenario_settings": scenario.description()}
-        traces: dict[str, _Trace] = {}
-        ended: set[str] = set()  # teleported vehicles: their log is closed, later samples ignored
-        every = max(1, round(1.0 / sim.step_s))
-        n_steps = departed = 0
-        end_t = settings.duration_s - 0.5 * sim.step_s
-        while sim.t_s < end_t and sim.pending() > 0:
-            r = sim.step()
-            n_steps += 1
-            departed += len(r.departed)
-            for vid in r.departed:
-                traces[vid] = _Trace(vid, *sim.vehicle_type(vid))
-            done = [(vid, "teleported") for vid in r.teleporting if vid in traces]
-            for vid, state in r.states.items():
-                tr = traces.get(vid)
-                if tr is not None and vid not in r.teleporting:
-                    tr.t.append(r.t_s)
-                    tr.states.append(state)
-            done += [(vid, "arrived") for vid in r.arrived if vid in traces]
-            for vid, reason in done:
-                tr = traces.pop(vid)
-                if reason == "teleported":
-                    ended.add(vid)
-                if tr.t:
-                    t0 = time.perf_counter()
-                    logs.append(_finish(tr, reason, out, enc, base_md))
-                    write_s += time.perf_counter() - t0
-            if progress is not None and n_steps % every == 0:
-                progress(r.t_s, len(logs))
-        sim_end = sim.t_s
-        not_departed = _trip_count(scenario.routes) - departed
-        t0 = time.perf_counter()
-        for tr in traces.values():
-            if tr.t:
-                logs.append(_finish(tr, "end_of_simulation", out, enc, base_md))
-        write_s += time.perf_counter() - t0
-        version = sim.version
+    writer = _LogWriter(out, in_child=writer_process)
+    try:
+        with Session(scenario.config) as sim:
+            base_md = {"source": "sumo", "scenario": scenario.label, "seed": settings.seed,
+                       "sumo_version": sim.version, "step_s": sim.step_s,
+                       "scenario_settings": scenario.description()}
+            sim_end, departed = _simulate(sim, settings, writer, base_md, progress)
+            version = sim.version
+        t_sim = time.perf_counter()
+    finally:
+        writer.close()
     wall = time.perf_counter() - t_wall
-    result = FleetResult(logs, scenario, version, not_departed, sim_end, wall,
-                         {"scenario_s": t_built - t_wall, "write_s": write_s,
-                          "simulate_s": wall - (t_built - t_wall) - write_s})
+    result = FleetResult(writer.logs, scenario, version, _trip_count(scenario.routes) - departed,
+                         sim_end, wall, {"scenario_s": t_built - t_wall,
+                                         "simulate_s": t_sim - t_built,
+                                         "write_s": writer.write_s,
+                                         "drain_s": wall - (t_sim - t_wall)})
     _write_index(out / "fleet.json", result, base_md)
     return result
+
+
+def _simulate(sim: Session, settings: ScenarioSettings, writer: _LogWriter, base_md: dict,
+              progress) -> tuple[float, int]:
+    """Step to the end, handing each finished trace to ``writer``; (end time s, departed)."""
+    traces: dict[str, _Trace] = {}
+    every = max(1, round(1.0 / sim.step_s))
+    n_steps = departed = 0
+    end_t = settings.duration_s - 0.5 * sim.step_s
+    while sim.t_s < end_t and sim.pending() > 0:
+        r = sim.step()
+        n_steps += 1
+        departed += len(r.departed)
+        for vid in r.departed:
+            traces[vid] = _Trace(vid, *sim.vehicle_type(vid))
+        # a teleported vehicle's trace ends before the jump; its later samples are ignored
+        # (it is no longer in `traces`)
+        done = [(vid, "teleported") for vid in r.teleporting if vid in traces]
+        for vid, state in r.states.items():
+            tr = traces.get(vid)
+            if tr is not None and vid not in r.teleporting:
+                tr.t.append(r.t_s)
+                tr.flat.extend(state)
+        done += [(vid, "arrived") for vid in r.arrived if vid in traces]
+        for vid, reason in done:
+            tr = traces.pop(vid)
+            if tr.t:
+                writer.submit(tr, reason, base_md)
+        if progress is not None and n_steps % every == 0:
+            progress(r.t_s, writer.written)
+    for tr in traces.values():
+        if tr.t:
+            writer.submit(tr, "end_of_simulation", base_md)
+    return sim.t_s, departed
 
 
 def _trip_count(routes: Path) -> int:

@@ -49,38 +49,58 @@ class Stream:
     rows: np.ndarray
 
 
-def _message_records(channel_id: int, t_ns: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """(K, 31 + L) uint8: the MCAP Message record of each row (sequence = row index)."""
+_HEAD = np.dtype([("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "<u4"), ("log", "<u8"),
+                  ("pub", "<u8")])
+
+
+def _fill_records(out: np.ndarray, channel_id: int, t_ns: np.ndarray, rows: np.ndarray) -> None:
+    """Write the MCAP Message record of each row into ``out`` (K, 31 + L) (sequence = row)."""
     k, length = rows.shape
-    head = np.zeros(k, dtype=np.dtype([("op", "u1"), ("len", "<u8"), ("ch", "<u2"),
-                                       ("seq", "<u4"), ("log", "<u8"), ("pub", "<u8")]))
+    head = np.zeros(k, dtype=_HEAD)
     head["op"] = _OP_MESSAGE
     head["len"] = _MSG_HEAD - 9 + length
     head["ch"] = channel_id
     head["seq"] = np.arange(k)
     head["log"] = t_ns
     head["pub"] = t_ns
-    return np.hstack([head.view(np.uint8).reshape(k, _MSG_HEAD), rows])
+    out[:, :_MSG_HEAD] = head.view(np.uint8).reshape(k, _MSG_HEAD)
+    out[:, _MSG_HEAD:] = rows
 
 
-def _interleave(records: list[np.ndarray], stamps: list[np.ndarray]):
-    """All records in log-time order (stable: stream order breaks ties) as one byte array,
-    with each record's stream index, start offset, and log time (in that order)."""
-    sizes = np.concatenate([np.full(r.shape[0], r.shape[1], dtype=np.int64) for r in records])
-    src = np.concatenate([np.full(r.shape[0], i) for i, r in enumerate(records)])
-    t = np.concatenate(stamps)
-    if all(s.shape == stamps[0].shape and np.array_equal(s, stamps[0]) for s in stamps):
-        # the streams share their stamps (one message of each per sample): row-wise interleave
-        order = (np.arange(len(records))[None, :] * stamps[0].size
-                 + np.arange(stamps[0].size)[:, None]).ravel()
-        data = np.hstack(records).ravel()
+def _interleave(streams: list[tuple[int, np.ndarray, np.ndarray]]):
+    """All Message records in log-time order (stable: stream order breaks ties) as one byte
+    array, with each record's stream index, start offset and log time (in that order).
+
+    ``streams`` holds (channel id, stamps ns, rows) per stream."""
+    stamps = [t for _, t, _ in streams]
+    widths = [_MSG_HEAD + rows.shape[1] for _, _, rows in streams]
+    k0 = stamps[0].size
+    if all(t.size == k0 and np.array_equal(t, stamps[0]) for t in stamps):
+        # the streams share their stamps (one message of each per sample): each sample's
+        # records side by side in one (K, sum of widths) array, written in place
+        table = np.empty((k0, sum(widths)), dtype=np.uint8)
+        col = 0
+        for (ch, t, rows), w in zip(streams, widths):
+            _fill_records(table[:, col:col + w], ch, t, rows)
+            col += w
+        src = np.tile(np.arange(len(streams)), k0)
+        sizes = np.tile(widths, k0)
+        data, t_sorted = table.reshape(-1), np.repeat(stamps[0], len(streams))
     else:
-        order = np.argsort(t, kind="stable")
-        rows = [row for r in records for row in r]
-        data = np.frombuffer(b"".join(rows[i].tobytes() for i in order), dtype=np.uint8)
-    sizes_o = sizes[order]
-    out_start = np.concatenate([[0], np.cumsum(sizes_o)[:-1]])
-    return data, src[order], out_start, t[order]
+        recs = []
+        for (ch, t, rows), w in zip(streams, widths):
+            r = np.empty((t.size, w), dtype=np.uint8)
+            _fill_records(r, ch, t, rows)
+            recs.append(r)
+        t_all = np.concatenate(stamps)
+        order = np.argsort(t_all, kind="stable")
+        every = [row for r in recs for row in r]
+        data = np.frombuffer(b"".join(every[i].tobytes() for i in order), dtype=np.uint8)
+        src = np.concatenate([np.full(t.size, i) for i, t in enumerate(stamps)])[order]
+        sizes = np.concatenate([np.full(t.size, w) for t, w in zip(stamps, widths)])[order]
+        t_sorted = t_all[order]
+    start = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+    return data, src, start, t_sorted
 
 
 def _message_index(channel_id: int, t_ns: np.ndarray, offsets: np.ndarray) -> bytes:
@@ -150,13 +170,10 @@ def write_drive_log(path: str | Path, streams: Sequence[Stream], metadata: Mappi
     for k, v in (metadata or {}).items():
         md[str(k)] = v if isinstance(v, str) else json.dumps(v, default=_json)
 
-    recs = [_message_records(c.id, np.asarray(s.t_ns, dtype=np.int64),
-                             np.ascontiguousarray(s.rows, dtype=np.uint8))
-            for c, s in zip(channels, streams)]
-    stamps = [np.asarray(s.t_ns, dtype=np.int64) for s in streams]
-    data, src, start, t_sorted = (_interleave(recs, stamps) if recs else
-                                  (np.zeros(0, np.uint8), np.zeros(0, int), np.zeros(0, np.int64),
-                                   np.zeros(0, np.int64)))
+    data, src, start, t_sorted = (
+        _interleave([(c.id, np.asarray(s.t_ns, dtype=np.int64), np.ascontiguousarray(s.rows, dtype=np.uint8))
+                     for c, s in zip(channels, streams)]) if streams else
+        (np.zeros(0, np.uint8), np.zeros(0, int), np.zeros(0, np.int64), np.zeros(0, np.int64)))
     n_msgs = int(src.size)
 
     out = RecordBuilder()

@@ -145,7 +145,7 @@ def build(settings: ScenarioSettings, directory: str | Path, net: str | Path | N
     Raises ValueError for bad settings, SumoError when SUMO is missing or a tool fails.
     """
     s = settings.validate()
-    d = Path(directory)
+    d = Path(directory).resolve()  # SUMO resolves the .sumocfg's file names from its folder
     d.mkdir(parents=True, exist_ok=True)
     if net is None:
         net_path = d / "grid.net.xml"
@@ -160,6 +160,6 @@ def build(settings: ScenarioSettings, directory: str | Path, net: str | Path | N
         raise SumoStartError(f"randomTrips.py wrote no routes for {net_path.name}")
     config = d / "scenario.sumocfg"
     # absolute net path when it lies elsewhere; SUMO resolves relative names from the .sumocfg
-    net_ref = net_path if net_path.parent != d.resolve() else Path(net_path.name)
+    net_ref = net_path if net_path.parent != d else Path(net_path.name)
     config.write_text(_config_xml(net_ref, routes, s))
     return Scenario(config, net_path, routes, s, s.label(None if net is None else net_path))

@@ -1,0 +1,133 @@
+"""``ride-comfort sim sumo --live``: SUMO stepped through libsumo, one vehicle on ROS 2 topics.
+
+Every step publishes ``/clock`` (rosgraph_msgs/Clock, the step's simulation time), then the ego
+vehicle's ``nav_msgs/Odometry`` and ``sensor_msgs/Imu`` (content as in
+`ride_comfort_node.sim.encode`, header stamps = simulation time), so a node started with
+``use_sim_time:=true`` runs on SUMO's clock. ``rate`` paces the steps at that multiple of real
+time; 0 runs as fast as the subscribers keep up.
+
+Order within a step: clock, speed, acceleration, as SUMO computed them. With ``rate`` 0 the
+publisher does not sleep at all (as fast as SUMO steps, a few thousand steps/s): DDS flow
+control by acknowledgements was tried and is unusable here (Fast DDS acknowledges on its
+heartbeat, up to 3 s late), so a subscriber must keep up or have a queue deeper than the
+run (the publisher keeps up to ``QUEUE_DEPTH`` messages per topic for reliable delivery).
+The run ends when the ego vehicle leaves the network
+(or at ``duration_s``).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ride_comfort_node.sim.encode import IMU, ODOMETRY, TraceEncoder, yaw_from_sumo_angle
+from ride_comfort_node.sim.scenario import ScenarioSettings, build
+from ride_comfort_node.sim.sumo import Session, SumoStartError
+
+__all__ = ["QUEUE_DEPTH", "first_trip", "run_live"]
+
+#: publisher history per topic (reliable, keep last): what a slow subscriber can catch up on
+QUEUE_DEPTH = 10_000
+
+
+def first_trip(routes: Path) -> str:
+    """Id of the first vehicle in a route file (randomTrips writes them in departure order)."""
+    import xml.etree.ElementTree as ET
+
+    for _, el in ET.iterparse(routes):
+        if el.tag in ("vehicle", "trip"):
+            return str(el.get("id"))
+    raise SumoStartError(f"{routes.name} holds no vehicle")
+
+
+def run_live(settings: ScenarioSettings, *, net=None, ego: str | None = None, rate: float = 1.0,
+             odom_topic: str = "/odom", imu_topic: str = "/imu/data", wait_s: float = 10.0,
+             ros_args=(), scenario_dir=None, log=print) -> int:
+    """Run the live co-simulation until the ego leaves the network; returns the exit code.
+
+    Parameters
+    ----------
+    settings : the scenario (grid, vehicles, duration, step, seed).
+    net : a SUMO network of one's own instead of the generated grid.
+    ego : vehicle id to publish; None = the first trip of the route file.
+    rate : pace, multiple of real time (> 0), or 0 = no pacing.
+    wait_s : how long to wait for a subscriber on the Odometry topic before starting, s.
+    scenario_dir : where to write the scenario (default: a temporary folder).
+    """
+    import tempfile
+
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    from ride_comfort_node.messages.registry import message_class
+
+    if not (rate >= 0 and np.isfinite(rate)):
+        raise ValueError(f"--rate {rate}: must be >= 0 (0 = as fast as the subscribers keep up)")
+    with tempfile.TemporaryDirectory() as tmp:
+        scenario = build(settings, scenario_dir or tmp, net=net)
+        ego_id = ego or first_trip(scenario.routes)
+        enc = TraceEncoder()
+        ctx = rclpy.Context()
+        rclpy.init(args=["sumo_live", *ros_args], context=ctx)
+        node = rclpy.create_node("sumo_live", context=ctx)
+        try:
+            qos = QoSProfile(depth=QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+            pub_odom = node.create_publisher(message_class(ODOMETRY), odom_topic, qos)
+            pub_imu = node.create_publisher(message_class(IMU), imu_topic, qos)
+            pub_clock = node.create_publisher(Clock, "/clock", 10)
+            end = time.monotonic() + max(0.0, wait_s)
+            while time.monotonic() < end and pub_odom.get_subscription_count() == 0:
+                time.sleep(0.05)
+            if pub_odom.get_subscription_count() == 0:
+                log(f"note: no subscriber on {odom_topic} after {wait_s:g} s; publishing anyway")
+            time.sleep(0.5)  # matched endpoints finish their handshake
+            with Session(scenario.config, watch={ego_id}) as sim:
+                log(f"SUMO {sim.version}: {scenario.label}, ego {ego_id}, step {sim.step_s:g} s, "
+                    f"rate {rate:g}")
+                return _loop(sim, enc, ego_id, rate, settings.duration_s,
+                             (pub_clock, pub_odom, pub_imu), Clock, log)
+        finally:
+            node.destroy_node()
+            rclpy.try_shutdown(context=ctx)
+
+
+def _loop(sim: Session, enc: TraceEncoder, ego: str, rate: float, duration_s: float, pubs,
+          Clock, log) -> int:
+    pub_clock, pub_odom, pub_imu = pubs
+    clock = Clock()
+    start = time.monotonic()
+    seen = published = 0
+    end_t = duration_s - 0.5 * sim.step_s
+    while sim.t_s < end_t and sim.pending() > 0:
+        r = sim.step()
+        if rate > 0:
+            delay = start + r.t_s / rate - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+        clock.clock.sec, clock.clock.nanosec = divmod(int(round(r.t_s * 1e9)), 1_000_000_000)
+        pub_clock.publish(clock)
+        state = r.states.get(ego)
+        if state is not None and ego not in r.teleporting:
+            seen = 1
+            t_ns = np.array([int(round(r.t_s * 1e9))])
+            yaw = yaw_from_sumo_angle([state[4]])
+            pub_odom.publish(enc.odometry(t_ns, [state[0]], [state[2]], [state[3]], yaw)[0].tobytes())
+            pub_imu.publish(enc.imu(t_ns, [state[1]], yaw)[0].tobytes())
+            published += 1
+        elif seen and (ego in r.arrived or ego in r.teleporting):
+            what = "left the network" if ego in r.arrived else "was teleported by SUMO"
+            log(f"ego {ego} {what} at t={r.t_s:g} s; published {published} samples")
+            _linger()
+            return 0
+    if not seen:
+        raise SumoStartError(f"ego vehicle {ego!r} did not depart within {duration_s:g} s")
+    log(f"end of simulation at t={sim.t_s:g} s; published {published} samples of ego {ego}")
+    _linger()
+    return 0
+
+
+def _linger() -> None:
+    time.sleep(1.0)  # reliable messages in flight reach the subscribers before the writer goes
