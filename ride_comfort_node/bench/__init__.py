@@ -18,12 +18,13 @@ Cases (``--only`` selects by group name or by case-name prefix):
 ``latency``    publish -> metric latency of the node over real DDS at 100 Hz and 1 kHz
 ``build``      table build: lumped models, FE generator at three mesh densities
 ``fleet``      ``ride-comfort fleet`` on 1000 logs: 2 local workers vs 1, overhead per log
+``sim``        ``ride-comfort sim sumo --out``: 1000 SUMO vehicle logs (target < 2 min)
 
 A case whose code is missing or fails is recorded with ``status`` "not available" or
 "error" and the reason; no figure is ever filled in for it.
 
 Modules: `config` (settings), `timing` (timing helpers, case records), `machine` (what it ran
 on), `rates` (measured rates, work counts, floors), `tables` (the tables benchmarked),
-`cases_kernel`, `cases_runs`, `cases_build` (the cases), `fe_child` (the FE build's child
+`cases_kernel`, `cases_runs`, `cases_build`, `cases_sim` (the cases), `fe_child` (the FE build's child
 process), `suite` (runs the cases), `markdown` (the README table).
 """

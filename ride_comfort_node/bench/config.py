@@ -11,7 +11,7 @@ __all__ = ["FORMAT", "GROUPS", "VERSION", "BenchConfig"]
 
 FORMAT = "ride-comfort-bench"
 VERSION = 1
-GROUPS = ("gemm", "estimator", "frf", "batch", "replay", "latency", "build", "fleet")
+GROUPS = ("gemm", "estimator", "frf", "batch", "replay", "latency", "build", "fleet", "sim")
 
 
 @dataclass(frozen=True)

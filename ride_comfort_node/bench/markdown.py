@@ -69,6 +69,11 @@ def _note(e: dict) -> str:
             return f"{e['params']['logs']} logs, {m['logs_per_s']:.1f} logs/s, {m['states_per_s']:,.0f} states/s"
         return (f"overhead {e['ratio_to_baseline']:.2%} of the urban replay (target ≤ 5 %: "
                 f"{'met' if e['meets_target'] else 'NOT met'})")
+    if g == "sim":
+        return (f"{m['logs']} logs, {m['messages']:,} messages; scenario {m['scenario_s']:.1f} s, "
+                f"simulation {m['simulate_s']:.1f} s (writer process busy {m['write_s']:.1f} s)"
+                + (f"; target < {e['target_s']:g} s: {'met' if e['meets_target'] else 'NOT met'}"
+                   if "target_s" in e else ""))
     if g == "latency":
         return (f"received {m['received']}/{m['published']}, drops "
                 f"{m['drop_fraction']:.2%}, max {fmt_s(m['max_s'])}")

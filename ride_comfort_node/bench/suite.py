@@ -13,6 +13,7 @@ import numpy as np
 from ride_comfort_node.bench.cases_build import case_build
 from ride_comfort_node.bench.cases_kernel import case_estimator, case_frf, case_gemm
 from ride_comfort_node.bench.cases_runs import case_batch, case_latency, case_replay
+from ride_comfort_node.bench.cases_sim import case_sim
 from ride_comfort_node.bench.config import FORMAT, VERSION, BenchConfig
 from ride_comfort_node.bench.machine import machine_info
 from ride_comfort_node.bench.markdown import one_line
@@ -31,6 +32,7 @@ CASES = {
     "latency": case_latency,
     "build": case_build,
     "fleet": case_fleet,
+    "sim": case_sim,
 }
 
 
