@@ -2,7 +2,7 @@
 
 `build` writes into a folder: the network (``netgenerate --grid``: N x N junctions, all with
 traffic lights, ``spacing_m`` long streets, 50 km/h), random passenger-car trips routed by
-``randomTrips.py`` (which calls ``duarouter``), and a ``scenario.sumocfg`` holding the step
+``randomTrips.py`` (which calls ``duarouter``; each car departs from rest), and a ``scenario.sumocfg`` holding the step
 length, seed, end time and teleport setting. libsumo (`sumo.Session`) and the ``sumo`` binary
 run the same ``.sumocfg`` to the same trajectories, which is how the tests check the logs.
 
@@ -115,7 +115,9 @@ def _random_trips(s: ScenarioSettings, net: Path, routes: Path, trips: Path) -> 
     run_tool([tool("randomTrips.py"), "-n", net, "-r", routes, "-o", trips,
               "-b", repr(b), "-e", repr(b + period * (s.vehicles - 0.5)), "-p", repr(period),
               "--seed", s.seed, "--min-distance", repr(float(s.min_trip_m)),
-              "--vehicle-class", "passenger", "--validate"], f"randomTrips.py on {net.name}")
+              "--vehicle-class", "passenger", "--validate",
+              # a drive starts from rest (SUMO would insert the car at the speed limit)
+              "--trip-attributes", 'departSpeed="0"'], f"randomTrips.py on {net.name}")
 
 
 def _config_xml(net: Path, routes: Path, s: ScenarioSettings) -> str:
