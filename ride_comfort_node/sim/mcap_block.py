@@ -134,6 +134,7 @@ def write_drive_log(path: str | Path, streams: Sequence[Stream], metadata: Mappi
         log-time order), each stream's rows are its messages in order.
     metadata : the ``ride_comfort`` metadata record (plus ``software_version``).
     chunk_bytes : uncompressed bytes of message records per chunk (> 0).
+    zstd_level : chunk compression level (1: fastest; SUMO logs compress about 15:1 at 1).
     """
     import zstandard
     from mcap.data_stream import RecordBuilder
