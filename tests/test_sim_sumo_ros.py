@@ -23,7 +23,7 @@ def test_live_cosimulation_equals_offline_replay_of_its_recording(tmp_path):
     from ride_comfort_node.recording.replay import replay
 
     assert main(["demo", "--sim", "sumo", "--out", str(tmp_path), "--rate", "10", "--vehicles", "6",
-                 "--duration", str(DURATION_S), "--grid", "4", "--seed", "3"]) == 0
+                 "--duration", str(DURATION_S), "--grid", "4", "--seed", "3", "--step", "0.1"]) == 0
     sim_log = (tmp_path / "sim.log").read_text()
     m = re.search(r"ego (\S+) left the network at t=([\d.]+) s; published (\d+) samples", sim_log)
     assert m, sim_log  # the ego's trip ended inside the run

@@ -21,6 +21,7 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=1, help="--sim: random seed")
     p.add_argument("--grid", type=int, default=6, help="--sim: junctions per side of the grid")
     p.add_argument("--ego", help="--sim: vehicle to follow (default: the first to depart)")
+    p.add_argument("--step", type=float, default=0.05, help="--sim: simulation step, s")
     p.add_argument("--out", default="out/demo", help="folder for run.mcap, run.rrd, PNGs")
     p.add_argument("--rate", type=float, default=1.0, help="play (or SUMO) pace factor")
     p.add_argument("--road", default="A", help="ISO 8608 class")
@@ -46,7 +47,7 @@ def run(args) -> int:
 
 def _run_sim(args) -> int:
     settings = ScenarioSettings(grid_n=args.grid, vehicles=args.vehicles, duration_s=args.duration,
-                                step_s=0.05, seed=args.seed).validate()
+                                step_s=args.step, seed=args.seed).validate()
     try:
         res = demo_sumo(args.out, settings, ego=args.ego, rate=args.rate, road_class=args.road,
                         method=args.method)

@@ -22,6 +22,22 @@ __all__ = ["SumoDemoResult", "demo_sumo", "ODOM_TOPIC", "IMU_TOPIC"]
 
 ODOM_TOPIC = "/odom"
 IMU_TOPIC = "/imu/data"
+#: the node's input queue: a loaded machine's node may fall far behind a fast-paced SUMO
+NODE_QUEUE_DEPTH = 10_000
+
+
+def _wait_until_quiet(recording: Path, quiet_s: float = 2.5, timeout_s: float = 120.0) -> None:
+    """Wait until the node's recording has not grown for ``quiet_s`` (its sink closes a chunk
+    every second while states come in), at most ``timeout_s``."""
+    end = time.monotonic() + timeout_s
+    last, since = -1, time.monotonic()
+    while time.monotonic() < end:
+        size = recording.stat().st_size if recording.exists() else 0
+        if size != last:
+            last, since = size, time.monotonic()
+        elif time.monotonic() - since >= quiet_s:
+            return
+        time.sleep(0.2)
 
 
 @dataclass
@@ -58,7 +74,7 @@ def demo_sumo(out_dir, settings: ScenarioSettings, *, ego: str | None = None, ra
     params = {"speed_topic": ODOM_TOPIC, "speed_type": "nav_msgs/msg/Odometry",
               "accel_topic": IMU_TOPIC, "accel_type": "sensor_msgs/msg/Imu",
               "use_sim_time": True, "road_class": road_class, "method": method,
-              "qos_reliability": "reliable", "qos_depth": 1000,
+              "qos_reliability": "reliable", "qos_depth": NODE_QUEUE_DEPTH,
               "record_mcap": str(rec), "rerun": "save", "rerun_path": str(rrd)}
     domain = domain_for(int(time.time()) % 97)
     node = start_node(domain, params, log_path=str(out / "node.log"))
@@ -68,7 +84,7 @@ def demo_sumo(out_dir, settings: ScenarioSettings, *, ego: str | None = None, ra
         (out / "sim.log").write_text(live.stdout + live.stderr)
         if live.returncode != 0:
             raise RuntimeError(f"sim sumo --live failed: {(live.stderr or live.stdout).strip()}")
-        time.sleep(1.0)  # the last states reach the node
+        _wait_until_quiet(rec)  # a node that fell behind works through its queue
     finally:
         code = stop_process(node)  # SIGTERM: the node finalises its recording
     if code != 0 or not rec.exists():
