@@ -423,3 +423,25 @@ EIGRL,1,,,4
     f2 = solve_requested_modes(*(lambda fe: (fe.K, fe.M))(assemble(d2)),
                                requested_band(d2.eigen)).freq_hz
     assert np.allclose(f2 / f0, np.sqrt(rho * t / (rho * t + nsm)), rtol=1e-10)
+
+
+def test_pcomp_mcid_equals_theta(tmp_path):
+    """The [0/90]s plate with MCID = a system rotated 30° about z equals the plate with
+    THETA = 30° on every CQUAD4, and differs from the unrotated plate."""
+    text = (DATA / "hypermesh" / "pcomp_plate.bdf").read_text()
+
+    def variant(field, extra=""):
+        lines = [ln + field if ln.startswith("CQUAD4") else ln for ln in text.splitlines()]
+        i = lines.index("BEGIN BULK") + 1
+        return "\n".join(lines[:i] + ([extra] if extra else []) + lines[i:]) + "\n"
+
+    c, s = np.cos(np.radians(30)), np.sin(np.radians(30))
+    cord = f"CORD2R,9,,0.,0.,0.,0.,0.,1.,\n,{float(c)!r},{float(s)!r},0."
+    f = {}
+    for name, t in (("theta", variant("    30.0")), ("mcid", variant("       9", cord)),
+                    ("none", text)):
+        d = read_deck(_write(tmp_path, f"{name}.bdf", t))
+        fe = assemble(d)
+        f[name] = solve_requested_modes(fe.K, fe.M, requested_band(d.eigen)).freq_hz
+    assert np.allclose(f["mcid"], f["theta"], rtol=1e-9)
+    assert not np.allclose(f["theta"], f["none"], rtol=1e-3)

@@ -368,6 +368,35 @@ def more_families() -> tuple:
 LAMINATE_PROPERTIES = ("PCOMP", "PCOMPG")
 
 
+def _mcid_angle(ctx: GatherContext, e, X, mcid: int) -> float:
+    """Material angle (deg) from the element x axis (the shell kernels' own: G1→G2 for a
+    triangle, the mean of the edges 1→2 and 4→3 for a quadrilateral) to the projection of
+    the x axis of system ``mcid`` (at the element centroid) on the element plane."""
+    if X.shape[0] == 4:
+        ez = np.cross(X[2] - X[0], X[3] - X[1])
+        ex = X[1] - X[0] + X[2] - X[3]
+    else:
+        ez = np.cross(X[1] - X[0], X[2] - X[0])
+        ex = X[1] - X[0]
+    ez /= np.linalg.norm(ez)
+    ex -= (ex @ ez) * ez
+    ex /= np.linalg.norm(ex)
+    ey = np.cross(ez, ex)
+    if mcid == 0:
+        axis = np.array([1.0, 0.0, 0.0])
+    else:
+        coord = ctx.model.coords.get(mcid)
+        if coord is None:
+            raise ValueError(f"{e.type} {e.eid}: MCID {mcid} is not a defined coordinate system")
+        from .coords import coord_axes
+
+        axis = coord_axes(coord, X.mean(axis=0)[None])[0, 0]
+    p = axis - (axis @ ez) * ez
+    if np.linalg.norm(p) < 1e-9:
+        raise ValueError(f"{e.type} {e.eid}: the x axis of MCID {mcid} is normal to the element")
+    return float(np.degrees(np.arctan2(p @ ey, p @ ex)))
+
+
 def gather_laminate_shells(ctx: GatherContext, cards, family: str) -> list[ElementBatch]:
     """CQUAD4/CTRIA3 on PCOMP/PCOMPG: the laminate's A, B, D, H in each element's material
     axes (element x rotated by the card's THETA), looked up once per (property, angle)."""
@@ -379,14 +408,15 @@ def gather_laminate_shells(ctx: GatherContext, cards, family: str) -> list[Eleme
     cache: dict = {}
     keys = ("A", "B", "D", "H", "mt", "mr", "t")
     props = {k: [] for k in keys}
-    for e in cards:
+    for k, e in enumerate(cards):
         tm = getattr(e, "theta_mcid", 0.0)
-        if isinstance(tm, int) and tm > 0 or not isinstance(tm, (int, float)):
-            raise ValueError(f"{etype} {e.eid}: a material coordinate system (MCID {tm}) "
-                             "with a PCOMP is not supported; give THETA")
-        key = (e.pid, float(tm or 0.0))
+        if isinstance(tm, int):        # MCID: its x axis projected on the element
+            theta = _mcid_angle(ctx, e, ctx.xyz[nodes[k]], tm)
+        else:
+            theta = float(tm or 0.0)
+        key = (e.pid, round(theta, 9))
         if key not in cache:
-            cache[key] = pcomp_laminate(e.pid_ref, float(tm or 0.0))
+            cache[key] = pcomp_laminate(e.pid_ref, theta)
         for k in keys:
             props[k].append(cache[key][k])
     out = {k: np.array(v, dtype=float) for k, v in props.items()}
