@@ -445,3 +445,29 @@ def test_pcomp_mcid_equals_theta(tmp_path):
         f[name] = solve_requested_modes(fe.K, fe.M, requested_band(d.eigen)).freq_hz
     assert np.allclose(f["mcid"], f["theta"], rtol=1e-9)
     assert not np.allclose(f["theta"], f["none"], rtol=1e-3)
+
+
+def test_conm2_conm1_in_a_cylindrical_cid(tmp_path):
+    """A CONM2 whose CID is cylindrical takes the system's axes at its grid: at θ = 90° the
+    radial offset and inertia are basic y; it equals the CONM2 written in basic, and so
+    does a CONM1 in the same CID (GPWG MO equal to 1e-12)."""
+    head = "BEGIN BULK\nCORD2C,3,,0.,0.,0.,0.,0.,1.,\n,1.,0.,0.\nGRID,1,,0.,2.,0.\n"
+    cyl = head + "CONM2,1,1,3,2.,0.1,0.,0.,\n,0.5,0.,0.2,0.,0.,0.3\nENDDATA\n"
+    rect = head + "CONM2,1,1,0,2.,0.,0.1,0.,\n,0.2,0.,0.5,0.,0.,0.3\nENDDATA\n"
+    # the CONM1 holds the rectangular twin's 6×6 about the grid, in the cylindrical axes
+    m, d = 2.0, np.array([0.1, 0.0, 0.0])
+    S = np.array([[0, -d[2], d[1]], [d[2], 0, -d[0]], [-d[1], d[0], 0]])
+    M6 = np.zeros((6, 6))
+    M6[:3, :3], M6[:3, 3:], M6[3:, :3] = m * np.eye(3), -m * S, m * S
+    M6[3:, 3:] = np.diag([0.5, 0.2, 0.3]) - m * S @ S
+    cells = [repr(float(M6[i, j])) for i in range(6) for j in range(i + 1)]
+    conm1 = head + "CONM1,1,1,3," + ",".join(cells[:5]) + "\n," + ",".join(cells[5:13]) + \
+        "\n," + ",".join(cells[13:21]) + "\nENDDATA\n"
+    from solver.fe.weight import weight_summary
+
+    mo = []
+    for name, text in (("cyl", cyl), ("rect", rect), ("conm1", conm1)):
+        fe = assemble(_write(tmp_path, f"{name}.bdf", text), autospc=False)
+        mo.append(weight_summary(fe.M_all, fe.xyz, fe.beta, fe.grid_ids, 0).MO)
+    assert np.allclose(mo[0], mo[1], atol=1e-12) and np.allclose(mo[2], mo[1], atol=1e-12)
+    assert mo[1][0, 5] == pytest.approx(-2.0 * 2.1)            # y of the mass: 2 + 0.1

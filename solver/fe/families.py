@@ -67,8 +67,15 @@ class GatherContext:
             raise ValueError(f"{what}: grid {int(ids[bad].flat[0])} is not in the model")
         return i
 
-    def coord_beta(self, cid, what: str) -> np.ndarray:
-        """Rows = axes of rectangular coordinate system ``cid`` in basic (identity for 0)."""
+    def coord_beta(self, cid, what: str, at=None) -> np.ndarray:
+        """Rows = axes of coordinate system ``cid`` in basic (identity for 0): rectangular
+        systems anywhere; cylindrical/spherical ones only with ``at``, the basic point
+        (3,) where their axes are taken (solver.fe.coords)."""
+        if at is not None and cid not in (None, 0) and cid in self.model.coords and \
+                self.model.coords[cid].type[-1] in "CS":
+            from .coords import coord_axes
+
+            return coord_axes(self.model.coords[cid], np.asarray(at, float)[None])[0]
         return coord_beta(self.model, cid, what)
 
 
@@ -289,7 +296,7 @@ def _gather_conm2(ctx: GatherContext, cards) -> list[ElementBatch]:
         if e.cid == -1:
             off[k], inertia[k] = X - ctx.xyz[nodes[k, 0]], It
         else:
-            R = ctx.coord_beta(e.cid, f"CONM2 {e.eid} CID")
+            R = ctx.coord_beta(e.cid, f"CONM2 {e.eid} CID", at=ctx.xyz[nodes[k, 0]])
             off[k], inertia[k] = R.T @ X, R.T @ It @ R
     mass = np.array([float(e.mass) for e in cards])
     return [ElementBatch("conm2", np.array([e.eid for e in cards]), nodes, node_dofs(nodes),

@@ -109,7 +109,8 @@ def _gather_conm1(ctx: GatherContext, cards) -> list[ElementBatch]:
     nodes = ctx.index(np.array([[e.nid] for e in cards]), "CONM1")
     M6 = np.array([np.asarray(e.mass_matrix, dtype=float) for e in cards])
     M6 = np.tril(M6) + np.transpose(np.tril(M6, -1), (0, 2, 1))   # the card is the lower half
-    R = np.array([ctx.coord_beta(e.cid, f"CONM1 {e.eid} CID") for e in cards])
+    R = np.array([ctx.coord_beta(e.cid, f"CONM1 {e.eid} CID", at=ctx.xyz[nodes[k, 0]])
+                  for k, e in enumerate(cards)])
     return [_fam().ElementBatch("conm1", np.array([e.eid for e in cards]), nodes, node_dofs(nodes),
                          {"M6": M6, "R": R})]
 
