@@ -221,8 +221,10 @@ ENDDATA
     assert f[0] == pytest.approx(np.sqrt(k / (4 * m)) / (2 * np.pi), rel=1e-12)
 
 
-def test_rbar_offset_mass_and_rrod_link(tmp_path):
-    """RBAR (CNA 123456, CMB 123456) carrying a mass at d from a six-spring mount: the
+@pytest.mark.parametrize("rigid", ["RBAR,2,1,2,123456,,,123456", "RBE1,2,1,123456,,,,,\n,UM,2,123456"])
+def test_rbar_offset_mass_and_rrod_link(tmp_path, rigid):
+    """RBAR (CNA 123456, CMB 123456) or RBE1 (GN1 123456, UM) carrying a mass at d from a
+    six-spring mount: the
     y–θz root of the 2×2 problem K = diag(ky, kθz), M = m [[1, d], [d, d²]]; RROD joining
     two axially sprung masses: one mode √((k1 + k2)/(m1 + m2))/2π."""
     ky, kr, m, d = 2.0e4, 3.0e3, 4.0, 0.5
@@ -233,7 +235,7 @@ GRID,2,,{d},0.,0.
 GRID,9,,0.,0.,0.
 CBUSH,1,1,1,9,,,,0
 PBUSH,1,K,1.e5,{ky},1.e5,1.e3,1.e3,{kr}
-RBAR,2,1,2,123456,,,123456
+{rigid}
 CONM2,3,2,,{m}
 SPC1,1,123456,9
 GRID,11,,0.,1.,0.,,23456

@@ -32,7 +32,7 @@ from .coords import coord_axes
 from .deck import Deck, deck_from_model, read_deck
 from .dmig import dmig_gset
 from .families import FAMILIES, ElementBatch, GatherContext, coord_beta, family_cards
-from .mpc import mpc_rows, rbar_rows, rrod_rows
+from .mpc import mpc_rows, rbar_rows, rbe1_rows, rrod_rows
 from .nsm import nsm_batches
 from .scatter import SparseAccumulator, chunks, rotate_to_cd
 
@@ -40,9 +40,10 @@ __all__ = ["SUPPORTED_CARDS", "FEModel", "assemble", "assemble_matrices", "dof_i
            "gather_batches", "grounded_scalars", "read_model"]
 
 #: Cards besides the element families' (grids, coordinate systems, materials, constraints).
-_MODEL_CARDS = frozenset(["GRID", "SPOINT", "DMIG", "NSM", "NSM1", "NSML", "NSML1", "NSMADD", "MPC", "MPCADD", "RBAR", "RROD", "CORD1R", "CORD2R", "CORD1C", "CORD2C", "CORD1S", "CORD2S",
-                          "MAT1", "RBE2", "RBE3", "SPC", "SPC1", "SPCADD", "PARAM", "EIGRL",
-                          "EIGR", "ENDDATA"])
+_MODEL_CARDS = frozenset(["GRID", "SPOINT", "DMIG", "NSM", "NSM1", "NSML", "NSML1", "NSMADD",
+                          "MPC", "MPCADD", "RBAR", "RBE1", "RROD", "CORD1R", "CORD2R",
+                          "CORD1C", "CORD2C", "CORD1S", "CORD2S", "MAT1", "RBE2", "RBE3",
+                          "SPC", "SPC1", "SPCADD", "PARAM", "EIGRL", "EIGR", "ENDDATA"])
 SUPPORTED_CARDS = _MODEL_CARDS | family_cards()
 
 
@@ -257,6 +258,8 @@ def _rigid_constraints(model, ctx: GatherContext, mpc_id=None) -> list[Constrain
             cons += rbar_rows(e, index, ctx.xyz, ctx.beta)
         elif e.type == "RROD":
             cons += rrod_rows(e, index, ctx.xyz, ctx.beta)
+        elif e.type == "RBE1":
+            cons += rbe1_rows(e, index, ctx.xyz, ctx.beta)
         elif e.type == "RBE2":
             cons += rbe2_rows(e.eid, e.gn, e.cm, e.Gmi, index, ctx.xyz, ctx.beta)
         elif e.type == "RBE3":

@@ -19,7 +19,7 @@ import numpy as np
 
 from .constraints import Constraint, rbe2_rows
 
-__all__ = ["mpc_rows", "rbar_rows", "rrod_rows"]
+__all__ = ["mpc_rows", "rbar_rows", "rbe1_rows", "rrod_rows"]
 
 
 def _slot(index, spoints, g, c, what):
@@ -64,6 +64,21 @@ def rbar_rows(e, index, xyz, beta) -> list[Constraint]:
     raise ValueError(f"RBAR {e.eid}: only CNA = 123456 with dependent CMB (or the mirror) is "
                      f"supported, got CNA {cna or '-'} CNB {cnb or '-'} CMA {cma or '-'} "
                      f"CMB {cmb or '-'}")
+
+
+def rbe1_rows(e, index, xyz, beta) -> list[Constraint]:
+    """RBE1 whose independent DOFs are all six of one grid (GN1, CN1 = 123456): each UM grid's
+    listed components follow that grid rigidly, as an RBE2. Other splits are refused."""
+    gn, cn = list(e.Gni), [str(c) for c in e.Cni]
+    if len(gn) != 1 or set(cn[0]) != set("123456"):
+        raise ValueError(f"RBE1 {e.eid}: only one independent grid with CN 123456 is "
+                         f"supported, got {', '.join(f'{g}:{c}' for g, c in zip(gn, cn))}")
+    rows = []
+    for gm, cm in zip(e.Gmi, e.Cmi):
+        rows += rbe2_rows(e.eid, gn[0], str(cm), [gm], index, xyz, beta)
+    for r in rows:
+        r.source = f"RBE1 {e.eid}"
+    return rows
 
 
 def rrod_rows(e, index, xyz, beta) -> list[Constraint]:
