@@ -133,10 +133,14 @@ class _LogWriter:
         self._pool = None
         if in_child:
             import multiprocessing
+            import threading
             from concurrent.futures import ProcessPoolExecutor
 
-            # fork now, before libsumo starts, so the child holds no simulation state
-            self._pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork"))
+            # fork now, before libsumo starts, so the child holds no simulation state; a
+            # process with other threads (a Dask client, a GUI) spawns instead: forking it
+            # could copy a lock another thread holds
+            method = "fork" if threading.active_count() == 1 else "spawn"
+            self._pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context(method))
             self._pool.submit(int).result()
 
     def submit(self, tr: _Trace, reason: str, base_md: dict) -> None:
