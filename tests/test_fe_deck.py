@@ -245,3 +245,14 @@ def test_cantilever_against_msc_nastran_f06():
     assert w.MO[1, 5] == pytest.approx(ref["MO_y_rz"], rel=5e-6)
     assert w.MO[2, 4] == pytest.approx(-ref["MO_y_rz"], rel=5e-6)
     assert np.allclose(np.diag(w.I_S), ref["I_S"], rtol=5e-6)
+
+
+def test_fe_table_lists_ignored_cards(tmp_path, capsys):
+    """`fe table` reads the deck the same way and prints the ignored-card line once."""
+    text = (DATA / "quarter_car.bdf").read_text().replace(
+        "ENDDATA", "FORCE,7,1,,1.,0.,0.,-1.\nPARAM,POST,-1\nENDDATA")
+    (tmp_path / "qc.bdf").write_text(text)
+    shutil.copy(DATA / "quarter_car.fe.toml", tmp_path / "qc.fe.toml")
+    assert main(["fe", "table", str(tmp_path / "qc.bdf"), "-o", str(tmp_path / "t.npz")]) == 0
+    out = capsys.readouterr().out
+    assert out.count("ignored (no effect on normal modes): FORCE (1), PARAM POST") == 1

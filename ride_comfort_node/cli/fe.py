@@ -102,6 +102,9 @@ def run(args) -> int:
                           **log.as_dict()}, indent=1))
         return 0
     print(f"wrote {args.output}: {len(table.poles)} poles, {len(table.outputs)} outputs")
+    ignored = log.stages.get("read", {}).get("ignored")
+    if ignored:
+        print(ignored)
     for name, st in log.stages.items():
         print(f"  {name:9s} {st['s']:8.2f} s  peak RSS {st['peak_rss_mb'] or 0:8.0f} MB")
     return 0

@@ -53,7 +53,7 @@ from ..modal import build_table
 from ..models import DEFAULT_UNITS, G_STANDARD, QUANTITIES, Contact, LinearModel, Response
 from . import budget
 from .assemble import SUPPORTED_CARDS, FEModel, assemble
-from .deck import read_deck
+from .deck import ignored_summary, read_deck
 from .eigen import (
     Modes,
     ShiftedFactor,
@@ -295,6 +295,7 @@ def model_from_bdf(path, decl=None, fmax_hz: float = 30.0, mass: str | None = No
         bdf = read_deck(path, SUPPORTED_CARDS)
         st["grids"] = len(bdf.model.nodes)
         st["elements"] = len(bdf.model.elements) + len(bdf.model.masses)
+        st["ignored"] = ignored_summary(bdf)      # one line, or None
     check_fits(budget.predict_bytes(6 * st["grids"], fmax_hz)["assemble"],
                f"{path.name} ({6 * st['grids']:,} DOF) assembly", memory_limit_bytes)
     with log.stage("assemble") as st:
