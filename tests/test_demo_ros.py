@@ -47,3 +47,29 @@ def test_demo_records_what_the_node_computed(tmp_path):
     assert any(p.endswith("/ride_comfort/driver_seat/a_w/total") for p in paths), sorted(paths)[:20]
     for f in ("a_w.png", "psd_surface.png"):
         assert (tmp_path / f).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_demo_uses_the_acceleration_of_a_carla_style_log(tmp_path):
+    """The bundled start-up log: Float32 speed (no header: timed on receipt) beside an Imu
+    keeping the log's stamps. Played with /clock and the node on sim time, every state after
+    the first acceleration sample carries it; the log's own acceleration (read with rosbags)
+    is the reference."""
+    import rerun.chunk as rc
+    from rosbags.highlevel import AnyReader
+
+    from ride_comfort_node.cli import main
+
+    log = BAGS / "paper_accel_0_30.mcap"
+    assert main(["demo", str(log), "--out", str(tmp_path), "--rate", "4"]) == 0
+    with AnyReader([log]) as r:
+        imu = next(c for c in r.connections if c.msgtype == "sensor_msgs/msg/Imu")
+        a_log = np.array([r.deserialize(raw, imu.msgtype).linear_acceleration.x
+                          for _, _, raw in r.messages(connections=[imu])])
+    acc = []
+    for c in rc.RrdReader(tmp_path / "run.rrd").stream().to_chunks():
+        if str(c.entity_path) == "/vehicle/accel" and not c.is_static:
+            acc += [x[0] for x in c.to_record_batch().column("Scalars:scalars").to_pylist()]
+    speed_rows = sum(c.num_rows for c in rc.RrdReader(tmp_path / "run.rrd").stream().to_chunks()
+                     if str(c.entity_path) == "/vehicle/speed" and not c.is_static)
+    assert len(acc) > 0.9 * speed_rows, (len(acc), speed_rows)  # before: none at all
+    assert a_log.min() - 1e-9 <= min(acc) and max(acc) <= a_log.max() + 1e-9

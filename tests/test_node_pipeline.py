@@ -99,3 +99,36 @@ def test_rate_meter_and_percentile():
     assert percentile(xs, 50) == pytest.approx(float(np.median(xs)))
     assert percentile(xs, 99) == pytest.approx(float(np.percentile(xs, 99)))
     assert math.isnan(percentile([], 50))
+
+
+def test_mixed_clocks_are_detected_and_the_acceleration_is_used(table):
+    """A speed timed on receipt (2026) beside an Imu keeping a log's stamps (2024, ~6.3e7 s
+    earlier), as the demo played them: the acceleration must reach the estimator, and the
+    offset must be reported. Reference: the same samples with both inputs on one clock."""
+    from ride_comfort_node.online.diagnostics import WARN, DiagnosticsBuilder, Snapshot
+
+    offset = 63_072_000.0  # two years, s
+    t0 = 1.8e9
+    mixed = Pipeline(_engine(table).estimator, fusion=SpeedAccelFilter(accel_timeout_s=0.2))
+    same = Pipeline(_engine(table).estimator, fusion=SpeedAccelFilter(accel_timeout_s=0.2))
+    got, ref = [], []
+    for k in range(100):
+        now = t0 + 0.02 * k
+        a = 1.5 + 0.01 * k
+        mixed.on_accel(now - offset - 0.001, a, now_s=now)  # header stamp of the old log
+        same.on_accel(now - 0.001, a, now_s=now)
+        got.append(mixed.on_speed(now, 0.5 + 0.03 * k, now_s=now))
+        ref.append(same.on_speed(now, 0.5 + 0.03 * k, now_s=now))
+    used = [m.a_mps2 for m in got[10:]]
+    assert all(a is not None for a in used)  # before: every sample older than accel_timeout_s
+    np.testing.assert_allclose(used, [m.a_mps2 for m in ref[10:]], rtol=0, atol=1e-12)
+    assert mixed.clocks.offset_s() == pytest.approx(offset, abs=1e-3)
+    snap = Snapshot(now_s=t0 + 2.0, pipeline=mixed, speed_topic="/v", speed_type="std_msgs/msg/Float32",
+                    accel_topic="/imu", accel_type="sensor_msgs/msg/Imu")
+    inputs = DiagnosticsBuilder().build(snap)[0]
+    assert inputs.level == WARN and "mixed clocks" in inputs.message
+    assert float(inputs.values["accel_clock_offset_s"]) == pytest.approx(offset, rel=1e-6)
+    same_inputs = DiagnosticsBuilder().build(
+        Snapshot(now_s=t0 + 2.0, pipeline=same, speed_topic="/v", speed_type="x",
+                 accel_topic="/imu", accel_type="y"))[0]
+    assert "mixed" not in same_inputs.message

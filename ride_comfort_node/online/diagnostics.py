@@ -12,7 +12,9 @@ a ``diagnostic_msgs/DiagnosticArray``. Statuses and their levels:
     ERROR: a publisher of another type is on an input topic (its messages never arrive), or
     more than half of the samples received since the last report were rejected (implausible).
     WARN: no valid speed yet or none for ``stale_timeout_s`` (stale); acceleration topic
-    configured but silent or stale; some samples rejected since the last report.
+    configured but silent or stale; some samples rejected since the last report; mixed
+    clocks (the acceleration's times are offset from the speed's by more than the
+    tolerance of `ride_comfort_node.online.clocks.ClockCheck`; value ``accel_clock_offset_s``).
 ``ride_comfort: estimator``
     values: table source and provenance, method, grid size, states processed, dropped
     counts, estimator time per state (p50/p99/max, ms), input lag receive-stamp (p50, ms),
@@ -134,6 +136,13 @@ class DiagnosticsBuilder:
         elif snap.now_s - last > snap.stale_timeout_s:
             level = max(level, WARN)
             msgs.append(f"speed stale for {snap.now_s - last:.3g} s")
+        offset = p.clocks.offset_s()
+        if offset is not None:
+            values["accel_clock_offset_s"] = _fmt(offset)
+        if p.clocks.mixed():
+            level = max(level, WARN)
+            msgs.append(f"mixed clocks: acceleration times are {offset:.6g} s behind the "
+                        "speed's; acceleration mapped onto the speed's clock")
         if snap.accel_topic:
             last_a = p.rates["accel"].last_s
             if last_a is None:

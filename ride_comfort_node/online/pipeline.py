@@ -21,6 +21,7 @@ from collections import Counter, deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from ride_comfort_node.online.clocks import ClockCheck
 from ride_comfort_node.online.fusion import SpeedAccelFilter
 from ride_comfort_node.online.params import FUSION_TRIGGERS, NodeParams
 from ride_comfort_node.online.policy import InputPolicy, PolicyConfig
@@ -103,6 +104,7 @@ class Pipeline:
         self.clock = clock
         self.stats = PipelineStats()
         self.rates = {"speed": RateMeter(), "accel": RateMeter()}
+        self.clocks = ClockCheck()
         self._last_state_s: float | None = None
 
     @classmethod
@@ -145,6 +147,7 @@ class Pipeline:
         """Process a speed sample; returns Metrics or None."""
         self.stats.received["speed"] += 1
         self.rates["speed"].add(now_s)
+        self.clocks.observe("speed", t_s, now_s)
         d = self.policy.check_speed(t_s, v_mps)
         if not d.ok:
             return None
@@ -158,6 +161,8 @@ class Pipeline:
         """Process an acceleration sample; returns Metrics (trigger "any") or None."""
         self.stats.received["accel"] += 1
         self.rates["accel"].add(now_s)
+        self.clocks.observe("accel", t_s, now_s)
+        t_s = self.clocks.accel_time(t_s)  # on the speed's clock when the two differ
         d = self.policy.check_accel(t_s, a_mps2)
         if not d.ok:
             return None

@@ -42,7 +42,10 @@ def demo(log_path, out_dir, *, rate: float = 1.0, road_class: str = "A",
     params = {"speed_topic": log.speed.topic, "speed_type": log.speed.msgtype,
               "road_class": road_class, "method": method,
               "qos_reliability": "reliable", "qos_depth": 1000,
-              "record_mcap": str(rec), "rerun": "save", "rerun_path": str(rrd)}
+              "record_mcap": str(rec), "rerun": "save", "rerun_path": str(rrd),
+              # as ROS users replay bags: play publishes the log's own time on /clock and the
+              # node runs on it, so header stamps, receive times and /clock share one clock
+              "use_sim_time": True}
     if log.accel is not None:
         params |= {"accel_topic": log.accel.topic, "accel_type": log.accel.msgtype}
     domain = domain_for(int(time.time()) % 97)
@@ -50,7 +53,7 @@ def demo(log_path, out_dir, *, rate: float = 1.0, road_class: str = "A",
     try:
         play = subprocess.run(
             [sys.executable, "-m", "ride_comfort_node.cli", "play", str(log_path),
-             "--rate", str(rate), "--wait", "30"],
+             "--rate", str(rate), "--wait", "30", "--clock"],
             env=ros_env(domain), capture_output=True, text=True, timeout=timeout_s)
         if play.returncode != 0:
             raise RuntimeError(f"play failed:\n{play.stdout}{play.stderr}")
