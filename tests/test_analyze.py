@@ -17,7 +17,7 @@ def test_analyze_csv_writes_what_the_engine_computes(tmp_path):
     csv.write_text("t,v,a\n0,0,2\n2,4,2\n4,4,0\n5,2,-2\n6,0,0\n8,0,0\n")
     js, arrays = tmp_path / "out.json", tmp_path / "out.npz"
     rc = main(["analyze", "full_car_7dof", "--profile", str(csv), "--road", "C", "--dt", "0.1",
-               "--method", "evolutionary", "--frequencies", "64", "--json", str(js),
+               "--method", "evolutionary", "--n-frequencies", "64", "--json", str(js),
                "--arrays", str(arrays)])
     assert rc == 0
     doc = json.loads(js.read_text())

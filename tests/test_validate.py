@@ -26,7 +26,7 @@ def test_paper_verification_small_run_agrees_with_monte_carlo():
 
 def test_validate_cli_writes_figures_and_json(tmp_path):
     out = tmp_path / "v"
-    assert main(["validate", "paper-7dof", "--samples", "40", "--frequencies", "64",
+    assert main(["validate", "paper-7dof", "--samples", "40", "--n-frequencies", "64",
                  "--out", str(out), "--json", str(tmp_path / "v.json")]) == 0
     doc = json.loads((tmp_path / "v.json").read_text())
     assert doc["settings"]["n_samples"] == 40

@@ -7,12 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ride_comfort_node.cli.options import add_method, add_n_frequencies, add_road
 from ride_comfort_node.recording.drivelog import read_drive_log
 from solver import pem, table
 from solver import road as rd
 from solver.modal import build_table
 from solver.models import BUILTIN_MODELS, load_model
-from solver.pem import METHODS
 from solver.profile import SpeedProfile, load_profile_csv
 from solver.road import COHERENCES
 
@@ -23,7 +23,7 @@ def register(sub) -> None:
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--profile", help="CSV with columns t (s), v (m/s)[, a (m/s^2)]")
     src.add_argument("--drive-log", help="ROS 2 MCAP drive log (speed/acceleration topics)")
-    p.add_argument("--road", default="B", help="ISO 8608 class A-H (default B)")
+    add_road(p)
     p.add_argument("--gd-n0", type=float, help="custom G_d(n0) in m^3 (overrides --road)")
     p.add_argument("--waviness", type=float, default=2.0)
     p.add_argument(
@@ -39,11 +39,8 @@ def register(sub) -> None:
         default="isotropic",
         choices=COHERENCES,
     )
-    p.add_argument("--frequencies", type=int, default=256, help="spatial grid size")
-    p.add_argument(
-        "--method", default=METHODS[0], choices=METHODS,
-        help="PEM form: evolutionary (exact, default) or quasi-stationary (the paper's)"
-    )
+    add_n_frequencies(p)
+    add_method(p)
     p.add_argument("--outputs", nargs="+", help="table outputs (default all)")
     p.add_argument("--dt", type=float, help="resample the profile every DT s (linear in v)")
     p.add_argument("--json", metavar="FILE", help="write sigma(t), a_w(t), a_v(t) as JSON")
@@ -102,7 +99,7 @@ def run(args) -> int:
         profile = profile_from_log(args.drive_log)
     if args.dt:
         profile = resample(profile, args.dt)
-    n = pem.spatial_grid(road, args.frequencies)
+    n = pem.spatial_grid(road, args.n_frequencies)
     res = pem.transient_psd(table, road, profile, n, args.method, outputs=args.outputs)
     print(
         f"{len(profile.t_s)} states over {profile.t_s[-1] - profile.t_s[0]:.2f} s, "

@@ -3,11 +3,11 @@ live SUMO co-simulation, on its /clock), recording MCAP and Rerun, then the repo
 
 from __future__ import annotations
 
+from ride_comfort_node.cli.options import add_method, add_road
 from ride_comfort_node.ros.demo import demo
 from ride_comfort_node.ros.sumo_demo import demo_sumo
 from ride_comfort_node.sim.scenario import ScenarioSettings
 from solver.comfort import comfort_label
-from solver.pem import METHODS
 
 
 def register(sub) -> None:
@@ -24,8 +24,8 @@ def register(sub) -> None:
     p.add_argument("--step", type=float, default=0.05, help="--sim: simulation step, s")
     p.add_argument("--out", default="out/demo", help="folder for run.mcap, run.rrd, PNGs")
     p.add_argument("--rate", type=float, default=1.0, help="play (or SUMO) pace factor")
-    p.add_argument("--road", default="A", help="ISO 8608 class")
-    p.add_argument("--method", default=METHODS[0], choices=METHODS)
+    add_road(p)
+    add_method(p)
     p.set_defaults(func=run)
 
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import argparse
 
+from ride_comfort_node.cli.options import add_method, add_n_frequencies, add_road
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -20,10 +22,9 @@ def register(sub) -> None:
     p.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
     p.add_argument("--scheduler", help="existing Dask scheduler, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--table", default="", help="FRF table .npz (default: bundled)")
-    p.add_argument("--road", default="A", help="ISO 8608 road class A..H (default A)")
-    p.add_argument("--method", default="evolutionary",
-                   choices=("quasi-stationary", "evolutionary"))
-    p.add_argument("--n-frequencies", type=int, default=256, help="spatial grid size (default 256)")
+    add_road(p)
+    add_method(p)
+    add_n_frequencies(p)
     p.add_argument("--speed-topic", help="speed topic (default: auto-detect per log)")
     p.add_argument("--accel-topic", help="acceleration topic (default: auto-detect per log)")
     p.add_argument("--series", metavar="DIR",

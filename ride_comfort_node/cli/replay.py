@@ -6,11 +6,11 @@ import argparse
 import json
 import sys
 
+from ride_comfort_node.cli.options import add_method, add_n_frequencies, add_road
 from ride_comfort_node.online.engine import build_estimator
 from ride_comfort_node.online.params import NodeParams
 from ride_comfort_node.recording.replay import format_summary, replay
 from ride_comfort_node.recording.sinks import rerun_sink
-from solver.pem import METHODS
 
 
 def register(sub) -> None:
@@ -20,12 +20,12 @@ def register(sub) -> None:
     p.add_argument("--speed-topic", help="speed topic (default: auto-detect)")
     p.add_argument("--accel-topic", help="acceleration topic (default: auto-detect)")
     p.add_argument("--table", default="", help="FRF table .npz (default: bundled / built 7-DOF)")
-    p.add_argument("--road", default="A", help="ISO 8608 road class A..H (default A)")
-    p.add_argument("--method", default=METHODS[0], choices=METHODS,
-                   help="PEM form: evolutionary (exact, default) or quasi-stationary (the paper's)")
-    p.add_argument("--n-frequencies", type=int, default=256, help="spatial grid size (default 256)")
+    add_road(p)
+    add_method(p)
+    add_n_frequencies(p)
     p.add_argument("--psd-rate", type=float, default=10.0,
-                   help="PSD messages per second of log time in --out-mcap (node default 1; 0 = none)")
+                   help="PSD messages per second of log time in --out-mcap (default 10; the node "
+                        "publishes 1 per second by default; 0 = none)")
     p.add_argument("--out-mcap", help="write inputs, metrics and PSD to this ROS 2 MCAP file")
     p.add_argument("--rrd", help="save a Rerun recording to this .rrd file")
     p.add_argument("--rerun", choices=("spawn", "connect", "serve"),

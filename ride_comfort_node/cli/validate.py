@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+from ride_comfort_node.cli.options import add_n_frequencies, add_road
 from solver import paper
 
 
@@ -11,8 +12,9 @@ def register(sub) -> None:
     p = sub.add_parser("validate", help="PEM vs Monte Carlo verification (the paper's Section 5)")
     p.add_argument("case", choices=["paper-7dof", "qs-departure", "fe-vehicle"])
     p.add_argument("--samples", type=int, default=5000, help="Monte Carlo realisations N")
-    p.add_argument("--road", default="A", help="ISO 8608 class (default A, as the paper)")
-    p.add_argument("--frequencies", type=int, default=256, help="spatial grid size")
+    add_road(p, default=None, help_default="default: the paper's road of each case, A for "
+             "paper-7dof, B for qs-departure and fe-vehicle")
+    add_n_frequencies(p)
     p.add_argument("--dt", type=float, default=1e-3, help="Monte Carlo time step, s")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="out/validate", help="folder for the PNG figures")
@@ -30,20 +32,23 @@ def _write_json(path, doc) -> int:
 
 def run(args) -> int:
     if args.case == "fe-vehicle":
-        res = paper.fe_vehicle_run(args.out, road_class=args.road if args.road != "A" else "B")
+        res = paper.fe_vehicle_run(args.out, road_class=args.road or "B",
+                                   n_frequencies=args.n_frequencies)
         print("bundled full-vehicle table, 0 -> 30 m/s at 2 m/s^2: a_v at 15 s (m/s^2)")
         for m, seats in res.items():
             print(f"  {m:17s} " + "  ".join(f"{k} {v:.3f}" for k, v in seats.items()))
         print(f"wrote {args.out}/fe_vehicle_seats.png (paper, its car: driver 0.64, passenger 0.77)")
         return _write_json(args.json, res)
     if args.case == "qs-departure":
-        res = paper.qs_departure(args.out)
-        print("max |sigma_QS - sigma_exact| / sigma_exact over t >= 1 s while moving (road B)")
+        road = args.road or "B"
+        res = paper.qs_departure(args.out, n_frequencies=args.n_frequencies, road_class=road)
+        print(f"max |sigma_QS - sigma_exact| / sigma_exact over t >= 1 s while moving (road {road})")
         for case, errs in res.items():
             print(f"  {case:18s} " + "  ".join(f"{k} {e:6.1%}" for k, e in errs.items()))
         print(f"wrote {args.out}/qs_departure.png")
         return _write_json(args.json, res)
-    v = paper.run(args.samples, args.road, args.frequencies, args.dt, args.seed)
+    args.road = args.road or "A"
+    v = paper.run(args.samples, args.road, args.n_frequencies, args.dt, args.seed)
     s = v.summary()
     lo, hi = v.window_s
     print(f"7-DOF car, class {args.road}, 0 -> 30 m/s at 2 m/s^2, N = {args.samples}; "

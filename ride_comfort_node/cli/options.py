@@ -1,0 +1,37 @@
+"""Options shared by several commands: one name, one default and one help text each.
+
+The defaults are the node's parameter defaults (`ride_comfort_node.online.params.NodeParams`),
+so ``node``, ``replay``, ``analyze``, ``demo``, ``fleet`` and ``validate`` agree unless a
+command says why not (``validate`` runs the paper's cases on the paper's roads).
+"""
+
+from __future__ import annotations
+
+from ride_comfort_node.online.params import ROAD_CLASSES, NodeParams
+from solver.pem import METHODS
+
+__all__ = ["add_method", "add_n_frequencies", "add_road"]
+
+_DEFAULTS = NodeParams()
+
+
+def add_road(parser, default: str | None = _DEFAULTS.road_class, help_default: str | None = None) -> None:
+    """``--road CLASS``: ISO 8608 class A..H (default: the node's, class A)."""
+    shown = help_default or f"default {default}, as the node"
+    # no `choices`: commands may accept more than a class (validated where the road is built)
+    parser.add_argument("--road", default=default, metavar="CLASS",
+                        help=f"ISO 8608 road class {ROAD_CLASSES[0]}..{ROAD_CLASSES[-1]} ({shown})")
+
+
+def add_method(parser) -> None:
+    """``--method``: PEM form (default evolutionary, as the node)."""
+    parser.add_argument("--method", default=_DEFAULTS.method, choices=METHODS,
+                        help=f"PEM form: evolutionary (exact) or quasi-stationary (the paper's); "
+                             f"default {_DEFAULTS.method}, as the node")
+
+
+def add_n_frequencies(parser) -> None:
+    """``--n-frequencies N``: spatial grid size (default the node's ``n_frequencies``)."""
+    parser.add_argument("--n-frequencies", type=int, default=_DEFAULTS.n_frequencies, metavar="N",
+                        help=f"spatial-frequency grid size, log-spaced over the road band "
+                             f"(default {_DEFAULTS.n_frequencies}, as the node)")
