@@ -93,3 +93,19 @@ def test_sink_process_error_reaches_the_caller(tmp_path, monkeypatch):
     monkeypatch.setattr(mcap_sink.McapSink, "write_metrics", broken)
     with pytest.raises(RuntimeError, match="disk full"):
         replay(BAGS / "hard_braking_autoware.mcap", out_mcap=tmp_path / "x.mcap")
+
+
+def test_a_log_with_no_valid_state_is_an_error(tmp_path, capsys):
+    import math
+
+    from ride_comfort_node.cli import main
+    from ride_comfort_node.recording.mcap_sink import McapSink
+
+    log = tmp_path / "nan.mcap"
+    with McapSink(log) as s:
+        for k in range(20):
+            s.write_input("/vehicle/speed", "std_msgs/msg/Float64", int(1e9 + k * 5e7),
+                          {"data": math.nan})
+    assert main(["replay", str(log), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "no valid state" in err and "20 speed samples" in err

@@ -54,4 +54,10 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(res.to_dict(), indent=2))
     else:
         print(format_summary(res))
+    if res.t_s.size == 0:
+        # nothing to report is a failure of the run, not a quiet success (policy counts above)
+        print(f"ride-comfort replay: error: {args.log}: no valid state "
+              f"({res.log.speed.t_s.size} speed samples, every one rejected or dropped)",
+              file=sys.stderr)
+        return 2
     return 0
