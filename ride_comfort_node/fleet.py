@@ -602,13 +602,36 @@ def run_fleet(
     return run
 
 
-def _warm_up(client, cfg: FleetConfig) -> None:
-    """Build the engine on every worker now, in parallel (a worker that joins later builds it
-    in its first task); a worker that cannot is left to its tasks, whose rows say why."""
+def _warm_up(client, cfg: FleetConfig, wait_s: float = 60.0) -> None:
+    """Wait for a worker, check that every worker runs this software version, and build the
+    engine on each now, in parallel (a worker that joins later builds it in its first task).
+    A worker that cannot build it is left to its tasks, whose rows say why."""
+    from solver import __version__
+
+    try:
+        client.wait_for_workers(1, timeout=wait_s)
+    except Exception:  # noqa: BLE001 - distributed raises TimeoutError or its own
+        raise FleetError(f"the scheduler has no worker after {wait_s:.0f} s; start "
+                         "`dask worker SCHEDULER_ADDRESS` on the worker machines") from None
+    try:
+        versions = client.run(_worker_version)
+    except Exception as exc:  # noqa: BLE001 - e.g. ride-comfort not installed on a worker
+        raise FleetError(f"a worker cannot run the fleet job ({_one_line(exc)}); install "
+                         "this project with the fleet extra on every worker") from None
+    other = {w: v for w, v in versions.items() if v != __version__}
+    if other:
+        raise FleetError(f"workers run another ride-comfort version than this client "
+                         f"({__version__}): {other}")
     try:
         client.run(_engine_ready, cfg)
     except Exception:  # noqa: BLE001 - the per-log rows carry any error
         pass
+
+
+def _worker_version() -> str:
+    from solver import __version__
+
+    return __version__
 
 
 def _engine_ready(cfg: FleetConfig) -> bool:
