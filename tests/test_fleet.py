@@ -468,3 +468,14 @@ def test_fleet_report(local_run, tmp_path):
                 key=lambda r: max(r["driver_seat.max_a_v_mps2"], r["passenger_seat.max_a_v_mps2"]))
     first = md.split("Worst logs")[1].split("\n")[4]
     assert first.startswith(f"| `{worst['path']}` |")
+
+
+def test_a_scheduler_without_workers_is_a_one_line_error():
+    from distributed import Client, LocalCluster
+
+    from ride_comfort_node.fleet import _warm_up
+
+    with LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cluster, \
+            Client(cluster) as c:
+        with pytest.raises(FleetError, match="has no worker after 1 s"):
+            _warm_up(c, FleetConfig(), wait_s=1.0)
