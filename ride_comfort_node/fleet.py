@@ -503,8 +503,10 @@ def _client(workers: int | None, scheduler: str | None):
     n = workers or max(1, os.cpu_count() or 1)
     # one thread per worker process: the estimator is numpy-bound and holds the GIL
     with dask.config.set(QUIET_WORKER_CONFIG):  # the nannies pass it on to their workers
+        # no dashboard; the scheduler's HTTP endpoints on a free local port (8787 may be taken)
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=None, memory_limit="4GiB")
+                               dashboard_address="127.0.0.1:0", memory_limit="4GiB",
+                               scheduler_kwargs={"dashboard": False})
     return Client(cluster, set_as_default=False), cluster
 
 

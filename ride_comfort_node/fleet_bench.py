@@ -144,6 +144,8 @@ def case_fleet(cfg, ctx: dict) -> list[dict]:
         for k, workers in enumerate((1, 2, 2, 1)):
             part = half[k % 2] if k < 2 else half[(k + 1) % 2]
             res = run_fleet(part, tmp / f"out_{k}.parquet", FleetConfig(), workers=workers)
+            if res.interrupted:  # Ctrl-C / SIGTERM end the bench, not just this run
+                raise KeyboardInterrupt
             runs[workers].append(res)
         direct += _direct(half[1])
         urban = _urban_replay()

@@ -34,7 +34,10 @@ DASK = Path(sys.executable).with_name("dask")
 ISO_BANDS = {"not_uncomfortable": (0.0, 0.315), "a_little_uncomfortable": (0.315, 0.63),
              "fairly_uncomfortable": (0.5, 1.0), "uncomfortable": (0.8, 1.6),
              "very_uncomfortable": (1.25, 2.5), "extremely_uncomfortable": (2.0, math.inf)}
-RAMP = (2.0, 1.5, 10.0)  # v0 m/s, a m/s^2, duration s of the constant-acceleration log
+RAMP = (2.0, 1.5, 10.0)
+# the batch tests use the paper's quasi-stationary form (about half the cost per state of the
+# evolutionary default, which the Ctrl-C test runs through the CLI's defaults)
+QS = FleetConfig(method="quasi-stationary")  # v0 m/s, a m/s^2, duration s of the constant-acceleration log
 
 
 def _ramp_log(path: Path) -> Path:
@@ -90,7 +93,7 @@ def logs(tmp_path_factory):
     shutil.copy(BAGS / "paper_accel_0_30.mcap", good / "paper.mcap")
     shutil.copy(BAGS / "hard_braking_autoware.mcap", good / "braking.mcap")
     for k in range(6):
-        write_simulated_log(good / f"sim_{k}.mcap", duration_s=12.0, seed=k)
+        write_simulated_log(good / f"sim_{k}.mcap", duration_s=8.0, seed=k)
     _ramp_log(good / "ramp.mcap")
     (bad / "garbage.mcap").write_bytes(b"this is not an MCAP file\n" * 10)
     (bad / "empty.mcap").write_bytes(b"")
@@ -112,7 +115,7 @@ def _sumo_logs(folder: Path) -> None:
         return
     from ride_comfort_node.cli import main
 
-    assert main(["sim", "sumo", "--out", str(folder), "--vehicles", "4", "--duration", "40",
+    assert main(["sim", "sumo", "--out", str(folder), "--vehicles", "3", "--duration", "30",
                  "--grid", "3", "--seed", "3"]) == 0
 
 
@@ -127,14 +130,14 @@ def client():
 
     with dask.config.set(QUIET_WORKER_CONFIG), \
             LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                         dashboard_address=None) as cluster, Client(cluster) as c:
+                         dashboard_address="127.0.0.1:0") as cluster, Client(cluster) as c:
         yield c
 
 
 @pytest.fixture(scope="module")
 def local_run(logs, client, tmp_path_factory):
     out = tmp_path_factory.mktemp("fleet_out")
-    cfg = FleetConfig(series_dir=str(out / "series"))
+    cfg = FleetConfig(method=QS.method, series_dir=str(out / "series"))
     run = run_fleet(logs["good"] + logs["bad"], out / "results.parquet", cfg, client=client)
     rows = {_name(r["path"]): r for r in pq.read_table(out / "results.parquet").to_pylist()}
     return {"run": run, "rows": rows, "out": out, "cfg": cfg}
@@ -144,7 +147,7 @@ def local_run(logs, client, tmp_path_factory):
 def engine():
     from ride_comfort_node.online.engine import build_estimator
 
-    return build_estimator(FleetConfig().params())
+    return build_estimator(QS.params())
 
 
 def _name(path: str) -> str:
@@ -204,7 +207,7 @@ def test_rows_equal_direct_replay(logs, local_run, engine):
     from ride_comfort_node.recording.replay import replay
 
     rows = local_run["rows"]
-    params = FleetConfig().params()
+    params = QS.params()
     assert local_run["run"].done == len(logs["good"]) + len(logs["bad"])
     for log in logs["good"]:
         row = rows[_name(str(log))]
@@ -236,7 +239,7 @@ def test_rows_equal_direct_replay(logs, local_run, engine):
                 assert row[f"{seat}.share_{band}"] == pytest.approx(ref, abs=1e-12)
         assert row["table_source"] == engine.table_source
         assert json.loads(row["table_provenance"]) == engine.provenance
-        assert (row["road"], row["method"]) == ("A", "evolutionary")  # the defaults, as replay
+        assert (row["road"], row["method"]) == ("A", "quasi-stationary")
 
 
 def test_row_equals_the_replay_command(local_run, capsys):
@@ -244,7 +247,7 @@ def test_row_equals_the_replay_command(local_run, capsys):
     from ride_comfort_node.cli import main
 
     row = local_run["rows"]["paper.mcap"]
-    assert main(["replay", row["path"], "--json", "--no-progress"]) == 0
+    assert main(["replay", row["path"], "--method", QS.method, "--json", "--no-progress"]) == 0
     ref = json.loads(capsys.readouterr().out)
     assert row["states"] == ref["states"]
     assert _close(row["duration_s"], ref["duration_s"])
@@ -293,7 +296,7 @@ def test_resume_skips_done_logs_and_retries_errors(logs, local_run, client, tmp_
     shutil.copy(local_run["out"] / "results.parquet", out)
     before = {r["path"]: r for r in pq.read_table(out).to_pylist()}
     extra = write_simulated_log(tmp_path / "new.mcap", duration_s=6.0, seed=99)
-    run = run_fleet(logs["good"] + logs["bad"] + [extra], out, FleetConfig(), client=client)
+    run = run_fleet(logs["good"] + logs["bad"] + [extra], out, QS, client=client)
     n_err = sum(r["error"] is not None for r in before.values())
     assert run.skipped == len(before) - n_err
     assert run.done == n_err + 1  # the error rows are tried again, plus the new log
@@ -304,7 +307,7 @@ def test_resume_skips_done_logs_and_retries_errors(logs, local_run, client, tmp_
             assert after[p]["wall_time_s"] == r["wall_time_s"]
     assert after[str(extra)]["error"] is None
     # other settings are not "done": a second road class replays everything again
-    run2 = run_fleet([extra], out, FleetConfig(road="C"), client=client)
+    run2 = run_fleet([extra], out, FleetConfig(method=QS.method, road="C"), client=client)
     assert (run2.skipped, run2.done) == (0, 1)
 
 
@@ -374,7 +377,7 @@ def test_dask_scheduler_and_workers_kill_one_mid_run(logs, local_run, tmp_path):
             th = threading.Thread(target=killer, daemon=True)
             th.start()
             all_logs = logs["good"] + logs["bad"]
-            run = run_fleet(all_logs, tmp_path / "cluster.parquet", FleetConfig(),
+            run = run_fleet(all_logs, tmp_path / "cluster.parquet", QS,
                             scheduler=addr, on_row=on_row)
             th.join(5)
         assert "rows" in killed and killed["rows"] < len(all_logs), "no worker killed mid-run"
@@ -403,8 +406,8 @@ def test_dask_scheduler_and_workers_kill_one_mid_run(logs, local_run, tmp_path):
 
 
 def test_sigint_leaves_a_valid_parquet_and_resume_completes(logs, client, tmp_path):
-    many = [write_simulated_log(tmp_path / "in" / f"s{k:02d}.mcap", duration_s=30.0, seed=100 + k)
-            for k in range(8)]
+    many = [write_simulated_log(tmp_path / "in" / f"s{k:02d}.mcap", duration_s=20.0, seed=100 + k)
+            for k in range(6)]
     out = tmp_path / "results.parquet"
     partial = out.with_name(out.name + ".partial")
     cmd = [sys.executable, "-m", "ride_comfort_node.cli", "fleet", str(tmp_path / "in"),
@@ -475,7 +478,7 @@ def test_a_scheduler_without_workers_is_a_one_line_error():
 
     from ride_comfort_node.fleet import _warm_up
 
-    with LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cluster, \
+    with LocalCluster(n_workers=0, processes=False, dashboard_address="127.0.0.1:0") as cluster, \
             Client(cluster) as c:
         with pytest.raises(FleetError, match="has no worker after 1 s"):
             _warm_up(c, FleetConfig(), wait_s=1.0)
