@@ -19,14 +19,14 @@ import pytest
 pytest.importorskip("distributed")
 pq = pytest.importorskip("pyarrow.parquet")
 
-from ride_comfort_node.fleet import (
+from ride_comfort_node.recording.fleet import (
     FleetConfig,
     FleetError,
     content_hash,
     expand_logs,
     run_fleet,
 )
-from ride_comfort_node.fleet_bench import write_simulated_log
+from ride_comfort_node.sim.cycles import write_simulated_log
 
 BAGS = Path(__file__).resolve().parents[1] / "bags"
 DASK = Path(sys.executable).with_name("dask")
@@ -126,7 +126,7 @@ def client():
     import dask
     from distributed import Client, LocalCluster
 
-    from ride_comfort_node.fleet import QUIET_WORKER_CONFIG
+    from ride_comfort_node.recording.fleet import QUIET_WORKER_CONFIG
 
     with dask.config.set(QUIET_WORKER_CONFIG), \
             LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
@@ -315,7 +315,7 @@ def test_resume_skips_done_logs_and_retries_errors(logs, local_run, client, tmp_
 
 
 def _start(cmd, log: Path):
-    # the README's cluster recipe: quiet worker event loops (see fleet.QUIET_WORKER_CONFIG)
+    # the README's cluster recipe: quiet worker event loops (see recording.fleet.QUIET_WORKER_CONFIG)
     env = {**os.environ, "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False",
            "DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL": "1s"}
     with open(log, "w") as fh:
@@ -451,7 +451,7 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
 def test_fleet_report(local_run, tmp_path):
     import matplotlib.image as mpimg
 
-    from ride_comfort_node.fleet_report import fleet_report
+    from ride_comfort_node.recording.fleet_report import fleet_report
 
     written = fleet_report(local_run["out"] / "results.parquet", tmp_path / "rep", worst=3)
     names = {p.name for p in written}
@@ -476,7 +476,7 @@ def test_fleet_report(local_run, tmp_path):
 def test_a_scheduler_without_workers_is_a_one_line_error():
     from distributed import Client, LocalCluster
 
-    from ride_comfort_node.fleet import _warm_up
+    from ride_comfort_node.recording.fleet import _warm_up
 
     with LocalCluster(n_workers=0, processes=False, dashboard_address="127.0.0.1:0") as cluster, \
             Client(cluster) as c:

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ride_comfort_node.bench.cases_build import case_build
+from ride_comfort_node.bench.cases_fleet import case_fleet
 from ride_comfort_node.bench.cases_kernel import case_estimator, case_frf, case_gemm
 from ride_comfort_node.bench.cases_runs import case_batch, case_latency, case_replay
 from ride_comfort_node.bench.cases_sim import case_sim
@@ -18,7 +19,6 @@ from ride_comfort_node.bench.config import FORMAT, VERSION, BenchConfig
 from ride_comfort_node.bench.machine import machine_info
 from ride_comfort_node.bench.markdown import one_line
 from ride_comfort_node.bench.timing import describe_error, unavailable
-from ride_comfort_node.fleet_bench import case_fleet
 
 __all__ = ["CASES", "run_suite", "write_json"]
 

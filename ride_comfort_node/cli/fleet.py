@@ -49,7 +49,7 @@ def register(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     import sys
 
-    from ride_comfort_node.fleet import FleetConfig, FleetError, expand_logs, run_fleet
+    from ride_comfort_node.recording.fleet import FleetConfig, FleetError, expand_logs, run_fleet
 
     if args.workers is not None and args.workers < 1:
         raise FleetError(f"--workers {args.workers}: must be >= 1")
@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def run_report(args: argparse.Namespace) -> int:
-    from ride_comfort_node.fleet_report import fleet_report
+    from ride_comfort_node.recording.fleet_report import fleet_report
 
     written = fleet_report(args.results, args.out, worst=args.worst)
     for p in written:

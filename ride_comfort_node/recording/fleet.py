@@ -1,7 +1,6 @@
 """Fleet replay on Dask: many drive logs in, one Parquet table of comfort results out.
 
-The per-log job (:func:`replay_row`) is the offline replay (``ride_comfort_node.recording.replay``) of one
-log with an engine built once per worker thread, reduced to one row of figures; it never
+The per-log job (:func:`replay_row`) is the offline replay (:mod:`.replay`) of one log with an engine built once per worker thread, reduced to one row of figures; it never
 raises: a corrupt, empty or unusable log becomes a row whose ``error`` column holds a one-line
 reason. The driver (:func:`run_fleet`) expands the inputs, hashes every log (SHA-256 of its
 bytes), skips those already in the output for the same settings (resume), keeps a bounded
@@ -111,7 +110,7 @@ class FleetConfig:
 
     def params(self):
         """The node parameters a ``ride-comfort replay`` with the same options uses."""
-        from .online.params import NodeParams
+        from ..online.params import NodeParams
 
         return NodeParams(table_path=self.table, road_class=self.road, method=self.method,
                           n_frequencies=int(self.n_frequencies)).validate()
@@ -223,7 +222,7 @@ _local = threading.local()  # per worker thread: settings key -> engine (built o
 
 def _engine(cfg: FleetConfig):
     """The engine for these settings, built once per thread (an estimator is stateful)."""
-    from .online.engine import build_estimator
+    from ..online.engine import build_estimator
 
     cache = getattr(_local, "engines", None)
     if cache is None:
@@ -323,7 +322,7 @@ def replay_row(path: str, digest: str, cfg: FleetConfig, base: dict | None = Non
     An exception while reading or replaying the log gives a row with ``error`` set to a
     one-line reason and the figures left null.
     """
-    from .recording.replay import replay
+    from .replay import replay
 
     c0 = time.perf_counter()
     row = dict(base or {})
@@ -548,7 +547,7 @@ def run_fleet(
         ``FLUSH_ROWS`` rows.
     Returns a :class:`FleetRun`; Ctrl-C / SIGTERM end the run early with a valid output.
     """
-    from .online.engine import build_estimator
+    from ..online.engine import build_estimator
 
     out = Path(out)
     if not out.parent.exists():
