@@ -43,8 +43,10 @@ def case_fleet(cfg, ctx: dict) -> list[dict]:
         import distributed  # noqa: F401
     except ImportError as exc:
         return [unavailable("fleet", f"Dask not installed (the fleet extra): {exc}")]
-    n = 40 if cfg.quick else 1000
-    duration = 60.0  # SUMO: departures over the first half, so logs of up to 60 s
+    n = cfg.fleet_logs or (40 if cfg.quick else 1000)
+    # SUMO: departures over the first half; 1000 vehicles need about 60 s to enter the 6x6 grid
+    # (with 60 s only ~360 had departed), so 120 s: 996 logs of up to 120 s (measured)
+    duration = 120.0
     out = []
     with tempfile.TemporaryDirectory(prefix="rc-bench-fleet-") as tmp:
         tmp = Path(tmp)

@@ -26,6 +26,7 @@ class BenchConfig:
     latency_s : duration of each latency run, s (default 60, quick 2).
     fe_densities : FE generator mesh densities, elements per metre.
     fe_timeout_s : wall-time limit of one FE build child, s.
+    fleet_logs : drive logs of the fleet case (default 1000, quick 40).
     replay_log : drive log of the replay case (a .mcap file or a rosbag2 folder); None = the
         bundled ``bags/urban_stop_and_go`` (230 s: the sinks' start-up, ~0.4 s, would dominate
         a 15 s log), ``bags/paper_accel_0_30.mcap`` for quick, relative to the working
@@ -40,9 +41,10 @@ class BenchConfig:
     fe_densities: tuple[float, ...] | None = None
     fe_timeout_s: float = 3600.0
     replay_log: str | None = None
+    fleet_logs: int | None = None
 
     def __post_init__(self):
-        for k in ("states", "mc_samples"):
+        for k in ("states", "mc_samples", "fleet_logs"):
             v = getattr(self, k)
             if v is not None and not (isinstance(v, int) and v >= 1):
                 raise ValueError(f"{k} must be an integer >= 1, got {v!r}")

@@ -33,6 +33,8 @@ def register(sub) -> None:
     p.add_argument("--replay-log", metavar="LOG",
                    help="drive log of the replay case (default bags/urban_stop_and_go, quick: "
                         "bags/paper_accel_0_30.mcap, relative to the working directory)")
+    p.add_argument("--fleet-logs", type=int, metavar="N",
+                   help="drive logs of the fleet case (default 1000, quick 40)")
     p.set_defaults(func=run)
 
 
@@ -41,7 +43,7 @@ def run(args) -> int:
         quick=args.quick, only=tuple(args.only) if args.only else None, states=args.states,
         mc_samples=args.mc_samples, latency_s=args.latency_seconds,
         fe_densities=tuple(args.fe_densities) if args.fe_densities else None,
-        replay_log=args.replay_log)
+        replay_log=args.replay_log, fleet_logs=args.fleet_logs)
     result = run_suite(cfg, log=lambda s: print(s, file=sys.stderr, flush=True))
     md = to_markdown(result)
     print(md)
