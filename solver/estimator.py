@@ -123,6 +123,9 @@ class Estimator:
         self.seats = tuple(self._groups)
         #: seat -> axis -> row of `Metrics.psd` (`solver.seats.seat_rows`)
         self.seat_rows = seat_rows(self._metas)
+        #: seat -> axis -> ISO 2631-1 multiplying factor k of that axis (a_v = |k a_w|)
+        self.seat_factors = {seat: {self._axes[i][1]: float(k) for i, k in zip(idx, ks)}
+                             for seat, (idx, ks) in self._groups.items()}
         self.reset()
 
     def reset(self) -> None:

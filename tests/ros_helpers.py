@@ -86,6 +86,33 @@ class RosTestContext:
             raise TimeoutError("get_parameters did not answer")
         return {n: parameter_value_to_python(v) for n, v in zip(names, fut.result().values)}
 
+    def call(self, srv_type, name: str, request, timeout_s: float = 10.0):
+        """Call service `name` and return its response (TimeoutError when it does not answer)."""
+        client = self.node.create_client(srv_type, name)
+        try:
+            if not self.spin_until(client.service_is_ready, timeout_s):
+                raise TimeoutError(f"{name} not available")
+            fut = client.call_async(request)
+            if not self.spin_until(fut.done, timeout_s):
+                raise TimeoutError(f"{name} did not answer")
+            return fut.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def lifecycle_state(self, node_name: str) -> str:
+        """Label of a managed node's current state (``<node>/get_state``)."""
+        from lifecycle_msgs.srv import GetState
+
+        return self.call(GetState, f"{node_name}/get_state", GetState.Request()).current_state.label
+
+    def change_state(self, node_name: str, transition_id: int, timeout_s: float = 30.0) -> bool:
+        """Trigger a lifecycle transition (``<node>/change_state``); True when it succeeded."""
+        from lifecycle_msgs.msg import Transition
+        from lifecycle_msgs.srv import ChangeState
+
+        req = ChangeState.Request(transition=Transition(id=transition_id))
+        return self.call(ChangeState, f"{node_name}/change_state", req, timeout_s).success
+
     def close(self) -> None:
         self.executor.shutdown()
         self.node.destroy_node()

@@ -17,6 +17,9 @@ def register(subparsers) -> None:
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    p.add_argument("--managed", action="store_true",
+                   help="run as a managed (lifecycle) node: configure, activate, deactivate, "
+                        "cleanup and shutdown through its lifecycle services")
     p.set_defaults(func=run)
 
 
@@ -24,4 +27,4 @@ def run(args) -> int:
     """Start the node with ``args.ros_args``; returns its exit code."""
     from ride_comfort_node.ros.node import main  # lazy: needs rclpy, only this command does
 
-    return main(list(getattr(args, "ros_args", []) or []))
+    return main(list(getattr(args, "ros_args", []) or []), managed=args.managed)

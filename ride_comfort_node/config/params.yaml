@@ -58,7 +58,9 @@
     backwards_reset_s: 1.0      # jump back in time by more than this: reset (bag loop)
     min_interval_s: 0.0         # >0: drop states closer than this (burst decimation)
     # --- outputs and diagnostics ----------------------------------------------------------------
-    psd_rate_hz: 1.0            # ~/<seat>/psd rate; 0.0 = off
+    psd_rate_hz: 1.0            # ~/<seat>/psd and psd_stamped rate; 0.0 = off
+    publish_unstamped: true     # also the std_msgs Float64 a_w/x|y|z|total and Float64MultiArray
+                                # psd topics (plotting tools); false = stamped outputs only
     diagnostics_rate_hz: 1.0
     stale_timeout_s: 1.0        # WARN when no valid speed for this long
     max_lag_s: 0.1              # WARN when receive time - stamp exceeds this (falling behind)

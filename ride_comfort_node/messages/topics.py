@@ -11,6 +11,9 @@ topic (prefix ``P``)        content
 ==========================  ==============================================================
 ``P/<seat>/a_w/x|y|z``      ISO 2631-1 weighted RMS acceleration, m/s^2
 ``P/<seat>/a_w/total``      point vibration total value a_v, m/s^2
+``P/<seat>/a_w``            the three a_w of the seat, stamped (geometry_msgs/Vector3Stamped)
+``P/<seat>/a_v``            k-scaled axis contributions whose length is a_v, stamped (node)
+``P/<seat>/psd_stamped``    the seat's PSD as a stamped 3 x N float64 image (node)
 ``P/<seat>/comfort``        ISO 2631-1 Annex C label (recordings only)
 ``P/<seat>/psd``            weighted spatial PSD of the seat, (m/s^2)^2/(cycles/m)
 ``P/psd``                   PSD rows that belong to no seat (recordings only)
@@ -31,8 +34,11 @@ __all__ = [
     "NODE_NAME",
     "OUTPUT_PREFIX",
     "SPEED_INPUT_TOPIC",
+    "a_v_topic",
+    "a_w_stamped_topic",
     "a_w_topic",
     "comfort_topic",
+    "psd_stamped_topic",
     "psd_topic",
     "seat_token",
     "spatial_frequency_topic",
@@ -54,6 +60,21 @@ def seat_token(seat: str) -> str:
 def a_w_topic(seat: str, axis: str, prefix: str = OUTPUT_PREFIX) -> str:
     """Topic of a weighted RMS: `axis` in ``x``, ``y``, ``z`` or ``total`` (= a_v)."""
     return f"{prefix}/{seat_token(seat)}/a_w/{axis}"
+
+
+def a_w_stamped_topic(seat: str, prefix: str = OUTPUT_PREFIX) -> str:
+    """Topic of a seat's stamped weighted RMS (x, y, z in one message)."""
+    return f"{prefix}/{seat_token(seat)}/a_w"
+
+
+def a_v_topic(seat: str, prefix: str = OUTPUT_PREFIX) -> str:
+    """Topic of a seat's stamped point vibration total value."""
+    return f"{prefix}/{seat_token(seat)}/a_v"
+
+
+def psd_stamped_topic(seat: str, prefix: str = OUTPUT_PREFIX) -> str:
+    """Topic of a seat's stamped PSD."""
+    return f"{prefix}/{seat_token(seat)}/psd_stamped"
 
 
 def comfort_topic(seat: str, prefix: str = OUTPUT_PREFIX) -> str:

@@ -89,6 +89,9 @@ class NodeParams:
     min_interval_s: float = 0.0  # bursts: states closer than this to the last one are dropped
     # --- outputs and diagnostics -----------------------------------------------------------
     psd_rate_hz: float = 1.0  # 0 = no PSD output
+    # True: also the unstamped std_msgs outputs (Float64 a_w/x|y|z|total, Float64MultiArray
+    # psd) beside the stamped ones, for plotting tools; start-up only
+    publish_unstamped: bool = True
     diagnostics_rate_hz: float = 1.0
     stale_timeout_s: float = 1.0  # WARN when no valid speed for this long
     max_lag_s: float = 0.1  # WARN when receive time - stamp exceeds this (falling behind)
@@ -182,6 +185,7 @@ class NodeParams:
 READ_ONLY = frozenset({
     "speed_topic", "speed_type", "accel_topic", "accel_type", "qos_reliability", "qos_depth",
     "output_qos_depth", "use_header_stamp", "record_mcap", "rerun", "rerun_path", "rerun_url",
+    "publish_unstamped",
 })
 ESTIMATOR_KEYS = frozenset({
     "table_path", "road_class", "gd_n0_m3", "waviness", "n_min_cycles_per_m",

@@ -11,6 +11,12 @@ topic                         type                            content
                                                               per processed state (axes the table
                                                               has for that seat)
 ``~/<seat>/a_w/total``        std_msgs/Float64                point vibration total value a_v
+``~/<seat>/a_w``              geometry_msgs/Vector3Stamped    the three a_w, header stamp = the
+                                                              state's time, frame_id = the seat
+``~/<seat>/a_v``              geometry_msgs/Vector3Stamped    k-scaled axis contributions whose
+                                                              length is a_v (`ros.stamped`)
+``~/<seat>/psd_stamped``      sensor_msgs/Image (64FC1)       the seat's PSD, 3 x N, stamped; at
+                                                              ``psd_rate_hz``
 ``~/<seat>/psd``              std_msgs/Float64MultiArray      weighted spatial PSD (m/s^2)^2/(c/m),
                                                               dims ("axis", 3: x, y, z; NaN row
                                                               when the seat has no such axis),
@@ -34,6 +40,17 @@ readable file. Run-time parameter changes are validated as a whole (`NodeParams.
 a change of an engine parameter builds the new estimator inside the validation, so a missing
 or corrupt table (or an unknown output) is rejected with its reason and the running estimator
 stays. Topic/type/QoS parameters are read-only.
+``publish_unstamped`` false leaves out the std_msgs Float64 and Float64MultiArray outputs (the
+stamped ones are always published).
+
+Managed (lifecycle) node, `ManagedRideComfortNode` (``ride-comfort node --managed``): it starts
+unconfigured with its parameters declared and nothing else; ``configure`` validates the
+parameters and loads the table (either failing: the transition fails with the reason in the
+log and the node stays unconfigured), then creates the publishers, subscriptions and timers;
+``activate`` starts publishing (input samples that arrive while inactive are not processed and
+their number is logged); ``deactivate`` stops; ``cleanup`` releases the estimator, the
+publishers, subscriptions, timers and recordings; ``shutdown`` ends the process. Between
+cleanup and configure every parameter can be changed, topics and types too.
 """
 
 from __future__ import annotations
@@ -44,13 +61,16 @@ import sys
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Vector3Stamped
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import Image
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
 from ride_comfort_node.messages import topics
@@ -66,6 +86,7 @@ from ride_comfort_node.online.engine import build_estimator
 from ride_comfort_node.online.params import ESTIMATOR_KEYS, READ_ONLY, NodeParams, defaults
 from ride_comfort_node.online.pipeline import Pipeline
 from ride_comfort_node.recording import sinks as recording
+from ride_comfort_node.ros.stamped import fill_a_v, fill_a_w, psd_image, psd_rows, seat_vector
 from solver.seats import AXES
 
 try:  # the C++ EventsExecutor is in newer rclpy only
@@ -73,7 +94,8 @@ try:  # the C++ EventsExecutor is in newer rclpy only
 except ImportError:  # pragma: no cover - depends on the rclpy build
     EventsExecutor = None
 
-__all__ = ["RideComfortNode", "diagnostics_msg", "main", "make_executor", "multiarray"]
+__all__ = ["ManagedRideComfortNode", "RideComfortNode", "diagnostics_msg", "main",
+           "make_executor", "multiarray"]
 
 #: the node's own topics are relative to its name ("~" = /ride_comfort by default)
 _PREFIX = "~"
@@ -105,18 +127,53 @@ def diagnostics_msg(statuses: list[diag.Status], stamp) -> DiagnosticArray:
     return arr
 
 
-class RideComfortNode(Node):
-    """Subscribes to speed (and acceleration), publishes comfort metrics; see module docstring."""
+@dataclasses.dataclass
+class _SeatOutputs:
+    """A seat's publishers and the stamped messages refilled per state."""
 
-    def __init__(self, **kwargs):
-        super().__init__(topics.NODE_NAME, **kwargs)
+    a_w: object  # Vector3Stamped publisher ~/<seat>/a_w
+    a_v: object  # Vector3Stamped publisher ~/<seat>/a_v
+    psd_stamped: object  # Image publisher ~/<seat>/psd_stamped
+    factors: dict  # axis -> ISO 2631-1 multiplying factor k
+    a_w_msg: object = None
+    a_v_msg: object = None
+    axes: dict | None = None  # axis -> Float64 publisher (publish_unstamped)
+    total: object = None  # Float64 publisher ~/<seat>/a_w/total (publish_unstamped)
+    psd: object = None  # Float64MultiArray publisher ~/<seat>/psd (publish_unstamped)
+
+
+class _RideComfortCore:
+    """What the plain and the managed node share: set-up from `self.params`, callbacks, outputs.
+
+    A mixin over ``rclpy.node.Node`` or ``rclpy.lifecycle.LifecycleNode``; see the module
+    docstring for the topics and the life cycle.
+    """
+
+    #: False while a managed node is not active: inputs are counted, not processed
+    _active = True
+    #: True once a managed node has been shut down (ends `main`'s loop)
+    finalized = False
+    _mcap = _rerun = None
+
+    def _declare_parameters(self, read_only: frozenset) -> None:
         self._names = frozenset(defaults())
+        self.params: NodeParams | None = None
+        self._ignored_inactive = 0
         for name, value in defaults().items():
-            desc = ParameterDescriptor(read_only=name in READ_ONLY)
+            desc = ParameterDescriptor(read_only=name in read_only)
             if name == "outputs":  # [] would be typed as a byte array; [""] means "all seats"
                 value = value or [""]
             self.declare_parameter(name, value, desc)
-        self.params = NodeParams(**{k: self.get_parameter(k).value for k in defaults()}).validate()
+        self._pending, self._pending_engine = None, None
+        self.add_on_set_parameters_callback(self._validate_params)
+        self.add_post_set_parameters_callback(self._apply_params)
+
+    def _read_params(self) -> NodeParams:
+        """The declared parameters' values, validated (ValueError with the reason)."""
+        return NodeParams(**{k: self.get_parameter(k).value for k in defaults()}).validate()
+
+    def _start(self, engine=None) -> None:
+        """Create the chain, publishers, estimator, recordings, subscriptions and timers."""
         p = self.params
         self._speed_in = speed_input(p.speed_type)
         self._accel_in = accel_input(p.accel_type, p.imu_gravity_compensation) if p.accel_topic else None
@@ -124,30 +181,48 @@ class RideComfortNode(Node):
         self.diag = diag.DiagnosticsBuilder()
         self.engine, self.engine_error, self.last_metrics, self._psd_sent = None, "", None, None
         self._pubs: dict[str, object] = {}
-        self._seat_pubs: dict[str, tuple] = {}
+        self._seat_out: dict[str, _SeatOutputs] = {}
         out_qos = QoSProfile(depth=p.output_qos_depth, reliability=ReliabilityPolicy.RELIABLE)
         self._out_qos = out_qos
-        self._grid_pub = self.create_publisher(
+        self._grid_pub = self._publisher(
             Float64MultiArray, topics.spatial_frequency_topic(_PREFIX), QoSProfile(
                 depth=1, reliability=ReliabilityPolicy.RELIABLE,
                 durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        self._state_pub = self.create_publisher(Float64MultiArray, topics.state_topic(_PREFIX),
-                                                out_qos)
-        self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS_TOPIC, 10)
-        self._load_engine()
+        self._state_pub = self._publisher(Float64MultiArray, topics.state_topic(_PREFIX), out_qos)
+        self._diag_pub = self._publisher(DiagnosticArray, topics.DIAGNOSTICS_TOPIC, 10)
+        self._load_engine(engine)
         self._mcap, self._rerun = self._open_recording()
         in_qos = (QoSProfile(depth=p.qos_depth, reliability=ReliabilityPolicy.RELIABLE)
                   if p.qos_reliability == "reliable" else
                   QoSProfile(depth=p.qos_depth, reliability=qos_profile_sensor_data.reliability,
                              history=qos_profile_sensor_data.history))
-        self.create_subscription(message_class(p.speed_type), p.speed_topic, self._on_speed, in_qos)
+        self._subs = [self.create_subscription(message_class(p.speed_type), p.speed_topic,
+                                               self._on_speed, in_qos)]
         if self._accel_in is not None:
-            self.create_subscription(message_class(p.accel_type), p.accel_topic, self._on_accel, in_qos)
-        self._timers = []
-        self._pending, self._pending_engine = self.params, None
+            self._subs.append(self.create_subscription(message_class(p.accel_type), p.accel_topic,
+                                                       self._on_accel, in_qos))
+        # not `_timers`: rclpy's Node keeps its own list under that name (the executor waits on it)
+        self._rc_timers = []
         self._make_timers()
-        self.add_on_set_parameters_callback(self._validate_params)
-        self.add_post_set_parameters_callback(self._apply_params)
+
+    def _stop(self) -> None:
+        """Release what `_start` created (managed node: cleanup and shutdown)."""
+        self.close_recording()
+        for t in self._rc_timers:
+            self.destroy_timer(t)
+        for sub in self._subs:
+            self.destroy_subscription(sub)
+        for pub in (self._grid_pub, self._state_pub, self._diag_pub, *self._pubs.values()):
+            self._destroy_publisher(pub)
+        self._rc_timers, self._subs, self._pubs, self._seat_out = [], [], {}, {}
+        self.engine = self.pipeline = self.last_metrics = None
+        self.params = None
+
+    def _publisher(self, msg_type, topic: str, qos):
+        return self.create_publisher(msg_type, topic, qos)
+
+    def _destroy_publisher(self, pub) -> None:
+        self.destroy_publisher(pub)
 
     # --- engine and publishers --------------------------------------------------------------
     def _load_engine(self, engine=None) -> None:
@@ -162,15 +237,27 @@ class RideComfortNode(Node):
         if self.engine is None:
             return
         est = self.engine.estimator
-        # seat -> ({axis: publisher}, total publisher, psd publisher), resolved once: the
-        # per-state path only looks them up
-        self._seat_pubs = {}
+        # seat -> its publishers and reusable messages, resolved once: the per-state path only
+        # looks them up
+        self._seat_out = {}
         for seat in est.seats:
-            axes = {k: self._pub(topics.a_w_topic(seat, k, _PREFIX), Float64) for k in AXES}
-            self._seat_pubs[seat] = (axes, self._pub(topics.a_w_topic(seat, "total", _PREFIX), Float64),
-                                     self._pub(topics.psd_topic(seat, _PREFIX), Float64MultiArray))
-        n = est.n_cycles_per_m
-        self._grid_pub.publish(multiarray(n, [("n", len(n))]))
+            out = _SeatOutputs(
+                a_w=self._pub(topics.a_w_stamped_topic(seat, _PREFIX), Vector3Stamped),
+                a_v=self._pub(topics.a_v_topic(seat, _PREFIX), Vector3Stamped),
+                psd_stamped=self._pub(topics.psd_stamped_topic(seat, _PREFIX), Image),
+                factors=dict(est.seat_factors.get(seat, {})),
+                a_w_msg=seat_vector(seat), a_v_msg=seat_vector(seat))
+            if self.params.publish_unstamped:
+                out.axes = {k: self._pub(topics.a_w_topic(seat, k, _PREFIX), Float64) for k in AXES}
+                out.total = self._pub(topics.a_w_topic(seat, "total", _PREFIX), Float64)
+                out.psd = self._pub(topics.psd_topic(seat, _PREFIX), Float64MultiArray)
+            self._seat_out[seat] = out
+        self._publish_grid()
+
+    def _publish_grid(self) -> None:
+        if self.engine is not None:
+            n = self.engine.estimator.n_cycles_per_m
+            self._grid_pub.publish(multiarray(n, [("n", len(n))]))
 
     def _open_recording(self):
         """The MCAP and Rerun sinks asked for by the parameters (None when off or impossible:
@@ -217,24 +304,29 @@ class RideComfortNode(Node):
 
     def _pub(self, topic: str, msg_type):
         if topic not in self._pubs:
-            self._pubs[topic] = self.create_publisher(msg_type, topic, self._out_qos)
+            self._pubs[topic] = self._publisher(msg_type, topic, self._out_qos)
         return self._pubs[topic]
 
     def _make_timers(self) -> None:
-        for t in self._timers:
+        for t in self._rc_timers:
             self.destroy_timer(t)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._timers = [self.create_timer(1.0 / self.params.diagnostics_rate_hz,
+        self._rc_timers = [self.create_timer(1.0 / self.params.diagnostics_rate_hz,
                                           self._publish_diagnostics, clock=steady)]
         if self.params.psd_rate_hz > 0:
-            self._timers.append(self.create_timer(1.0 / self.params.psd_rate_hz,
+            self._rc_timers.append(self.create_timer(1.0 / self.params.psd_rate_hz,
                                                   self._publish_psd, clock=steady))
 
     # --- parameters ---------------------------------------------------------------------------
     def _validate_params(self, changes) -> SetParametersResult:
         self._pending_engine = None
+        if self.params is None:  # managed, unconfigured: `configure` validates the whole set
+            return SetParametersResult(successful=True)
         try:
             ours = {c.name: c.value for c in changes if c.name in self._names}  # not use_sim_time
+            fixed = sorted(set(ours) & READ_ONLY)
+            if fixed:  # managed node: declared writable, fixed while configured
+                raise ValueError(f"{fixed} can only change while unconfigured (cleanup first)")
             self._pending = self.params.replace(ours)
             if set(ours) & ESTIMATOR_KEYS:
                 # build the new engine now, so that a bad table or output name is rejected
@@ -245,6 +337,8 @@ class RideComfortNode(Node):
         return SetParametersResult(successful=True)
 
     def _apply_params(self, changes) -> None:
+        if self.params is None:
+            return
         old, self.params = self.params, self._pending
         self.pipeline.configure(self.params)
         if self._pending_engine is not None:
@@ -265,12 +359,18 @@ class RideComfortNode(Node):
         return sample_time(stamp, now, self.params.use_header_stamp), value, now
 
     def _on_speed(self, msg) -> None:
+        if not self._active:
+            self._ignored_inactive += 1
+            return
         self._record_input(self.params.speed_topic, self._speed_in.name, msg)
         got = self._sample("speed", self._speed_in, msg)
         if got is not None:
             self._publish_metrics(self.pipeline.on_speed(*got))
 
     def _on_accel(self, msg) -> None:
+        if not self._active:
+            self._ignored_inactive += 1
+            return
         self._record_input(self.params.accel_topic, self._accel_in.name, msg)
         got = self._sample("accel", self._accel_in, msg)
         if got is not None:
@@ -283,12 +383,15 @@ class RideComfortNode(Node):
         self.last_metrics = m
         msg = Float64()
         for seat, axes in m.a_w.items():
-            pubs, total, _ = self._seat_pubs[seat]
-            for axis, value in axes.items():
-                msg.data = float(value)
-                pubs[axis].publish(msg)
-            msg.data = float(m.a_v[seat])
-            total.publish(msg)
+            out = self._seat_out[seat]
+            out.a_w.publish(fill_a_w(out.a_w_msg, m.t_s, axes))
+            out.a_v.publish(fill_a_v(out.a_v_msg, m.t_s, axes, out.factors))
+            if out.axes is not None:
+                for axis, value in axes.items():
+                    msg.data = float(value)
+                    out.axes[axis].publish(msg)
+                msg.data = float(m.a_v[seat])
+                out.total.publish(msg)
         proc = self.pipeline.stats.proc_s[-1] if self.pipeline.stats.proc_s else math.nan
         a = math.nan if m.a_mps2 is None else m.a_mps2
         self._state_pub.publish(multiarray([m.t_s, m.v_mps, a, proc], [("field", 4)]))
@@ -315,10 +418,11 @@ class RideComfortNode(Node):
         self._psd_sent = m
         n = m.psd.shape[1]
         for seat, rows in self.engine.seat_rows.items():
-            data = []
-            for axis in AXES:
-                data.extend(m.psd[rows[axis]] if axis in rows else [math.nan] * n)
-            self._seat_pubs[seat][2].publish(multiarray(data, [("axis", len(AXES)), ("n", n)]))
+            xyz = psd_rows(m.psd, rows)
+            out = self._seat_out[seat]
+            out.psd_stamped.publish(psd_image(m.t_s, seat, xyz))
+            if out.psd is not None:
+                out.psd.publish(multiarray(xyz.ravel(), [("axis", len(AXES)), ("n", n)]))
 
     def _wrong_types(self) -> list[str]:
         out = []
@@ -348,6 +452,88 @@ class RideComfortNode(Node):
                                                self.get_clock().now().to_msg()))
 
 
+class RideComfortNode(_RideComfortCore, Node):
+    """The node, running from construction (see the module docstring).
+
+    Raises ValueError (or ParameterException) on invalid start-up parameters."""
+
+    def __init__(self, **kwargs):
+        super().__init__(topics.NODE_NAME, **kwargs)
+        self._declare_parameters(READ_ONLY)
+        self.params = self._read_params()
+        self._start()
+
+
+class ManagedRideComfortNode(_RideComfortCore, LifecycleNode):
+    """The node as a managed (lifecycle) node; see the module docstring for the transitions."""
+
+    _active = False
+
+    def __init__(self, **kwargs):
+        super().__init__(topics.NODE_NAME, **kwargs)
+        self._declare_parameters(frozenset())  # topics too: fixed only while configured
+
+    def _publisher(self, msg_type, topic: str, qos):
+        return self.create_lifecycle_publisher(msg_type, topic, qos)
+
+    def _destroy_publisher(self, pub) -> None:
+        self.destroy_lifecycle_publisher(pub)
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Validate the parameters, load the table, create the outputs, inputs and timers."""
+        try:
+            params = self._read_params()
+            engine = build_estimator(params)
+        except Exception as exc:  # noqa: BLE001 - any failure is a failed transition with its reason
+            self.get_logger().error(f"configure failed: {type(exc).__name__}: {exc}")
+            return TransitionCallbackReturn.FAILURE
+        self.params = params
+        self._start(engine)
+        self.get_logger().info(f"configured: {self.engine.table_source}")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Enable the publishers, then process inputs."""
+        result = super().on_activate(state)
+        if result == TransitionCallbackReturn.SUCCESS:
+            self._publish_grid()  # transient local: what a late subscriber gets
+            self._report_ignored()
+            self._active = True
+        return result
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Stop processing inputs and disable the publishers."""
+        self._active = False
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Release the estimator, publishers, subscriptions, timers and recordings."""
+        self._report_ignored()
+        self._stop()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Release everything (from any primary state) and let `main` end."""
+        self._active = False
+        if self.params is not None:
+            self._stop()
+        self.finalized = True
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """A callback raised: release what exists and go back to unconfigured."""
+        self._active = False
+        if self.params is not None:
+            self._stop()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _report_ignored(self) -> None:
+        if self._ignored_inactive:
+            self.get_logger().info(f"{self._ignored_inactive} input samples arrived while not "
+                                   "active and were not processed")
+            self._ignored_inactive = 0
+
+
 def make_executor(context):
     """The C++ EventsExecutor when this rclpy has it (several times less overhead per message
     than the Python SingleThreadedExecutor; needed for 1 kHz input), else SingleThreadedExecutor."""
@@ -356,14 +542,17 @@ def make_executor(context):
     return EventsExecutor(context=context)
 
 
-def main(args: list[str] | None = None) -> int:
-    """Run the node until Ctrl-C/SIGTERM; `args` are rclpy arguments (``--ros-args ...``)."""
+def main(args: list[str] | None = None, managed: bool = False) -> int:
+    """Run the node until Ctrl-C/SIGTERM; `args` are rclpy arguments (``--ros-args ...``).
+
+    `managed`: run `ManagedRideComfortNode` (until Ctrl-C/SIGTERM or its ``shutdown``
+    transition) instead of `RideComfortNode`."""
     context = rclpy.Context()
     # rclpy installs its SIGINT/SIGTERM handlers only for the default context unless asked
     rclpy.init(args=["ride-comfort-node", *(args or [])], context=context,
                signal_handler_options=SignalHandlerOptions.ALL)
     try:
-        node = RideComfortNode(context=context)
+        node = (ManagedRideComfortNode if managed else RideComfortNode)(context=context)
     except (ValueError, ParameterException) as exc:  # invalid start-up parameters
         print(f"ride-comfort node: error: {exc}", file=sys.stderr)
         rclpy.try_shutdown(context=context)
@@ -372,7 +561,7 @@ def main(args: list[str] | None = None) -> int:
     executor.add_node(node)
     try:
         # spin_once in a loop: the signal handler shuts the context down, which ends the loop
-        while context.ok():
+        while context.ok() and not node.finalized:
             executor.spin_once(timeout_sec=0.2)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -386,8 +575,12 @@ def main(args: list[str] | None = None) -> int:
 
 def console_main() -> None:
     """The ``ride_comfort_node`` executable (``ros2 run ride_comfort_node ride_comfort_node``,
-    the launch files): the process arguments go to rclpy."""
-    sys.exit(main(sys.argv[1:]))
+    the launch files): ``--managed`` before ``--ros-args`` runs the lifecycle node; the other
+    process arguments go to rclpy."""
+    argv = sys.argv[1:]
+    cut = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
+    managed = "--managed" in argv[:cut]
+    sys.exit(main([a for a in argv[:cut] if a != "--managed"] + argv[cut:], managed=managed))
 
 
 if __name__ == "__main__":

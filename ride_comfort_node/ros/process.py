@@ -31,9 +31,11 @@ def domain_for(offset: int = 0) -> int:
     return 1 + (os.getpid() * 7 + offset) % 100
 
 
-def node_command(params: dict | None = None, params_file: str | None = None) -> list[str]:
-    """Command line starting the node with `params` (name -> value) as ``-p`` overrides."""
-    cmd = [sys.executable, "-m", NODE_MODULE, "--ros-args"]
+def node_command(params: dict | None = None, params_file: str | None = None,
+                 managed: bool = False) -> list[str]:
+    """Command line starting the node with `params` (name -> value) as ``-p`` overrides
+    (`managed`: the lifecycle node)."""
+    cmd = [sys.executable, "-m", NODE_MODULE, *(["--managed"] if managed else []), "--ros-args"]
     for k, v in (params or {}).items():
         if isinstance(v, bool):
             v = "true" if v else "false"
@@ -48,10 +50,10 @@ def node_command(params: dict | None = None, params_file: str | None = None) -> 
 
 
 def start_node(domain_id: int, params: dict | None = None, params_file: str | None = None,
-               log_path: str | None = None) -> subprocess.Popen:
+               log_path: str | None = None, managed: bool = False) -> subprocess.Popen:
     """Start the node in a child process; stdout+stderr go to `log_path` (or are discarded)."""
     out = open(log_path, "w") if log_path else subprocess.DEVNULL  # noqa: SIM115 - owned by Popen
-    return subprocess.Popen(node_command(params, params_file), env=ros_env(domain_id),
+    return subprocess.Popen(node_command(params, params_file, managed), env=ros_env(domain_id),
                             stdout=out, stderr=subprocess.STDOUT)
 
 
