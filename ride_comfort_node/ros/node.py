@@ -565,6 +565,12 @@ def main(args: list[str] | None = None, managed: bool = False) -> int:
             executor.spin_once(timeout_sec=0.2)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # SIGTERM/Ctrl-C while a callback publishes: the signal handler has shut the context
+        # down, so that publish raises (RCLError "publisher's context is invalid"). That is a
+        # normal stop (the recording is finalised below); anything else is a real error.
+        if context.ok():
+            raise
     finally:
         node.close_recording()  # a normal stop always finalises the recording
         executor.shutdown()
