@@ -10,8 +10,8 @@
     the form of a pole–residue table, built once when the table is made; the weighted system
     of the evolutionary PEM is formed from it in paired form (no second pairing).
 
-Both evaluate ``H(i2πf)`` for frequencies in Hz (``frf``) and, for the per-state kernel,
-the basis Φ(ω) whose product with a coefficient matrix C is H (one BLAS product).
+Both evaluate ``H(i2πf)`` for frequencies in Hz (``frf``) and give the coefficient matrix C
+(``coef``) whose product with the basis Φ(ω) of :mod:`solver.kernels` is H (one BLAS product).
 
 Basis of :class:`RealForm`: a pair contributes R·g₁ + R̄·g₂ with g₁ = 1/(s − λ),
 g₂ = 1/(s − λ̄); with R = a + ib this is a·(g₁ + g₂) + b·i(g₁ − g₂), so the columns
@@ -78,13 +78,6 @@ class PoleResidue:
         rows = [self.residues.reshape(self.poles.size, oi)]
         rows += [self.direct[k].reshape(1, oi) for k in self.direct_powers]
         return np.ascontiguousarray(np.concatenate(rows).astype(complex))
-
-    def basis(self, omega: np.ndarray) -> np.ndarray:
-        """Φ(ω) (N, r + T) complex for ω (N,) rad/s (see :attr:`coef`)."""
-        s = 1j * np.asarray(omega, dtype=float)
-        cols = [1.0 / (s[:, None] - self.poles[None, :])]
-        cols += [(s**k)[:, None] for k in self.direct_powers]
-        return np.concatenate(cols, axis=1)
 
     def select(self, idx) -> PoleResidue:
         """The outputs at indices ``idx``."""
@@ -201,44 +194,26 @@ class RealForm:
         return np.ascontiguousarray(np.concatenate(rows).astype(float))
 
     # ------------------------------------------------------------------ evaluation
-    def basis(self, omega: np.ndarray) -> np.ndarray:
-        """Φ(ω) (2, N, 2P + Q + T) real ([Re; Im]) at s = iω for ω (N,) rad/s.
-
-        Per pair, with D = (iω − λ)(iω − λ̄) = (|λ|² − ω²) − 2iσω (σ = Re λ, ω_d = Im λ):
-        g₁ + g₂ = (2iω − 2σ)/D and i(g₁ − g₂) = −2ω_d/D: one real reciprocal per pair.
-        """
-        w = np.asarray(omega, dtype=float).reshape(-1)[:, None]
-        p, q = self.pair_poles.size, self.real_poles.size
-        powers = self.direct_powers
-        phi = np.empty((2, w.shape[0], 2 * p + q + len(powers)))
-        sig, wd = self.pair_poles.real, self.pair_poles.imag
-        dr = np.abs(self.pair_poles) ** 2 - w * w
-        di = -2.0 * sig * w
-        inv = 1.0 / (dr * dr + di * di)
-        # 1/D = (dr − i·di)·inv
-        phi[0, :, :p] = (-2.0 * sig * dr + 2.0 * w * di) * inv
-        phi[1, :, :p] = (2.0 * sig * di + 2.0 * w * dr) * inv
-        phi[0, :, p:2 * p] = -2.0 * wd * dr * inv
-        phi[1, :, p:2 * p] = 2.0 * wd * di * inv
-        if q:
-            lr = self.real_poles
-            inv_r = 1.0 / (lr * lr + w * w)
-            phi[0, :, 2 * p:2 * p + q] = -lr * inv_r
-            phi[1, :, 2 * p:2 * p + q] = -w * inv_r
-        for col, k in enumerate(powers, start=2 * p + q):
-            phi[0, :, col] = (1.0, 0.0, -1.0)[k] * w[:, 0] ** k
-            phi[1, :, col] = w[:, 0] if k == 1 else 0.0
-        return phi
-
     def frf(self, f_hz: np.ndarray) -> np.ndarray:
         """H(i2πf), (F, O, I) complex, for frequencies f_hz (Hz, any sign).
 
-        Cost: the basis (one reciprocal per pair and frequency) and one real
-        (2F × m) @ (m × O·I) product.
+        Cost: the basis (one reciprocal per pair and frequency, compiled) and one real
+        (O·I × m) @ (m × 2F) product.
         """
+        from .kernels import real_basis
+
         w = 2.0 * np.pi * np.asarray(f_hz, dtype=float).reshape(-1)
-        phi = self.basis(w)
-        y = phi.reshape(2 * w.size, -1) @ self.coef
-        h = np.empty((w.size, y.shape[1]), dtype=complex)
-        h.real, h.imag = y[: w.size], y[w.size:]
+        lam = self.pair_poles
+        coef_t = self._coef_t
+        phi = np.empty((coef_t.shape[1], 2, w.size))
+        real_basis(w, lam.real.copy(), lam.imag.copy(), np.abs(lam) ** 2,
+                   self.real_poles.astype(float), np.array(self.direct_powers, dtype=np.int64),
+                   phi)
+        y = coef_t @ phi.reshape(coef_t.shape[1], 2 * w.size)
+        h = np.empty((w.size, y.shape[0]), dtype=complex)
+        h.real, h.imag = y[:, : w.size].T, y[:, w.size:].T
         return h.reshape((w.size,) + self.shape)
+
+    @cached_property
+    def _coef_t(self) -> np.ndarray:
+        return np.ascontiguousarray(self.coef.T)

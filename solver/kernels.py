@@ -38,8 +38,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["BACKENDS", "NUMBA", "NUMPY", "SERIES_SWITCH", "Kernels", "kernels", "substeps",
-           "weighting_sections"]
+__all__ = ["BACKENDS", "NUMBA", "NUMPY", "SERIES_SWITCH", "Kernels", "kernels", "real_basis",
+           "substeps", "weighting_sections"]
 
 #: |x| below which φ₁(x) = (e^x − 1)/x is summed as a series (both backends)
 SERIES_SWITCH = 1e-2
@@ -348,6 +348,16 @@ def _nb_contract(h_t, xr, xi, widx, w2, q, ybuf, psd, aw2):
 def _nb_qs_real(two_pi_n, v, sig, wd, c, lr, powers, sections, coef_t, xr, xi, widx, q,
                 phi, h_t, w2, ybuf, psd, aw2):
     nn = two_pi_n.size
+    _nb_real_basis(two_pi_n, v, sig, wd, c, lr, powers, phi)
+    _nb_weights(two_pi_n, v, sections, w2)
+    np.dot(coef_t, phi.reshape((phi.shape[0], 2 * nn)), h_t)
+    _nb_contract(h_t, xr, xi, widx, w2, q, ybuf, psd, aw2)
+
+
+@_jit
+def _nb_real_basis(two_pi_n, v, sig, wd, c, lr, powers, phi):
+    """Real-form basis at s = i·two_pi_n·v into phi (m, 2, N) (see solver.frf.RealForm)."""
+    nn = two_pi_n.size
     p, nq = sig.size, lr.size
     for k in range(p):
         s_, d_, c_ = sig[k], wd[k], c[k]
@@ -379,9 +389,6 @@ def _nb_qs_real(two_pi_n, v, sig, wd, c, lr, powers, sections, coef_t, xr, xi, w
                 r0[n], r1[n] = 0.0, w
             else:
                 r0[n], r1[n] = -(w * w), 0.0
-    _nb_weights(two_pi_n, v, sections, w2)
-    np.dot(coef_t, phi.reshape((phi.shape[0], 2 * nn)), h_t)
-    _nb_contract(h_t, xr, xi, widx, w2, q, ybuf, psd, aw2)
 
 
 @_jit
@@ -547,6 +554,15 @@ def _nb_evo_state(z1, z2, zr, two_pi_n, s, v, a, powers, coef_t, xr, xi, widx, w
             r0[n], r1[n] = f.real, f.imag
     np.dot(coef_t, phi.reshape((phi.shape[0], 2 * nn)), h_t)
     _nb_contract(h_t, xr, xi, widx, w2, q, ybuf, psd, aw2)
+
+
+def real_basis(omega, sig, wd, c, lr, powers, phi) -> None:
+    """Real-form basis at s = iω, ω (N,) rad/s, into phi (m, 2, N): compiled when numba is
+    there, else numpy (used by :meth:`solver.frf.RealForm.frf`)."""
+    if _numba is None:
+        _np_real_basis(omega[None, :], sig, wd, c, lr, powers, phi)
+    else:
+        _nb_real_basis(omega, 1.0, sig, wd, c, lr, powers, phi)
 
 
 NUMBA = (None if _numba is None else
