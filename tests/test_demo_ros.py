@@ -28,6 +28,10 @@ def test_demo_records_what_the_node_computed(tmp_path):
         assert conns["/localization/kinematic_state"].msgtype == "nav_msgs/msg/Odometry"
         assert conns["/localization/kinematic_state"].msgcount == off.log.speed.t_s.size
         assert conns["/localization/acceleration"].msgcount == off.log.accel.t_s.size
+        # what the Foxglove layout shows besides the metrics
+        assert conns["/diagnostics"].msgtype == "diagnostic_msgs/msg/DiagnosticArray"
+        assert conns["/ride_comfort/state"].msgcount == off.t_s.size
+        assert conns["/ride_comfort/spatial_frequency"].msgcount == 1
         total = conns["/ride_comfort/driver_seat/a_w/total"]
         got = np.array([r.deserialize(raw, total.msgtype).data
                         for _, _, raw in r.messages(connections=[total])])

@@ -30,6 +30,7 @@ output names of each PSD topic, JSON).
 from __future__ import annotations
 
 import json
+import math
 import struct
 import time
 import weakref
@@ -48,6 +49,8 @@ from ride_comfort_node.messages.topics import (
     a_w_topic,
     comfort_topic,
     psd_topic,
+    spatial_frequency_topic,
+    state_topic,
 )
 from solver import __version__
 from solver.seats import AXES
@@ -211,6 +214,8 @@ class McapSink:
         self._labels: dict[str, str] = {}
         self._layout = psd_layout
         self._layout_written = False
+        self._spatial_grid: np.ndarray | None = None  # written once, at the next state
+        self._state_cdr: bytes | None = None
         self._psd_prefix: dict[str, bytes] | None = None
         self._psd_period = psd_period_s
         self._next_psd_t = -np.inf
@@ -300,14 +305,47 @@ class McapSink:
                 msg = self._ts.types["std_msgs/msg/String"](data=label)
                 self._add(self._channel_id(comfort_topic(seat), "std_msgs/msg/String"), t,
                           bytes(self._ts.serialize_cdr(msg, "std_msgs/msg/String")))
+        a = math.nan if metrics.a_mps2 is None else float(metrics.a_mps2)
+        # the node's ~/state fields; the estimator time per state is not known to a recording
+        self._add(self._channel_id(state_topic(), "std_msgs/msg/Float64MultiArray"), t,
+                  self._state_prefix() + struct.pack("<4d", metrics.t_s, metrics.v_mps, a, math.nan))
         if metrics.psd is not None and self._psd_period is not None and metrics.t_s >= self._next_psd_t:
             self._next_psd_t = metrics.t_s + self._psd_period
             self._write_psd(np.asarray(metrics.psd, dtype=np.float64), metrics, t)
+        if self._spatial_grid is not None:
+            self._write_grid(t)
         self._maybe_flush()
+
+    def _state_prefix(self) -> bytes:
+        """CDR of a 4-field Float64MultiArray up to its values (fixed for the run)."""
+        if self._state_cdr is None:
+            self._state_cdr = self._array_msg([("field", 4, 4)], np.zeros(4))[:-32]
+        return self._state_cdr
 
     def _write_layout(self, layout: PsdLayout) -> None:
         self._writer.add_metadata("ride_comfort.psd", layout.to_json())
         self._layout_written = True
+        # the grid as a message too, so plotting tools (Foxglove) have the n axis of the PSD
+        self._spatial_grid = np.ascontiguousarray(layout.n_cycles_per_m, dtype="<f8")
+
+    def _write_grid(self, t: int) -> None:
+        """``P/spatial_frequency`` (cycles/m, dim "n") once, at the first state after the layout."""
+        grid = self._spatial_grid
+        msg = self._array_msg([("n", grid.size, grid.size)], grid)
+        self._add(self._channel_id(spatial_frequency_topic(), "std_msgs/msg/Float64MultiArray"), t,
+                  msg)
+        self._spatial_grid = None
+
+    def _array_msg(self, dims, values: np.ndarray) -> bytes:
+        """CDR of a Float64MultiArray with ``dims`` (label, size, stride) and ``values``."""
+        ts = self._ts
+        Dim = ts.types["std_msgs/msg/MultiArrayDimension"]
+        msg = ts.types["std_msgs/msg/Float64MultiArray"](
+            layout=ts.types["std_msgs/msg/MultiArrayLayout"](
+                dim=[Dim(label=a, size=b, stride=c) for a, b, c in dims], data_offset=0),
+            data=np.asarray(values, dtype=np.float64))
+        return bytes(ts.serialize_cdr(msg, "std_msgs/msg/Float64MultiArray"))
+
 
     def _write_psd(self, psd: np.ndarray, metrics, t: int) -> None:
         if psd.ndim != 2:

@@ -448,8 +448,9 @@ class _RideComfortCore:
             table_source=e.table_source if e else "", provenance=e.provenance if e else {},
             method=p.method, n_frequencies=p.n_frequencies, seats=e.estimator.seats if e else (),
             last_metrics=self.last_metrics, wrong_types=self._wrong_types())
-        self._diag_pub.publish(diagnostics_msg(self.diag.build(snap),
-                                               self.get_clock().now().to_msg()))
+        msg = diagnostics_msg(self.diag.build(snap), self.get_clock().now().to_msg())
+        self._diag_pub.publish(msg)
+        self._record_input(topics.DIAGNOSTICS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray", msg)
 
 
 class RideComfortNode(_RideComfortCore, Node):
