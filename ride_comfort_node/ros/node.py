@@ -69,6 +69,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import Image
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
@@ -450,7 +451,9 @@ class _RideComfortCore:
             last_metrics=self.last_metrics, wrong_types=self._wrong_types())
         msg = diagnostics_msg(self.diag.build(snap), self.get_clock().now().to_msg())
         self._diag_pub.publish(msg)
-        self._record_input(topics.DIAGNOSTICS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray", msg)
+        if self._mcap is not None:  # rclpy's own CDR: its `byte` fields do not convert field-wise
+            self._record_input(topics.DIAGNOSTICS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray",
+                               serialize_message(msg))
 
 
 class RideComfortNode(_RideComfortCore, Node):
