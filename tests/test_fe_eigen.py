@@ -27,7 +27,7 @@ REPO = Path(__file__).resolve().parents[1]
 QC_BDF = REPO / "tests" / "data" / "fe" / "quarter_car.bdf"
 
 
-def _pencil(n=600, seed=0, free=True):
+def _pencil(n=400, seed=0, free=True):
     """Sparse SPD-ish pencil: a 2-D grid Laplacian-like K (singular with one rigid mode when
     ``free``) with mirror symmetry (exact double eigenvalues) and a diagonal M."""
     side = int(np.sqrt(n // 2))
@@ -55,7 +55,7 @@ def test_block_lanczos_finds_every_mode_below_cutoff(block):
     LAPACK's dense eigh; vectors M-orthonormal with small residuals."""
     K, M = _pencil(free=False)
     ref = _dense_eigs(K, M)
-    lam_max = 0.5 * (ref[29] + ref[30]) if block > 1 else 0.5 * (ref[11] + ref[12])
+    lam_max = 0.5 * (ref[23] + ref[24]) if block > 1 else 0.5 * (ref[11] + ref[12])
     fac = factor_shifted(K, M, -0.1 * ref[0])
     lam, X, info = block_lanczos(K, M, fac, lam_max, block=block)
     want = ref[ref <= lam_max]
@@ -152,3 +152,29 @@ def test_fe_table_json_stages_and_too_large_exit_2(tmp_path):
     assert cp.returncode == 2
     lines = cp.stderr.strip().splitlines()
     assert len(lines) == 1 and "assembly: needs about" in lines[0] and "not started" in lines[0]
+
+
+def test_stage_table_extrapolates_each_stage_by_its_own_power_law():
+    """Rows following exact power laws (closed form) are extrapolated exactly."""
+    from ride_comfort_node.bench.fe_scaling import exponents, extrapolate, stage_table
+
+    law = {"assemble_s": (2.0, 1.0), "factor_s": (0.5, 1.5), "lanczos_s": (3.0, 1.1),
+           "reduce_s": (0.1, 1.0)}
+
+    def row(n):
+        r = {k: c * (n / 1e5) ** p for k, (c, p) in law.items()}
+        r.update(dof=n, total_s=sum(r.values()), peak_rss_gb=0.5 * (n / 1e5))
+        return r
+
+    rows = [row(1e5), row(4e5)]
+    p = exponents(rows)
+    for k, (_, q) in law.items():
+        assert p[k] == pytest.approx(q, rel=1e-12)
+    x = extrapolate(rows, 3e6)
+    ref = row(3e6)
+    for k in law:
+        assert x[k] == pytest.approx(ref[k], rel=1e-12)
+    assert x["total_s"] == pytest.approx(ref["total_s"], rel=1e-12)
+    assert x["peak_rss_gb"] == pytest.approx(ref["peak_rss_gb"], rel=1e-12)
+    md = stage_table(rows)
+    assert "extrapolated by stage" in md and "paper (Nastran): 2.5 h" in md

@@ -86,6 +86,7 @@ def stage_row(info: dict) -> dict:
             "factor_s": sec("factor"), "lanczos_s": sec("lanczos"),
             "reduce_s": (sec("reduce") or 0.0) + (sec("table") or 0.0),
             "total_s": info.get("table_s"),
+            "cpu_s": {k: v.get("cpu_s") for k, v in st.items()},
             "peak_rss_gb": max((v.get("peak_rss_mb") or 0.0) for v in st.values()) / 1024
             if st else None}
 

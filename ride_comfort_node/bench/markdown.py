@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["one_line", "to_markdown"]
+from ride_comfort_node.bench.fe_scaling import stage_rows, stage_table
 
+__all__ = ["one_line", "to_markdown"]
 
 def fmt_s(x) -> str:
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
@@ -137,4 +138,9 @@ def to_markdown(result: dict) -> str:
         "matrix product of the same shape plus numpy's measured per-element cost of each "
         "exp/expm1/division; ratio = how far the call is from that floor."),
     ]
+    rows = stage_rows(result)
+    if rows:
+        lines += ["", "FE build stages (`build/fe/*`, wall time; rows beyond the measured sizes "
+                  "are extrapolated stage by stage, see docs/PERFORMANCE.md):", "",
+                  stage_table(rows).rstrip("\n")]
     return "\n".join(lines) + "\n"

@@ -63,7 +63,7 @@ from .eigen import (
     static_solve,
 )
 from .elements import rigid_offset
-from .stages import StageLog, check_fits
+from .stages import StageLog, check_fits, rss_bytes
 
 __all__ = [
     "effective_masses",
@@ -291,12 +291,15 @@ def model_from_bdf(path, decl=None, fmax_hz: float = 30.0, mass: str | None = No
     path = Path(path)
     decl = load_declaration(sidecar_path(path) if decl is None else decl)
     log = StageLog() if stages is None else stages
+    say = _status if progress else (lambda msg: None)
+    say(f"reading {path.name} ...")
     with log.stage("read") as st:
         bdf = read_deck(path, SUPPORTED_CARDS)
         st["grids"] = len(bdf.model.nodes)
         st["elements"] = len(bdf.model.elements) + len(bdf.model.masses)
         st["ignored"] = ignored_summary(bdf)      # one line, or None
-    check_fits(budget.predict_bytes(6 * st["grids"], fmax_hz)["assemble"],
+    now = rss_bytes() or 0
+    check_fits(budget.predict_bytes(6 * st["grids"], fmax_hz)["assemble"] - now,
                f"{path.name} ({6 * st['grids']:,} DOF) assembly", memory_limit_bytes)
     with log.stage("assemble") as st:
         fe = assemble(bdf, prescribed=prescribed_dofs(decl), mass=mass, spc_id=spc_id,
@@ -305,8 +308,9 @@ def model_from_bdf(path, decl=None, fmax_hz: float = 30.0, mass: str | None = No
         st["dof"] = fe.n_free
         st["nnz_K"] = int(fe.K.nnz)
     need = budget.predict_bytes(fe.n_free, fmax_hz)
-    check_fits(need["factor"] + need["lanczos"], f"{path.name} ({fe.n_free:,} free DOF) "
-               "factor and Lanczos", memory_limit_bytes)
+    check_fits(max(need["factor"], need["lanczos"]) - (rss_bytes() or 0),
+               f"{path.name} ({fe.n_free:,} free DOF) factor and Lanczos", memory_limit_bytes)
+    say(f"factoring K - sigma M ({fe.n_free:,} DOF, {fe.K.nnz:,} non-zeros in K) ...")
     with log.stage("factor") as st:
         factor = factor_shifted(fe.K, fe.M, default_shift(fmax_hz), method)
         st["method"] = factor.method
@@ -322,6 +326,13 @@ def model_from_bdf(path, decl=None, fmax_hz: float = 30.0, mass: str | None = No
                                       "fmax_hz": float(fmax_hz)}, factor=factor)
         st["solves"] = factor.n_solves - n0
     return model, fe, modes
+
+
+def _status(msg: str) -> None:
+    """One progress line on stderr for a stage that has no bar of its own (a single C call)."""
+    import sys
+
+    print(msg, file=sys.stderr, flush=True)
 
 
 def table_from_bdf(path, decl=None, fmax_hz: float = 30.0, band_hz=(0.1, 15.0),

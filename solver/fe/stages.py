@@ -88,7 +88,8 @@ def _size(b: float) -> str:
 
 @dataclass
 class StageLog:
-    """Stages in order: name -> {"s": wall seconds, "peak_rss_mb": MB, ...extra}."""
+    """Stages in order: name -> {"s": wall seconds, "cpu_s": CPU seconds, "peak_rss_mb": MB,
+    ...extra}."""
 
     stages: dict = field(default_factory=dict)
     t0: float = field(default_factory=time.perf_counter)
@@ -98,12 +99,15 @@ class StageLog:
         """Time the block and record its own peak RSS (MB)."""
         exact = _reset_hwm()
         t = time.perf_counter()
+        c = time.process_time()
         entry = {}
         try:
             yield entry
         finally:
             hwm = _hwm_bytes()
-            entry.update(s=time.perf_counter() - t,
+            # cpu_s: this process's CPU time (all its threads): on a shared machine the wall
+            # time also counts the waits for a core, the CPU time does not
+            entry.update(s=time.perf_counter() - t, cpu_s=time.process_time() - c,
                          peak_rss_mb=None if hwm is None else hwm / 2**20)
             if not exact:
                 entry["peak_is_process"] = True
@@ -113,4 +117,5 @@ class StageLog:
         """Plain JSON: the stages plus total wall time and the largest stage peak."""
         peaks = [s["peak_rss_mb"] for s in self.stages.values() if s.get("peak_rss_mb")]
         return {"stages": self.stages, "total_s": time.perf_counter() - self.t0,
+                "total_cpu_s": sum(s.get("cpu_s", 0.0) for s in self.stages.values()),
                 "peak_rss_mb": max(peaks) if peaks else None}
