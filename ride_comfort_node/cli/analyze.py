@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -15,6 +16,8 @@ from solver.modal import build_table
 from solver.models import BUILTIN_MODELS, load_model
 from solver.profile import SpeedProfile, load_profile_csv
 from solver.road import COHERENCES
+from solver.road_fit import load_road
+from solver.road_id import RoadIdentifier, identify_series
 
 
 def register(sub) -> None:
@@ -23,7 +26,13 @@ def register(sub) -> None:
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--profile", help="CSV with columns t (s), v (m/s)[, a (m/s^2)]")
     src.add_argument("--drive-log", help="ROS 2 MCAP drive log (speed/acceleration topics)")
-    add_road(p)
+    add_road(p, measured=True)
+    p.add_argument("--road-initial", default="A",
+                   help="with --road auto: the class held until the identification is "
+                        "trustworthy (default A)")
+    p.add_argument("--imu-output", default="",
+                   help="with --road auto: the table output at the IMU (default: the body "
+                        "vertical acceleration, else a floor point's)")
     p.add_argument("--gd-n0", type=float, help="custom G_d(n0) in m^3 (overrides --road)")
     p.add_argument("--waviness", type=float, default=2.0)
     p.add_argument(
@@ -49,8 +58,13 @@ def register(sub) -> None:
 
 
 def road_from_args(args):
-    """The Road described by the --road/--gd-n0/--waviness/--band/--coherence options."""
-    coherence = rd.coherence_model(args.coherence, args.road)
+    """The Road described by the --road/--gd-n0/--waviness/--band/--coherence options (a
+    road.toml gives all of them; with 'auto' the configured road is --road-initial's)."""
+    if str(args.road).lower().endswith(".toml"):
+        road = load_road(args.road)
+        return road if args.gd_n0 is None else dataclasses.replace(road, gd_n0_m3=args.gd_n0)
+    cls = args.road_initial.upper() if str(args.road).lower() == "auto" else args.road.upper()
+    coherence = rd.coherence_model(args.coherence, cls)
     kw = {
         "waviness": args.waviness,
         "n_min": args.band[0],
@@ -59,7 +73,7 @@ def road_from_args(args):
     }
     if args.gd_n0 is not None:
         return rd.Road(args.gd_n0, **kw)
-    return rd.Road.from_class(args.road, **kw)
+    return rd.Road.from_class(cls, **kw)
 
 
 def load_table(spec: str):
@@ -90,9 +104,36 @@ def profile_from_log(path):
                          "policy (rejects or repairs such samples) instead") from None
 
 
+def identify_along_log(path, table, road, imu_output: str, t_profile) -> dict:
+    """Road identification along a drive log (speed states + its Imu's vertical axis):
+    the estimate at each profile time (s from the first speed stamp) as arrays."""
+    log = read_drive_log(path)
+    if log.accel is None or log.accel.vertical is None:
+        raise ValueError(f"{path}: --road auto needs an Imu topic in the log (found "
+                         f"{log.accel.msgtype if log.accel else 'no acceleration topic'})")
+    rid = RoadIdentifier(table, road, imu_output or None)
+    t0 = log.speed.t_s[0]
+    speeds = np.maximum(log.speed.values, 0.0)
+    est = identify_series(rid, log.speed.t_s - t0, speeds, log.accel.t_s - t0,
+                          log.accel.vertical)
+    t_est = log.speed.t_s - t0
+    k = np.clip(np.searchsorted(t_est, np.asarray(t_profile) + 1e-9, side="right") - 1, 0,
+                len(est) - 1)
+    pick = [est[i] for i in k.tolist()]
+    return {"gd": np.array([e.gd_n0_m3 for e in pick]),
+            "lo": np.array([e.interval_m3[0] if e.interval_m3 else np.nan for e in pick]),
+            "hi": np.array([e.interval_m3[1] if e.interval_m3 else np.nan for e in pick]),
+            "class": [e.identified_class for e in pick], "status": [e.status for e in pick],
+            "dof": np.array([e.dof for e in pick]), "level": rid.config.level,
+            "imu_output": rid.imu_output, "band_hz": rid.band_hz}
+
+
 def run(args) -> int:
     table = load_table(args.table)
     road = road_from_args(args)
+    auto = str(args.road).lower() == "auto"
+    if auto and not args.drive_log:
+        raise ValueError("--road auto needs --drive-log (the identification reads its Imu)")
     if args.profile:
         profile = load_profile_csv(args.profile)
     else:
@@ -101,6 +142,20 @@ def run(args) -> int:
         profile = resample(profile, args.dt)
     n = pem.spatial_grid(road, args.n_frequencies)
     res = pem.transient_psd(table, road, profile, n, args.method, outputs=args.outputs)
+    ident = None
+    if auto:
+        ident = identify_along_log(args.drive_log, table, road, args.imu_output, profile.t_s)
+        k = np.sqrt(ident["gd"] / road.gd_n0_m3)  # every RMS scales with sqrt(G_d(n0))
+        res.sigma *= k[:, None]
+        res.a_w *= k[:, None]
+        res.psd *= (k * k)[:, None, None]
+        res.weighted_psd *= (k * k)[:, None, None]
+        res.a_v = {s: v * k for s, v in res.a_v.items()}
+        iv = (ident["lo"][-1], ident["hi"][-1])
+        print(f"road identified from {ident['imu_output']}: class {ident['class'][-1]} "
+              f"({ident['status'][-1]}), G_d(n0) {ident['gd'][-1]:.3g} m^3"
+              + (f", {ident['level']:.0%} interval {iv[0]:.3g}-{iv[1]:.3g}" if np.isfinite(iv[0])
+                 else "") + " at the end; the responses below are scaled to it along the drive")
     print(
         f"{len(profile.t_s)} states over {profile.t_s[-1] - profile.t_s[0]:.2f} s, "
         f"v {profile.v_mps.min():.2f}-{profile.v_mps.max():.2f} m/s, method {args.method}, "
@@ -126,6 +181,19 @@ def run(args) -> int:
             "a_w_mps2": {k: res.a_w[:, i].tolist() for i, k in enumerate(res.weighted_names)},
             "a_v_mps2": {k: v.tolist() for k, v in res.a_v.items()},
         }
+        if ident is not None:
+            lo, hi = ident["lo"][-1], ident["hi"][-1]
+            doc["road"] = {
+                "identified_class": ident["class"][-1], "gd_n0_m3": float(ident["gd"][-1]),
+                "interval": [float(lo), float(hi)] if np.isfinite(lo) else None,
+                "level": ident["level"], "status": ident["status"][-1],
+                "imu_output": ident["imu_output"], "band_hz": list(ident["band_hz"]),
+                "history": {"gd_n0_m3": ident["gd"].tolist(), "class": ident["class"],
+                            "interval_lo_m3": [None if not np.isfinite(x) else float(x)
+                                               for x in ident["lo"]],
+                            "interval_hi_m3": [None if not np.isfinite(x) else float(x)
+                                               for x in ident["hi"]]},
+            }
         with open(args.json, "w") as fh:
             json.dump(doc, fh)
         print(f"wrote {args.json}")

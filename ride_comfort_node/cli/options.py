@@ -15,12 +15,17 @@ __all__ = ["add_method", "add_n_frequencies", "add_road"]
 _DEFAULTS = NodeParams()
 
 
-def add_road(parser, default: str | None = _DEFAULTS.road_class, help_default: str | None = None) -> None:
-    """``--road CLASS``: ISO 8608 class A..H (default: the node's, class A)."""
+def add_road(parser, default: str | None = _DEFAULTS.road_class, help_default: str | None = None,
+             measured: bool = False) -> None:
+    """``--road CLASS``: ISO 8608 class A..H (default: the node's, class A); ``measured``: also
+    a road file (road.toml of ``road fit``) or ``auto`` (identified along a drive log's Imu)."""
     shown = help_default or f"default {default}, as the node"
+    more = (", a road file (road.toml from 'road fit'), or 'auto': identified along the drive "
+            "from its Imu") if measured else ""
     # no `choices`: commands may accept more than a class (validated where the road is built)
     parser.add_argument("--road", default=default, metavar="CLASS",
-                        help=f"ISO 8608 road class {ROAD_CLASSES[0]}..{ROAD_CLASSES[-1]} ({shown})")
+                        help=f"ISO 8608 road class {ROAD_CLASSES[0]}..{ROAD_CLASSES[-1]} ({shown})"
+                             + more)
 
 
 def add_method(parser) -> None:

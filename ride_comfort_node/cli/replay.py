@@ -20,7 +20,13 @@ def register(sub) -> None:
     p.add_argument("--speed-topic", help="speed topic (default: auto-detect)")
     p.add_argument("--accel-topic", help="acceleration topic (default: auto-detect)")
     p.add_argument("--table", default="", help="FRF table .npz (default: bundled / built 7-DOF)")
-    add_road(p)
+    add_road(p, measured=True)
+    p.add_argument("--road-initial", default="A",
+                   help="with --road auto: the class held until the identification is "
+                        "trustworthy (default A)")
+    p.add_argument("--imu-output", default="",
+                   help="with --road auto: the table output at the IMU (default: the body "
+                        "vertical acceleration, else a floor point's)")
     add_method(p)
     add_n_frequencies(p)
     p.add_argument("--psd-rate", type=float, default=10.0,
@@ -36,9 +42,25 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def road_params(args) -> dict:
+    """NodeParams road fields for ``--road CLASS|auto|FILE.toml`` (+ ``--road-initial``,
+    ``--imu-output``), shared with ``analyze``."""
+    road = str(args.road)
+    out = {"imu_output": getattr(args, "imu_output", "") or ""}
+    if road.lower() == "auto":
+        out.update(road_class="auto", road_initial_class=str(args.road_initial).upper(),
+                   accel_type="sensor_msgs/msg/Imu")
+    elif road.lower().endswith(".toml"):
+        out["road_file"] = road
+    else:
+        out["road_class"] = road.upper()
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
-    params = NodeParams(table_path=args.table, road_class=args.road, method=args.method,
-                        n_frequencies=args.n_frequencies, psd_rate_hz=args.psd_rate).validate()
+    params = NodeParams(table_path=args.table, method=args.method,
+                        n_frequencies=args.n_frequencies, psd_rate_hz=args.psd_rate,
+                        **road_params(args)).validate()
     engine = build_estimator(params)
     sink = None
     if args.rerun:

@@ -1,4 +1,5 @@
-"""``ride-comfort validate paper-7dof``: the paper's Section 5 verification, timed in one run."""
+"""``ride-comfort validate paper-7dof``: the paper's Section 5 verification, timed in one run;
+``validate road-id``: the online road identification against Monte Carlo drives."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from solver import paper
 
 def register(sub) -> None:
     p = sub.add_parser("validate", help="PEM vs Monte Carlo verification (the paper's Section 5)")
-    p.add_argument("case", choices=["paper-7dof", "qs-departure", "fe-vehicle"])
+    p.add_argument("case", choices=["paper-7dof", "qs-departure", "fe-vehicle", "road-id"])
     p.add_argument("--samples", type=int, default=5000, help="Monte Carlo realisations N")
     add_road(p, default=None, help_default="default: the paper's road of each case, A for "
              "paper-7dof, B for qs-departure and fe-vehicle")
@@ -19,6 +20,13 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="out/validate", help="folder for the PNG figures")
     p.add_argument("--json", metavar="FILE", help="write the summary as JSON")
+    p.add_argument("--drives", type=int, default=100,
+                   help="road-id: Monte Carlo drives per class and speed history (default 100)")
+    p.add_argument("--drive-log",
+                   help="road-id: replay this log with --road auto and draw the identified "
+                        "G_d(n0) along it (road_id.png in --out) instead of the study")
+    p.add_argument("--table", default="full_car_7dof",
+                   help="road-id --drive-log: table file or built-in model (default full_car_7dof)")
     p.set_defaults(func=run)
 
 
@@ -30,7 +38,49 @@ def _write_json(path, doc) -> int:
     return 0
 
 
+def _road_id(args) -> int:
+    if args.drive_log:
+        from ride_comfort_node.online.params import NodeParams
+        from ride_comfort_node.recording.replay import format_summary, replay, road_summary
+        from ride_comfort_node.recording.road_figure import road_truth, write_road_figure
+
+        params = NodeParams(table_path=args.table, road_class="auto",
+                            accel_type="sensor_msgs/msg/Imu",
+                            imu_gravity_compensation="orientation").validate()
+        res = replay(args.drive_log, params=params)
+        print(format_summary(res))
+        truth = road_truth(res.log)
+        if truth is not None:
+            print(f"truth (simulated road): classes {truth['classes']} changing at "
+                  f"{[round(x, 1) for x in truth['change_at_s']]} s")
+        path = write_road_figure(res, f"{args.out}/road_id.png")
+        print(f"wrote {path}")
+        return _write_json(args.json, {"road": road_summary(res.road), "truth": truth})
+    from solver.road_validation import study
+
+    if args.drives < 2:
+        raise ValueError(f"--drives must be >= 2, got {args.drives}")
+    res = study(n=args.drives, n_change=max(2, args.drives // 5), seed=args.seed)
+    print(f"road identification, {res['model']} ({res['imu_output']}), Monte Carlo drives of "
+          f"20 s, window {res['window_s']:g} s; at 20 s:")
+    print(f"{'class':5s} {'speed':8s} {'right class':>11s} {'x1.5':>6s} {'covered':>8s} "
+          f"{'accept':>9s} {'mean':>6s} {'median':>6s} {'p5-p95':>11s} {'dof':>5s}")
+    for c in res["cases"]:
+        lo, hi = c["coverage_acceptance"]
+        print(f"{c['class']:5s} {c['speed']:8s} {c['class_right']:>5d}/{c['n']:<5d} "
+              f"{c['within_factor_1_5']:>6d} {c['covered']:>8d} {lo:>4d}-{hi:<4d} "
+              f"{c['mean_ratio']:6.3f} {c['median_ratio']:6.3f} "
+              f"{c['ratio_p05_p95'][0]:5.2f}-{c['ratio_p05_p95'][1]:<5.2f} {c['mean_dof']:5.0f}")
+    ch = res["class_change"]
+    print(f"class change {ch['from']} -> {ch['to']}: followed after {min(ch['delay_s']):.1f}-"
+          f"{ch['max_delay_s']:.1f} s ({ch['within_window']}/{ch['n']} within the window); "
+          f"{res['seconds']:.0f} s in all")
+    return _write_json(args.json, res)
+
+
 def run(args) -> int:
+    if args.case == "road-id":
+        return _road_id(args)
     if args.case == "fe-vehicle":
         res = paper.fe_vehicle_run(args.out, road_class=args.road or "B",
                                    n_frequencies=args.n_frequencies)

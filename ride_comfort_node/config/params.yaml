@@ -23,8 +23,16 @@
     table_path: ""              # reduced modal FRF table (.npz); "" = bundled table, else the
                                 # 7-DOF car table built at start. Missing/corrupt file: the node
                                 # keeps running, drops states, reports ERROR in /diagnostics.
-    road_class: "A"             # ISO 8608 class A..H
+    road_class: "A"             # ISO 8608 class A..H, or "auto": identified online from the
+                                # Imu on accel_topic (publishes ~/road/gd_n0, class, interval;
+                                # the seats' a_w are scaled to it)
     gd_n0_m3: 0.0               # G_d(n0) at n0 = 0.1 cycles/m, m^3; 0.0 = class geometric mean
+    road_file: ""               # road.toml from `ride-comfort road fit` (level, waviness, band,
+                                # coherence; gd_n0_m3 > 0 overrides its level); "" = off
+    road_initial_class: "A"     # with road_class auto: the class held until identified
+    imu_output: ""              # with auto: table output at the IMU; "" = body vertical accel.
+                                # (body_cg.z), else a floor point's (e.g. driver_seat_floor.z)
+    road_window_s: 20.0         # with auto: sliding window of the identification, s
     waviness: 2.0               # ISO 8608 exponent w
     n_min_cycles_per_m: 0.011   # road band
     n_max_cycles_per_m: 2.83

@@ -45,6 +45,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from solver.road_id import vertical_acceleration
+
 __all__ = [
     "ACCEL_TYPES",
     "FLOAT_TYPES",
@@ -54,6 +56,7 @@ __all__ = [
     "InputType",
     "accel_input",
     "imu_accel_gravity_compensated",
+    "imu_vertical",
     "imu_pitch_rad",
     "message_class",
     "normalise_type",
@@ -152,6 +155,27 @@ def imu_accel_gravity_compensated(msg) -> tuple[float | None, float]:
                          "set imu_gravity_compensation to 'none'")
     stamp, f_x = _imu_raw(msg)
     return stamp, f_x + G_MPS2 * math.sin(imu_pitch_rad(msg.orientation))
+
+
+def imu_vertical(msg, imu_gravity_compensation: str = "none") -> tuple[float | None, float]:
+    """(stamp_s, a_z) from an Imu: the vertical acceleration, m/s², gravity removed.
+
+    "orientation": world-vertical component of the specific force by the message's quaternion,
+    minus g (ValueError when the message says it has no orientation); "none": the IMU z axis
+    taken as vertical, f_z − g (see `solver.road_id.vertical_acceleration`, the one home of
+    this rule). Used by the road identification (``road_class: auto``).
+    """
+    la = msg.linear_acceleration
+    f = (float(la.x), float(la.y), float(la.z))
+    stamp = stamp_seconds(msg.header)
+    if imu_gravity_compensation == "orientation":
+        if float(msg.orientation_covariance[0]) == -1.0:
+            raise ValueError("Imu message carries no orientation (orientation_covariance[0] == "
+                             "-1); set imu_gravity_compensation to 'none'")
+        o = msg.orientation
+        q = (float(o.x), float(o.y), float(o.z), float(o.w))
+        return stamp, float(vertical_acceleration(f, q))
+    return stamp, float(vertical_acceleration(f))
 
 
 SPEED_TYPES: dict[str, InputType] = {

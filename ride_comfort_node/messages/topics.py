@@ -20,6 +20,9 @@ topic (prefix ``P``)        content
 ``P/spatial_frequency``     the spatial grid, cycles/m (node, transient local)
 ``P/state``                 the processed state t_s, v_mps, a_mps2, estimator time s (node)
 ``P/input/speed|accel``     the speed (m/s) and acceleration (m/s^2) used (recordings only)
+``P/road/gd_n0``            identified road level G_d(n0), m^3 (``road_class: auto``)
+``P/road/class``            its ISO 8608 class and status, e.g. ``C identified``
+``P/road/interval``         lo, hi (m^3), confidence level, effective degrees of freedom
 ``/diagnostics``            diagnostic_msgs/DiagnosticArray (node)
 ==========================  ==============================================================
 """
@@ -40,6 +43,7 @@ __all__ = [
     "comfort_topic",
     "psd_stamped_topic",
     "psd_topic",
+    "road_topic",
     "seat_token",
     "spatial_frequency_topic",
     "state_topic",
@@ -95,3 +99,10 @@ def state_topic(prefix: str = OUTPUT_PREFIX) -> str:
 def spatial_frequency_topic(prefix: str = OUTPUT_PREFIX) -> str:
     """Topic of the spatial grid."""
     return f"{prefix}/spatial_frequency"
+
+
+def road_topic(field: str, prefix: str = OUTPUT_PREFIX) -> str:
+    """Topic of the identified road: `field` in ``gd_n0``, ``class``, ``interval``."""
+    if field not in ("gd_n0", "class", "interval"):
+        raise ValueError(f"road topic field must be gd_n0, class or interval, got {field!r}")
+    return f"{prefix}/road/{field}"

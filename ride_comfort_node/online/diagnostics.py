@@ -24,6 +24,10 @@ a ``diagnostic_msgs/DiagnosticArray``. Statuses and their levels:
 ``ride_comfort: <seat>``
     values: ISO 2631-1 comfort label, a_w per axis and a_v (m/s^2), state time and speed.
     OK once metrics exist, STALE before.
+``ride_comfort: road`` (``road_class: auto`` only)
+    values: identified G_d(n0) (m^3), class, interval, degrees of freedom, status, the IMU
+    output and band. WARN when the IMU carries no usable vertical content or no IMU sample
+    arrived in the window (the held or configured level is used); OK otherwise.
 """
 
 from __future__ import annotations
@@ -89,6 +93,8 @@ class DiagnosticsBuilder:
         """All statuses for `snap` (see the module docstring)."""
         statuses = [self._inputs(snap), self._estimator(snap)]
         statuses += self._seats(snap)
+        if snap.pipeline.road is not None:
+            statuses.append(_road(snap.pipeline.road))
         self._prev_now = snap.now_s
         return statuses
 
@@ -200,6 +206,28 @@ class DiagnosticsBuilder:
                 values[f"a_w_{axis}_mps2"] = _fmt(v)
             out.append(Status(OK, name, m.label[seat], values))
         return out
+
+
+def _road(road) -> Status:
+    """The road identification's status (see the module docstring)."""
+    e = road.estimate
+    lo, hi = e.interval_m3 or (math.nan, math.nan)
+    values = {"gd_n0_m3": _fmt(e.gd_n0_m3), "class": e.identified_class, "status": e.status,
+              "interval_lo_m3": _fmt(lo), "interval_hi_m3": _fmt(hi), "level": _fmt(e.level),
+              "dof": _fmt(e.dof), "imu_output": road.imu_output,
+              "band_hz": f"{road.band_hz[0]:g}-{road.band_hz[1]:g}",
+              "measured_rms_mps2": _fmt(e.measured_rms_mps2)}
+    if e.status == "no_vertical_content":
+        return Status(WARN, "ride_comfort: road", "the IMU carries no usable vertical "
+                      f"acceleration; class {e.identified_class} held", values)
+    if e.status == "no_imu":
+        return Status(WARN, "ride_comfort: road", "no IMU sample in the window; class "
+                      f"{e.identified_class} held", values)
+    msg = {"identified": f"class {e.identified_class} identified",
+           "held": f"class {e.identified_class} held (window not trustworthy)",
+           "configured": f"configured class {e.identified_class} until the window is "
+                         "trustworthy"}[e.status]
+    return Status(OK, "ride_comfort: road", msg, values)
 
 
 _REJECTS = frozenset({"non_finite", "negative_speed", "implausible_speed", "implausible_accel",

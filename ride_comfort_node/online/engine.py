@@ -3,12 +3,14 @@
 `build_estimator(params)` loads the table named by ``table_path`` (else the bundled table,
 else builds the 7-DOF table), builds the road and a `solver.estimator.Estimator`, and returns
 an `Engine`: the estimator with its table's source and provenance (for diagnostics and the
-recorded metadata) and the seat -> axis -> PSD row map (`solver.seats.seat_rows`) that the node
-and the sinks use to lay out per-seat PSD topics.
+recorded metadata), the seat -> axis -> PSD row map (`solver.seats.seat_rows`) that the node
+and the sinks use to lay out per-seat PSD topics, and, for ``road_class: auto``, the online
+road identification (`solver.road_id.RoadIdentifier`) on the same table.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass
 
@@ -16,10 +18,12 @@ from ride_comfort_node.online.params import NodeParams
 from solver import table as table_mod
 from solver.estimator import Estimator, EstimatorConfig
 from solver.modal import build_table
-from solver.models import load_model
+from solver.models import BUILTIN_MODELS, load_model
 from solver.road import Road, coherence_model
+from solver.road_fit import load_road
+from solver.road_id import RoadIdConfig, RoadIdentifier
 
-__all__ = ["Engine", "build_estimator", "load_table", "make_road"]
+__all__ = ["Engine", "build_estimator", "load_table", "make_road", "make_road_id"]
 
 
 @dataclass
@@ -30,10 +34,13 @@ class Engine:
     table_source: str  # path of the table file, or "built: full_car_7dof ..."
     provenance: dict[str, str]  # flattened table provenance, for diagnostics
     seat_rows: dict[str, dict[str, int]]  # seat -> axis -> row of Metrics.psd
+    road_id: RoadIdentifier | None = None  # the online road identification (road_class auto)
+    road: Road | None = None  # the configured road the estimator runs on
 
 
 def load_table(params: NodeParams):
-    """Load the table named by `params.table_path`, else the bundled default, else build 7-DOF.
+    """Load the table named by `params.table_path` (a file, or a built-in model name such as
+    ``full_car_7dof``, built at start), else the bundled default, else build 7-DOF.
 
     Returns ``(table, source)``. Raises FileNotFoundError / ValueError on a missing or corrupt
     file (the node reports it in diagnostics and keeps running without an estimator).
@@ -43,6 +50,8 @@ def load_table(params: NodeParams):
         path = str(table_mod.default_table_path())
         if not os.path.exists(path):
             path = ""
+    if path in BUILTIN_MODELS and not os.path.exists(path):
+        return build_table(load_model(path)), f"built: {path}"
     if path:
         if not os.path.exists(path):
             raise FileNotFoundError(f"table_path: no such file: {path}")
@@ -54,12 +63,26 @@ def load_table(params: NodeParams):
 
 
 def make_road(params: NodeParams) -> Road:
-    """The `solver.road.Road` described by the parameters."""
+    """The `solver.road.Road` described by the parameters: the `road_file` (its level unless
+    `gd_n0_m3` is set), else level, waviness, band and coherence from the parameters."""
+    if params.road_file:
+        road = load_road(params.road_file)
+        if params.gd_n0_m3 > 0.0:
+            road = dataclasses.replace(road, gd_n0_m3=params.gd_n0_m3)
+        return road
     return Road(
         params.gd_n0, waviness=params.waviness, n_min=params.n_min_cycles_per_m,
         n_max=params.n_max_cycles_per_m,
-        coherence=coherence_model(params.coherence, params.road_class),
+        coherence=coherence_model(params.coherence, params.configured_class),
     )
+
+
+def make_road_id(params: NodeParams, table, road: Road) -> RoadIdentifier | None:
+    """The road identification for ``road_class: auto`` (None otherwise)."""
+    if params.road_class != "auto":
+        return None
+    return RoadIdentifier(table, road, params.imu_output or None,
+                          RoadIdConfig(window_s=params.road_window_s))
 
 
 def build_estimator(params: NodeParams, table=None) -> Engine:
@@ -71,6 +94,7 @@ def build_estimator(params: NodeParams, table=None) -> Engine:
         method=params.method, n_frequencies=params.n_frequencies,
         outputs=tuple(params.outputs) or None, max_substep_s=params.max_substep_s,
     )
-    est = Estimator(table, make_road(params), config)
+    road = make_road(params)
+    est = Estimator(table, road, config)
     prov = {str(k): str(v) for k, v in dict(getattr(table, "provenance", {}) or {}).items()}
-    return Engine(est, source, prov, est.seat_rows)
+    return Engine(est, source, prov, est.seat_rows, make_road_id(params, table, road), road)

@@ -55,8 +55,12 @@ class NodeParams:
 
     # --- engine -------------------------------------------------------------------------
     table_path: str = ""  # "" = bundled table (solver.table.default_table_path) or 7-DOF built at start
-    road_class: str = "A"  # ISO 8608 class A..H
+    road_class: str = "A"  # ISO 8608 class A..H, or "auto": identified online from the IMU
     gd_n0_m3: float = 0.0  # G_d(n0) in m^3; 0 = the class's geometric mean
+    road_file: str = ""  # road.toml (ride-comfort road fit): level, waviness, band, coherence
+    road_initial_class: str = "A"  # with road_class auto: the level held until identified
+    imu_output: str = ""  # table output at the IMU; "" = the body (or floor) vertical acceleration
+    road_window_s: float = 20.0  # sliding window of the identification, s
     waviness: float = 2.0  # ISO 8608 exponent w
     n_min_cycles_per_m: float = 0.011
     n_max_cycles_per_m: float = 2.83
@@ -107,7 +111,12 @@ class NodeParams:
 
     def validate(self) -> NodeParams:
         """Check every value; return self or raise ValueError naming the parameter and range."""
-        _choice("road_class", self.road_class, ROAD_CLASSES)
+        _choice("road_class", self.road_class, ROAD_CLASSES + ("auto",))
+        _choice("road_initial_class", self.road_initial_class, ROAD_CLASSES)
+        _range("road_window_s", self.road_window_s, 0.5, 3600.0)
+        if self.road_class == "auto" and normalise_type(self.accel_type) != "sensor_msgs/msg/Imu":
+            raise ValueError("road_class 'auto' identifies the road from an IMU: accel_type must "
+                             f"be sensor_msgs/msg/Imu, got {self.accel_type!r}")
         _choice("coherence", self.coherence, COHERENCES)
         _choice("method", self.method, METHODS)
         _choice("qos_reliability", self.qos_reliability, RELIABILITIES)
@@ -162,11 +171,17 @@ class NodeParams:
         return dataclasses.replace(self, **changes).validate()
 
     @property
+    def configured_class(self) -> str:
+        """The ISO class configured: `road_class`, or `road_initial_class` when it is auto."""
+        return self.road_initial_class if self.road_class == "auto" else self.road_class
+
+    @property
     def gd_n0(self) -> float:
-        """G_d(n0) in m^3 actually used: `gd_n0_m3`, or the class's geometric mean when 0."""
+        """G_d(n0) in m^3 configured: `gd_n0_m3`, or the (initial) class's geometric mean when 0
+        (a `road_file` gives its own level, see `ride_comfort_node.online.engine.make_road`)."""
         if self.gd_n0_m3 > 0.0:
             return self.gd_n0_m3
-        return float(ISO8608_GD_N0[self.road_class])
+        return float(ISO8608_GD_N0[self.configured_class])
 
     def policy_config(self) -> PolicyConfig:
         """The input policy's thresholds."""
@@ -188,7 +203,8 @@ READ_ONLY = frozenset({
     "publish_unstamped",
 })
 ESTIMATOR_KEYS = frozenset({
-    "table_path", "road_class", "gd_n0_m3", "waviness", "n_min_cycles_per_m",
+    "table_path", "road_class", "gd_n0_m3", "road_file", "road_initial_class", "imu_output",
+    "road_window_s", "waviness", "n_min_cycles_per_m",
     "n_max_cycles_per_m", "coherence", "outputs", "method", "n_frequencies", "max_substep_s",
 })
 

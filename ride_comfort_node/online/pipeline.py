@@ -25,6 +25,7 @@ from ride_comfort_node.online.clocks import ClockCheck
 from ride_comfort_node.online.fusion import SpeedAccelFilter
 from ride_comfort_node.online.params import FUSION_TRIGGERS, NodeParams
 from ride_comfort_node.online.policy import InputPolicy, PolicyConfig
+from solver.road_id import scaled_metrics
 
 __all__ = ["Pipeline", "PipelineStats", "RateMeter", "percentile"]
 
@@ -91,13 +92,19 @@ class Pipeline:
     clock : callable, optional
         Seconds of a monotonic clock, used to time the estimator (default
         `time.perf_counter`; tests pass a fake clock).
+    road : solver.road_id.RoadIdentifier, optional
+        Online road identification (``road_class: auto``): fed with every processed state and
+        with the IMU's vertical accelerations (`on_imu_vertical`); the metrics are then
+        rescaled to the identified level (`solver.road_id.scaled_metrics`, ``Metrics.road``).
     """
 
     def __init__(self, estimator, policy: PolicyConfig | None = None,
                  fusion: SpeedAccelFilter | None = None, trigger: str = "speed",
-                 clock: Callable[[], float] = time.perf_counter):
+                 clock: Callable[[], float] = time.perf_counter, road=None):
         _check_trigger(trigger)
         self.estimator = estimator
+        self.road = None
+        self.set_road(road)
         self.policy = InputPolicy(policy or PolicyConfig())
         self.fusion = fusion or SpeedAccelFilter()
         self.trigger = trigger
@@ -109,10 +116,27 @@ class Pipeline:
 
     @classmethod
     def from_params(cls, params: NodeParams, estimator=None,
-                    clock: Callable[[], float] = time.perf_counter) -> Pipeline:
-        """The chain the node and the replay run for `params` (policy, fusion, trigger)."""
+                    clock: Callable[[], float] = time.perf_counter, road=None) -> Pipeline:
+        """The chain the node and the replay run for `params` (policy, fusion, trigger; the
+        road identification `road` of the engine for ``road_class: auto``)."""
         return cls(estimator, params.policy_config(), params.fusion_filter(),
-                   params.fusion_trigger, clock)
+                   params.fusion_trigger, clock, road)
+
+    def set_road(self, road) -> None:
+        """Swap the road identification (None: the configured road only)."""
+        self.road = road
+        self._road_gd = None if road is None else float(road.road.gd_n0_m3)
+
+    def on_imu_vertical(self, t_s: float, a_z_mps2: float) -> None:
+        """Take the IMU's vertical acceleration (gravity removed, m/s²) for the road
+        identification; ignored without one. Non-finite values are counted and dropped."""
+        if self.road is None:
+            return
+        self.stats.received["imu_vertical"] += 1
+        if not (math.isfinite(t_s) and math.isfinite(a_z_mps2)):
+            self.stats.dropped["imu_vertical_nonfinite"] += 1
+            return
+        self.road.on_imu(t_s, a_z_mps2)
 
     def configure(self, params: NodeParams) -> None:
         """Apply changed parameters (policy thresholds, fusion noise, trigger); the fusion's
@@ -140,6 +164,8 @@ class Pipeline:
         """Restart the estimator's and the fusion's history (after a time reset or a gap)."""
         if self.estimator is not None:
             self.estimator.reset()
+        if self.road is not None:
+            self.road.reset()
         self.fusion.reset()
         self._last_state_s = None
 
@@ -190,6 +216,9 @@ class Pipeline:
         except ValueError:
             self.stats.dropped["estimator_rejected"] += 1
             return None
+        if self.road is not None:
+            self.road.on_state(t, v, a)
+            metrics = scaled_metrics(metrics, self.road.estimate, self._road_gd)
         dt = self.clock() - t0
         self.stats.proc_s.append(dt)
         self.stats.proc_total_s += dt

@@ -30,6 +30,7 @@ from ride_comfort_node.messages.registry import (
     SPEED_TYPES,
     InputType,
     accel_input,
+    imu_vertical,
     normalise_type,
     speed_input,
 )
@@ -154,7 +155,9 @@ class Series:
     ``t_s`` is the header stamp when the type has one (and it is set), else the log (receive)
     time; ``log_ns`` the log (receive) times in ns; ``data`` the raw CDR bytes of each message;
     ``file_pos`` each message's position among all messages of the log, in file order (the
-    recorder's write order, which breaks ties between equal log times).
+    recorder's write order, which breaks ties between equal log times);
+    ``vertical`` for an Imu topic the vertical acceleration, gravity removed
+    (`ride_comfort_node.messages.registry.imu_vertical`; NaN where unreadable), else None.
     """
 
     topic: str
@@ -164,6 +167,7 @@ class Series:
     log_ns: np.ndarray
     data: list[bytes]
     file_pos: np.ndarray | None = None
+    vertical: np.ndarray | None = None
 
 
 @dataclass
@@ -259,19 +263,22 @@ def read_drive_log(
     accel = None
     if accel_topic is not None:
         accel = _series(raw.get(accel_topic, []), pos.get(accel_topic, []), accel_topic, report,
-                        accel_input(report.topics[accel_topic], imu_gravity_compensation))
+                        accel_input(report.topics[accel_topic], imu_gravity_compensation),
+                        imu_gravity_compensation)
     return DriveLog(Path(path), speed, accel, report)
 
 
 def _series(msgs: list[RawMessage], positions: list[int], topic: str, report: ReadReport,
-            spec: InputType) -> Series:
+            spec: InputType, imu_gravity_compensation: str = "none") -> Series:
     """The samples of one topic, read by the registry's `spec` exactly as the node reads them;
     a message that cannot be deserialised or read is skipped and counted in the report.
-    ``positions`` are the messages' places in the whole log (file order)."""
+    ``positions`` are the messages' places in the whole log (file order). For an Imu the
+    vertical acceleration is read too (`Series.vertical`)."""
     msgtype = report.topics[topic]
     file_pos = np.empty(len(msgs), dtype=np.int64)
     t = np.empty(len(msgs))
     v = np.empty(len(msgs))
+    vert = np.full(len(msgs), np.nan) if msgtype == "sensor_msgs/msg/Imu" else None
     log_ns = np.empty(len(msgs), dtype=np.int64)
     data: list[bytes] = []
     k = 0
@@ -288,6 +295,11 @@ def _series(msgs: list[RawMessage], positions: list[int], topic: str, report: Re
             why = f"unreadable ({exc})"
             bad[why] = bad.get(why, 0) + 1
             continue
+        if vert is not None:
+            try:
+                vert[k] = imu_vertical(msg, imu_gravity_compensation)[1]
+            except (ValueError, AttributeError, TypeError):
+                vert[k] = np.nan  # counted by the pipeline as a non-finite vertical sample
         # No or a zero header stamp (unset by the publisher): the log (receive) time instead.
         t[k] = stamp_s if stamp_s is not None else m.log_time_ns * 1e-9
         log_ns[k] = m.log_time_ns
@@ -296,5 +308,6 @@ def _series(msgs: list[RawMessage], positions: list[int], topic: str, report: Re
         k += 1
     for why, n in bad.items():
         report.problems.append(f"{topic}: {n} message(s) of {msgtype} {why}, skipped")
-    return Series(topic, msgtype, t[:k], v[:k], log_ns[:k], data, file_pos[:k])
+    return Series(topic, msgtype, t[:k], v[:k], log_ns[:k], data, file_pos[:k],
+                  None if vert is None else vert[:k])
 

@@ -49,6 +49,7 @@ from ride_comfort_node.messages.topics import (
     a_w_topic,
     comfort_topic,
     psd_topic,
+    road_topic,
     spatial_frequency_topic,
     state_topic,
 )
@@ -309,6 +310,9 @@ class McapSink:
         # the node's ~/state fields; the estimator time per state is not known to a recording
         self._add(self._channel_id(state_topic(), "std_msgs/msg/Float64MultiArray"), t,
                   self._state_prefix() + struct.pack("<4d", metrics.t_s, metrics.v_mps, a, math.nan))
+        road = getattr(metrics, "road", None)
+        if road is not None:
+            self._write_road(road, t)
         if metrics.psd is not None and self._psd_period is not None and metrics.t_s >= self._next_psd_t:
             self._next_psd_t = metrics.t_s + self._psd_period
             self._write_psd(np.asarray(metrics.psd, dtype=np.float64), metrics, t)
@@ -321,6 +325,25 @@ class McapSink:
         if self._state_cdr is None:
             self._state_cdr = self._array_msg([("field", 4, 4)], np.zeros(4))[:-32]
         return self._state_cdr
+    def _write_road(self, est, t: int) -> None:
+        """The identified road (``solver.road_id.RoadEstimate``): level, class + status when it
+        changes (an event), interval [lo, hi, level, dof]."""
+        self._add(self._channel_id(road_topic("gd_n0"), "std_msgs/msg/Float64"), t,
+                  float64_cdr(est.gd_n0_m3))
+        label = f"{est.identified_class} {est.status}"
+        if self._labels.get("\0road") != label:
+            self._labels["\0road"] = label
+            msg = self._ts.types["std_msgs/msg/String"](data=label)
+            self._add(self._channel_id(road_topic("class"), "std_msgs/msg/String"), t,
+                      bytes(self._ts.serialize_cdr(msg, "std_msgs/msg/String")))
+        lo, hi = est.interval_m3 or (math.nan, math.nan)
+        Arr = self._ts.types["std_msgs/msg/Float64MultiArray"]
+        Lay = self._ts.types["std_msgs/msg/MultiArrayLayout"]
+        Dim = self._ts.types["std_msgs/msg/MultiArrayDimension"]
+        msg = Arr(layout=Lay(dim=[Dim(label="field", size=4, stride=4)], data_offset=0),
+                  data=np.array([lo, hi, est.level, est.dof], dtype=np.float64))
+        self._add(self._channel_id(road_topic("interval"), "std_msgs/msg/Float64MultiArray"), t,
+                  bytes(self._ts.serialize_cdr(msg, "std_msgs/msg/Float64MultiArray")))
 
     def _write_layout(self, layout: PsdLayout) -> None:
         self._writer.add_metadata("ride_comfort.psd", layout.to_json())

@@ -30,8 +30,9 @@ from ride_comfort_node.recording import sinks as recording
 from ride_comfort_node.recording.drivelog import DriveLog, read_drive_log
 from solver.comfort import comfort_label, vdv_from_sigma
 from solver.estimator import Metrics
+from solver.road_id import RoadEstimate
 
-__all__ = ["ReplayResult", "SeatSummary", "format_summary", "replay", "summarise"]
+__all__ = ["ReplayResult", "SeatSummary", "format_summary", "replay", "road_summary", "summarise"]
 
 
 @dataclass
@@ -61,6 +62,7 @@ class ReplayResult:
     stats: dict = field(default_factory=dict)  # pipeline counts (received, processed, dropped)
     elapsed_s: float = math.nan  # wall time of the replay loop and sink finalisation
     duration_s: float = math.nan  # span of the log's input stamps
+    road: dict | None = None  # road_class auto: per-state histories (see `road_history`)
 
     @property
     def speedup(self) -> float:
@@ -80,7 +82,30 @@ class ReplayResult:
             "stats": self.stats,
             "problems": list(self.log.report.problems),
             "seats": {s: vars(v) for s, v in self.summary.items()},
+            **({"road": road_summary(self.road)} if self.road is not None else {}),
         }
+
+
+def road_summary(road: dict) -> dict:
+    """JSON keys of the identified road: the final estimate (``identified_class``,
+    ``gd_n0_m3``, ``interval`` [lo, hi] m^3 or None, ``level``, ``dof``, ``status``), the IMU
+    output and band, and the per-state history (t_s, gd_n0_m3, interval lo/hi, class)."""
+    lo, hi = road["lo_m3"], road["hi_m3"]
+    last = len(road["t_s"]) - 1
+    final = None if last < 0 or not math.isfinite(lo[last]) else [float(lo[last]), float(hi[last])]
+    return {
+        "identified_class": road["class"][last] if last >= 0 else None,
+        "gd_n0_m3": float(road["gd_n0_m3"][last]) if last >= 0 else None,
+        "interval": final, "level": road["level"],
+        "dof": float(road["dof"][last]) if last >= 0 else None,
+        "status": road["status"][last] if last >= 0 else None,
+        "imu_output": road["imu_output"], "band_hz": list(road["band_hz"]),
+        "history": {"t_s": np.asarray(road["t_s"]).tolist(),
+                    "gd_n0_m3": np.asarray(road["gd_n0_m3"]).tolist(),
+                    "interval_lo_m3": [None if not math.isfinite(x) else x for x in lo],
+                    "interval_hi_m3": [None if not math.isfinite(x) else x for x in hi],
+                    "class": list(road["class"]), "status": list(road["status"])},
+    }
 
 
 def summarise(t_s, a_w: dict[str, dict[str, np.ndarray]], a_v: dict[str, np.ndarray]) -> dict:
@@ -153,8 +178,15 @@ def _decode(batch: dict) -> list:
             a_w.setdefault(seat, {})[axis] = val
         a_v = dict(zip(seats, batch["av"][k].tolist()))
         a = float(batch["a"][k])
+        road = None
+        if batch.get("road") is not None:
+            gd, lo, hi, dof, level = batch["road"][k].tolist()
+            cls, status = batch["road_text"][k]
+            road = RoadEstimate(float(batch["t"][k]), gd, None if math.isnan(lo) else (lo, hi),
+                                cls, dof, status, level, math.nan, math.nan)
         out.append(Metrics(float(batch["t"][k]), float(batch["v"][k]), None if math.isnan(a) else a,
-                           a_w, a_v, {s: comfort_label(x) for s, x in a_v.items()}, batch["psd"][k]))
+                           a_w, a_v, {s: comfort_label(x) for s, x in a_v.items()}, batch["psd"][k],
+                           road))
     return out
 
 
@@ -205,6 +237,11 @@ def _sink_main(feed, result, make_sinks, n_grid, input_at, n_inputs, stamp_at) -
     result.put((err, 0.0 if sinks is None else sinks.t_mcap, 0.0 if sinks is None else sinks.t_rr))
 
 
+def _road_row(e) -> list[float]:
+    lo, hi = e.interval_m3 or (math.nan, math.nan)
+    return [e.gd_n0_m3, lo, hi, e.dof, e.level]
+
+
 class _SinkProcess:
     """File sinks (MCAP, .rrd) in a forked child: the pure-Python writers run on the second
     core while the estimator runs on this one. The child reads the log's input messages from
@@ -242,6 +279,10 @@ class _SinkProcess:
             "seats": list(first.a_v),
             "av": np.array([[m.a_v[s] for s in first.a_v] for _, m in rows]),
             "psd": np.stack([m.psd for _, m in rows]),
+            "road": None if first.road is None else np.array(
+                [_road_row(m.road) for _, m in rows]),
+            "road_text": None if first.road is None else [
+                (m.road.identified_class, m.road.status) for _, m in rows],
         })
 
     def close(self) -> None:
@@ -286,7 +327,13 @@ def replay(
     est = engine.estimator
     est.reset()
     p = params
-    pipe = Pipeline.from_params(params, est)
+    road_id = engine.road_id
+    if road_id is not None:
+        road_id.reset()
+        if log.accel is None or log.accel.vertical is None:
+            log.report.problems.append(
+                "road auto: the log has no Imu acceleration topic; the configured road holds")
+    pipe = Pipeline.from_params(params, est, road=road_id)
 
     n_grid = est.n_cycles_per_m
     for target in (out_mcap, rrd):  # create output folders now; fail now, not after the log
@@ -344,6 +391,9 @@ def replay(
     sinks = inline or child
 
     ts, vs, as_ = [], [], []
+    road_rows: list[list[float]] = []
+    road_text: list[tuple[str, str]] = []
+    vertical = ac.vertical if (ac is not None and road_id is not None) else None
     aw: dict[str, dict[str, list[float]]] = {}
     av: dict[str, list[float]] = {}
 
@@ -366,6 +416,8 @@ def replay(
             if inline is not None and inline.mcap is not None:
                 inline.input(*input_at(pos))
             c1 = clock()
+            if k == 1 and vertical is not None:
+                pipe.on_imu_vertical(t, vertical[i])
             m = (pipe.on_speed(t, ser.values[i], now) if k == 0
                  else pipe.on_accel(t, ser.values[i], now))
             t_pipe += clock() - c1
@@ -378,6 +430,9 @@ def replay(
                     for ax, val in axes.items():
                         d.setdefault(ax, []).append(val)
                     av.setdefault(seat, []).append(m.a_v[seat])
+                if m.road is not None:
+                    road_rows.append(_road_row(m.road))
+                    road_text.append((m.road.identified_class, m.road.status))
                 if inline is not None:
                     inline.metrics(m, int(lt[j]))
                 elif child is not None:
@@ -406,11 +461,30 @@ def replay(
         "policy": dict(pipe.policy.counters),
         "time_s": {"pipeline": t_pipe, "mcap": t_mcap, "rerun": t_rr},
     }
+    road = None
+    if road_id is not None:
+        rr = np.asarray(road_rows, dtype=float).reshape(-1, 5)
+        road = {"t_s": t_arr, "gd_n0_m3": rr[:, 0], "lo_m3": rr[:, 1], "hi_m3": rr[:, 2],
+                "dof": rr[:, 3], "level": road_id.config.level,
+                "class": [c for c, _ in road_text], "status": [s for _, s in road_text],
+                "imu_output": road_id.imu_output, "band_hz": road_id.band_hz}
+        stats["road_late_samples"] = road_id.late
     return ReplayResult(
         log=log, t_s=t_arr, v_mps=np.asarray(vs), a_mps2=np.asarray(as_), a_w=a_w, a_v=a_v,
         summary=summarise(t_arr, a_w, a_v) if t_arr.size else {}, stats=stats,
-        elapsed_s=elapsed, duration_s=float(stamps.max() - stamps.min()),
+        elapsed_s=elapsed, duration_s=float(stamps.max() - stamps.min()), road=road,
     )
+
+
+def _runs(classes, t_s) -> list[str]:
+    """"B from 0 s", "D from 41 s" ...: the runs of equal class along the drive."""
+    out, prev = [], None
+    t0 = float(t_s[0]) if len(t_s) else 0.0
+    for c, t in zip(classes, t_s):
+        if c != prev:
+            out.append(f"{c} from {t - t0:.0f} s")
+            prev = c
+    return out
 
 
 def format_summary(res: ReplayResult) -> str:
@@ -430,6 +504,15 @@ def format_summary(res: ReplayResult) -> str:
         lines.append("time in " + ", ".join(f"{k} {v:.3f} s" for k, v in tm.items()))
     if dropped or policy:
         lines.append(f"dropped states {dropped or '{}'}; input policy {policy or '{}'}")
+    if res.road is not None and len(res.road["t_s"]):
+        r = road_summary(res.road)
+        iv = r["interval"]
+        lines.append(
+            f"road (identified from {r['imu_output']}, {r['band_hz'][0]:g}-{r['band_hz'][1]:g} Hz):"
+            f" class {r['identified_class']} ({r['status']}), G_d(n0) {r['gd_n0_m3'] * 1e6:.1f}e-6"
+            " m^3" + (f", {r['level']:.0%} interval {iv[0] * 1e6:.1f}-{iv[1] * 1e6:.1f}e-6" if iv
+                      else "") + " at the end; classes along the drive: "
+            + " -> ".join(_runs(res.road["class"], res.road["t_s"])))
     lines.append(f"{'seat':<16} {'axis':>4} {'max a_w':>9} {'VDV':>9}   (m/s^2, m/s^1.75)")
     for seat, s in res.summary.items():
         for ax in s.max_a_w:

@@ -35,6 +35,7 @@ from collections import deque
 
 import numpy as np
 
+from ride_comfort_node.messages.topics import road_topic
 from solver.comfort import COMFORT_BANDS
 
 __all__ = ["AXIS_COLORS", "COLORMAP", "MODES", "RerunSink", "blueprint", "comfort_level"]
@@ -223,6 +224,12 @@ class RerunSink:
             if s in metrics.a_v:
                 values[f"/ride_comfort/{s}/a_w/total"] = metrics.a_v[s]
                 values[f"/ride_comfort/{s}/comfort_level"] = comfort_level(metrics.a_v[s])
+        road = getattr(metrics, "road", None)
+        if road is not None:  # identified road level and its interval, m^3
+            lo, hi = road.interval_m3 or (np.nan, np.nan)
+            values[road_topic("gd_n0")] = road.gd_n0_m3
+            values[road_topic("interval") + "/lo"] = lo
+            values[road_topic("interval") + "/hi"] = hi
         a = np.nan if metrics.a_mps2 is None else float(metrics.a_mps2)
         self._rows.append((rel, t, float(metrics.v_mps), a, values))
         for s, label in metrics.label.items():

@@ -72,11 +72,12 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profi
 from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import Image
-from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, String
 
 from ride_comfort_node.messages import topics
 from ride_comfort_node.messages.registry import (
     accel_input,
+    imu_vertical,
     message_class,
     normalise_type,
     sample_time,
@@ -183,6 +184,7 @@ class _RideComfortCore:
         self.engine, self.engine_error, self.last_metrics, self._psd_sent = None, "", None, None
         self._pubs: dict[str, object] = {}
         self._seat_out: dict[str, _SeatOutputs] = {}
+        self._road_pubs: tuple = ()
         out_qos = QoSProfile(depth=p.output_qos_depth, reliability=ReliabilityPolicy.RELIABLE)
         self._out_qos = out_qos
         self._grid_pub = self._publisher(
@@ -234,9 +236,14 @@ class _RideComfortCore:
             self.engine, self.engine_error = None, f"no estimator: {type(exc).__name__}: {exc}"
             self.get_logger().error(self.engine_error)
         self.pipeline.set_estimator(self.engine.estimator if self.engine else None)
+        self.pipeline.set_road(self.engine.road_id if self.engine else None)
         self.last_metrics = None
         if self.engine is None:
             return
+        if self.engine.road_id is not None and not self._road_pubs:
+            self._road_pubs = (self._pub(topics.road_topic("gd_n0", _PREFIX), Float64),
+                               self._pub(topics.road_topic("class", _PREFIX), String),
+                               self._pub(topics.road_topic("interval", _PREFIX), Float64MultiArray))
         est = self.engine.estimator
         # seat -> its publishers and reusable messages, resolved once: the per-state path only
         # looks them up
@@ -373,6 +380,14 @@ class _RideComfortCore:
             self._ignored_inactive += 1
             return
         self._record_input(self.params.accel_topic, self._accel_in.name, msg)
+        if self.pipeline.road is not None:  # road_class auto: the IMU's vertical axis too
+            try:
+                stamp, a_z = imu_vertical(msg, self.params.imu_gravity_compensation)
+                now = self.get_clock().now().nanoseconds * 1e-9
+                self.pipeline.on_imu_vertical(sample_time(stamp, now, self.params.use_header_stamp),
+                                              a_z)
+            except (ValueError, AttributeError, TypeError):
+                self.pipeline.count_unreadable("imu_vertical")
         got = self._sample("accel", self._accel_in, msg)
         if got is not None:
             self._publish_metrics(self.pipeline.on_accel(*got))
@@ -393,6 +408,14 @@ class _RideComfortCore:
                     out.axes[axis].publish(msg)
                 msg.data = float(m.a_v[seat])
                 out.total.publish(msg)
+        if m.road is not None and self._road_pubs:
+            gd, label, interval = self._road_pubs
+            est = m.road
+            msg.data = float(est.gd_n0_m3)
+            gd.publish(msg)
+            label.publish(String(data=f"{est.identified_class} {est.status}"))
+            lo, hi = est.interval_m3 or (math.nan, math.nan)
+            interval.publish(multiarray([lo, hi, est.level, est.dof], [("field", 4)]))
         proc = self.pipeline.stats.proc_s[-1] if self.pipeline.stats.proc_s else math.nan
         a = math.nan if m.a_mps2 is None else m.a_mps2
         self._state_pub.publish(multiarray([m.t_s, m.v_mps, a, proc], [("field", 4)]))
