@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from ride_comfort_node.cli import main
 from solver.road import ISO8608_GD_N0, Independent, Isotropic, Road, realise_tracks
 from solver.road_fit import (
     ProfileError,
@@ -129,3 +130,23 @@ def test_csv_profile_errors(tmp_path):
         read_profile(p)
     with pytest.raises(ProfileError, match="no such file"):
         read_profile(tmp_path / "missing.csv")
+
+
+def test_cli_road_fit_writes_a_road_file_node_and_replay_read(tmp_path, capsys):
+    road = Road.from_class("C")
+    prof = _profile(road, 11, length=600.0)
+    csv = tmp_path / "profile.csv"
+    csv.write_text("x,z_left,z_right\n" + "\n".join(
+        f"{a:.4f},{b:.6e},{c:.6e}" for a, b, c in zip(prof.x_m, *prof.z_m)))
+    out = tmp_path / "road.toml"
+    assert main(["road", "fit", str(csv), "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "ISO 8608 class C" in text
+    fitted = load_road(out)
+    assert abs(np.log(fitted.gd_n0_m3 / road.gd_n0_m3)) < 0.15
+    assert fitted.waviness == pytest.approx(2.0, abs=0.1)
+    assert main(["road", "fit", str(tmp_path / "nope.csv"), "-o", str(out)]) == 2
+    assert "no such file" in capsys.readouterr().err
+    (tmp_path / "x.toml").write_text('format = "other"\n')
+    with pytest.raises(ProfileError, match="not a road file"):
+        load_road(tmp_path / "x.toml")
