@@ -17,6 +17,7 @@ from solver.road_fit import (
     ProfileError,
     TwoTrackProfile,
     fit_profile,
+    load_road,
     read_crg,
     read_profile,
 )
