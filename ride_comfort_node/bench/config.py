@@ -11,7 +11,8 @@ __all__ = ["FORMAT", "GROUPS", "VERSION", "BenchConfig"]
 
 FORMAT = "ride-comfort-bench"
 VERSION = 1
-GROUPS = ("gemm", "estimator", "frf", "batch", "replay", "latency", "build", "fleet", "sim")
+GROUPS = ("gemm", "estimator", "road_id", "frf", "batch", "replay", "latency", "build", "fleet",
+          "sim")
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ import numpy as np
 from ride_comfort_node.bench.cases_build import case_build
 from ride_comfort_node.bench.cases_fleet import case_fleet
 from ride_comfort_node.bench.cases_kernel import case_estimator, case_frf, case_gemm
+from ride_comfort_node.bench.cases_road import case_road_id
 from ride_comfort_node.bench.cases_runs import case_batch, case_latency, case_replay
 from ride_comfort_node.bench.cases_sim import case_sim
 from ride_comfort_node.bench.config import FORMAT, VERSION, BenchConfig
@@ -26,6 +27,7 @@ __all__ = ["CASES", "run_suite", "write_json"]
 CASES = {
     "gemm": case_gemm,
     "estimator": case_estimator,
+    "road_id": case_road_id,
     "frf": case_frf,
     "batch": case_batch,
     "replay": case_replay,
