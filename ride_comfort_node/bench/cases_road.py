@@ -26,6 +26,17 @@ def _tables(ctx: dict):
     return out
 
 
+def _feeder(call, t, v):
+    """A callable passing the next state (t, v, a = 0.5 m/s²) to `call` on each call."""
+    it = iter(range(t.size))
+
+    def one():
+        i = next(it)
+        call(t[i], v[i], 0.5)
+
+    return one
+
+
 def case_road_id(cfg: BenchConfig, ctx: dict) -> list[dict]:
     """``road_id/<table>/state``: one ``on_state`` (the unit-roughness evolutionary prediction
     of the IMU output, band-passed, plus the window bookkeeping) at 50 Hz states, next to
@@ -44,18 +55,8 @@ def case_road_id(cfg: BenchConfig, ctx: dict) -> list[dict]:
         try:
             rid = RoadIdentifier(table, road, config=RoadIdConfig(n_frequencies=256))
             est = Estimator(table, road, EstimatorConfig(method="evolutionary", n_frequencies=256))
-            it_r, it_e = iter(range(t.size)), iter(range(t.size))
-
-            def one_r():
-                i = next(it_r)
-                rid.on_state(t[i], v[i], 0.5)
-
-            def one_e():
-                i = next(it_e)
-                est.update(t[i], v[i], 0.5)
-
-            base = stats(time_calls(one_e, n, warmup=5))
-            st = stats(time_calls(one_r, n, warmup=5))
+            base = stats(time_calls(_feeder(est.update, t, v), n, warmup=5))
+            st = stats(time_calls(_feeder(rid.on_state, t, v), n, warmup=5))
             out.append(entry(
                 key, **st, baseline="Estimator.update, evolutionary, same table and grid",
                 baseline_median_s=base["median_s"],
