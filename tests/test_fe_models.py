@@ -61,9 +61,37 @@ def _lumped():
     return load_model("full_car_7dof")
 
 
-def test_7dof_bundled_file_is_what_the_generator_writes(tmp_path):
-    bdf, _ = gen.write_seven_dof(tmp_path)
-    assert bdf.read_text() == (FE_DIR / "7dof.bdf").read_text()
+def test_7dof_bundled_deck_carries_the_lumped_parameters():
+    """The bundled 7dof.bdf, read by pyNastran (a third-party reader), has the masses,
+    inertias, springs, dampers and geometry of full_car_7dof.toml (the independent source)."""
+    from pyNastran.bdf.bdf import read_bdf
+
+    doc = tomllib.loads((DATA / "full_car_7dof.toml").read_text())
+    par = doc["parameters"]
+    model = read_bdf(str(FE_DIR / "7dof.bdf"), debug=None)
+    body = model.masses[1]
+    assert body.mass == par["sprung_mass_kg"]
+    assert (body.I[0], body.I[2]) == (par["roll_inertia_kg_m2"], par["pitch_inertia_kg_m2"])
+    cg = model.nodes[1].xyz
+    for axle, wheels, x in (("front", (21, 22), par["cg_to_front_axle_m"]),
+                            ("rear", (23, 24), -par["cg_to_rear_axle_m"])):
+        a = par[axle]
+        for g in wheels:
+            (mass,) = [m for m in model.masses.values() if m.nid == g]
+            assert mass.mass == a["unsprung_mass_kg"]
+            xyz = model.nodes[g].xyz - cg
+            assert xyz[0] == pytest.approx(x)
+            assert abs(xyz[1]) == pytest.approx(par[f"track_{axle}_m"] / 2)
+            (bush,) = [e for e in model.elements.values() if e.type == "CBUSH" and g in e.nodes]
+            assert bush.pid_ref.Ki[2] == a["suspension_stiffness_N_per_m"]
+            assert bush.pid_ref.Bi[2] == a["suspension_damping_Ns_per_m"]
+            (tyre,) = [e for e in model.elements.values() if e.type == "CELAS1" and g in e.nodes]
+            assert tyre.pid_ref.k == a["tyre_stiffness_N_per_m"]
+    seats = {s["name"]: s for s in doc["seats"]}
+    for g, name in ((41, "driver_seat"), (42, "passenger_seat")):
+        xyz = model.nodes[g].xyz - cg
+        assert tuple(xyz) == pytest.approx((seats[name]["x_m"], seats[name]["y_m"],
+                                            seats[name]["h_m"]))
 
 
 def test_7dof_frequencies_match_lumped():
@@ -157,11 +185,20 @@ def test_total_mass_equals_design_mass(tmp_path):
         assert {o["name"] for o in decl["outputs"]} >= {"driver_seat.z", "passenger_seat.z"}
 
 
-def test_bundled_vehicle_is_small_and_current(tmp_path):
+def test_bundled_vehicle_is_small_and_has_the_design_mass():
+    """The bundled full-vehicle deck stays small, its mass (pyNastran's mass_properties, a
+    third-party computation) is the design mass, and every output of its declaration names a
+    grid of the deck."""
+    from pyNastran.bdf.bdf import read_bdf
+    from pyNastran.bdf.mesh_utils.mass_properties import mass_properties
+
     p = FE_DIR / "full_vehicle.bdf"
     assert p.stat().st_size < 2e6
-    deck = gen.generate_vehicle(5.0)
-    assert deck.bdf == p.read_text()
+    model = read_bdf(str(p), debug=None)
+    assert mass_properties(model)[0] == pytest.approx(gen.VehicleSpec().intended_mass_kg(),
+                                                       rel=1e-4)
+    decl = tomllib.loads((FE_DIR / "full_vehicle.fe.toml").read_text())
+    assert decl["outputs"] and all(o["grid"] in model.nodes for o in decl["outputs"])
 
 
 @pytest.fixture(scope="module")
