@@ -54,14 +54,29 @@ def test_timed_cases_have_median_p99_and_same_run_ratio(quick_result):
     assert by["batch/monte-carlo"]["params"]["mc_samples"] == 20
 
 
-def test_machine_info_fields(quick_result):
+def test_machine_info_matches_the_machine(quick_result):
+    """Each figure against where it comes from, read here independently."""
+    import datetime
+    import os
+    import platform
+    import subprocess
+
+    import scipy
+
+    import ride_comfort_node
+
     m = quick_result["machine"]
-    for key in ("date_utc", "cores", "cpu_model", "numpy", "blas", "env", "git_commit",
-                "loadavg_start", "loadavg_end"):
-        assert key in m
-    assert m["numpy"] == np.__version__
-    assert "OPENBLAS_CORETYPE" in m["env"]
-    assert m["cores"] >= 1
+    assert (m["cores"], m["python"], m["numpy"], m["scipy"]) == (
+        os.cpu_count(), platform.python_version(), np.__version__, scipy.__version__)
+    assert m["env"] == {k: os.environ.get(k) for k in ("OPENBLAS_CORETYPE", "OPENBLAS_NUM_THREADS",
+                                                      "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
+    src = os.path.dirname(ride_comfort_node.__file__)
+    git = subprocess.run(["git", "-C", src, "rev-parse", "--short", "HEAD"], capture_output=True,
+                         text=True)
+    assert m["git_commit"] == (git.stdout.strip() if git.returncode == 0 else "")
+    started = datetime.datetime.fromisoformat(m["date_utc"])
+    assert abs((datetime.datetime.now(datetime.UTC) - started).total_seconds()) < 3600
+    assert len(m["loadavg_start"]) == len(m["loadavg_end"]) == 3
 
 
 def test_json_round_trip_and_markdown_table(quick_result, tmp_path):
@@ -83,8 +98,12 @@ def test_markdown_shows_unavailable_cases_with_reason():
            "machine": machine.machine_info() | {"loadavg_end": [0.0, 0.0, 0.0]},
            "cases": [timing.unavailable("latency", "ride_comfort_node.ros.latency not importable")]}
     md = markdown.to_markdown(res)
-    row = next(ln for ln in md.splitlines() if ln.startswith("| `latency`"))
-    assert "not available" in row and "not importable" in row
+    (row,) = [ln for ln in md.splitlines() if ln.startswith("| `latency`")]
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    # case, median, p99, baseline, ratio, notes: the status instead of a figure, no figures,
+    # the reason as the note
+    assert cells == ["`latency`", "not available", "-", "-", "-",
+                     "ride_comfort_node.ros.latency not importable"]
 
 
 def test_work_count_follows_the_table_and_weighting_shapes():

@@ -87,12 +87,25 @@ def test_unknown_schema_only(tmp_path):
         read_drive_log(p)
 
 
-def test_make_bags_deterministic(tmp_path):
+def test_make_bags_is_deterministic_and_writes_what_it_promises(tmp_path):
+    """Two runs of the script write the same bytes; the paper log it writes is the paper's run
+    (0 -> 30 m/s at 2 m/s^2 over 15 s, 20 Hz speedometer, 100 Hz Imu), read with rosbags."""
     import subprocess
     import sys
 
     script = Path(__file__).resolve().parents[1] / "scripts" / "make_bags.py"
-    subprocess.run([sys.executable, str(script), str(tmp_path)], check=True, capture_output=True)
+    for out in ("a", "b"):
+        subprocess.run([sys.executable, str(script), str(tmp_path / out)], check=True,
+                       capture_output=True)
     for name in ("paper_accel_0_30.mcap", "hard_braking_autoware.mcap"):
-        assert (tmp_path / name).read_bytes() == (BAGS / name).read_bytes()
-        assert (tmp_path / name).stat().st_size < 2e6
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+        assert (tmp_path / "a" / name).stat().st_size < 2e6
+    with AnyReader([tmp_path / "a" / "paper_accel_0_30.mcap"]) as r:
+        conns = {c.topic: c for c in r.connections}
+        speed = [(ns * 1e-9, r.deserialize(raw, c.msgtype).data)
+                 for c, ns, raw in r.messages(connections=[conns["/carla/ego_vehicle/speedometer"]])]
+        assert conns["/carla/ego_vehicle/imu"].msgcount == pytest.approx(1500, abs=2)
+    t, v = (np.array(x) for x in zip(*speed))
+    t -= t[0]
+    assert t.size == pytest.approx(300, abs=2) and 14.9 < t[-1] <= 15.1
+    assert abs(np.polyfit(t, v, 1)[0] - 2.0) < 0.01 and abs(v[-1] - 30.0) < 0.5

@@ -16,10 +16,9 @@ import numpy as np
 import pytest
 
 pytest.importorskip("rclpy")
+from ros_helpers import RosTestContext, new_domain, ros_env, start_node, stop_process
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
-
-from ros_helpers import RosTestContext, new_domain, ros_env, start_node, stop_process
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(150)]
 G = 9.80665

@@ -135,14 +135,13 @@ def test_bad_arguments(tmp_path):
 
 CHILD = textwrap.dedent("""
     import sys, time
-    from types import SimpleNamespace as NS
-    import numpy as np
     from ride_comfort_node.recording.mcap_sink import McapSink
+    from solver.estimator import Metrics
     s = McapSink(sys.argv[1], {"crash": "test"}, chunk_size=4096, flush_interval_s=0.05)
     k = 0
     while True:
-        m = NS(t_s=k * 0.01, v_mps=float(k), a_mps2=None, a_w={"seat": {"z": float(k)}},
-               a_v={"seat": float(k)}, label={"seat": "x"}, psd=None)
+        m = Metrics(t_s=k * 0.01, v_mps=float(k), a_mps2=None, a_w={"seat": {"z": float(k)}},
+                    a_v={"seat": float(k)}, label={"seat": "x"}, psd=None)
         s.write_metrics(m)
         k += 1
         if k == 2000:

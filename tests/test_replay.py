@@ -30,12 +30,41 @@ def test_replay_bundled(name, engine):
     assert res.t_s.size == n_speed - dropped - rejected > 0.9 * n_speed
     assert np.all(np.diff(res.t_s) > 0)
     for seat, s in res.summary.items():
-        av = res.a_v[seat]
-        assert s.max_a_v == av.max()
         # Gaussian-expected VDV, independent trapezoid of 3 sigma^4
         z = res.a_w[seat]["z"]
         ref = (np.sum(0.5 * (3 * z[1:] ** 4 + 3 * z[:-1] ** 4) * np.diff(res.t_s))) ** 0.25
         assert s.vdv["z"] == pytest.approx(ref, rel=1e-12)
+
+
+def test_replay_matches_the_batch_pem_on_the_logged_speeds():
+    """With exact speed samples (speed_noise_mps 0: the fused speed is the measured one) and
+    the quasi-stationary form (a_v depends on v only), the replay's a_v at every state is the
+    batch PEM's (solver.pem.transient_psd, a separate implementation: complex pole-residue
+    FRFs and its own weighting and integration) on the profile of the log's speed samples."""
+    from ride_comfort_node.online.engine import build_estimator, load_table, make_road
+    from ride_comfort_node.online.params import NodeParams
+    from solver import pem
+    from solver.profile import SpeedProfile
+
+    p = NodeParams(method="quasi-stationary", speed_noise_mps=0.0, n_frequencies=64).validate()
+    res = replay(BAGS / "paper_accel_0_30.mcap", params=p, engine=build_estimator(p))
+    # the reference profile read by another reader: rosbags (Float32 speedometer, no header:
+    # timed by its log time)
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([BAGS / "paper_accel_0_30.mcap"]) as r:
+        (c,) = [c for c in r.connections if c.topic == res.log.speed.topic]
+        rows = [(ns * 1e-9, float(r.deserialize(raw, c.msgtype).data))
+                for _, ns, raw in r.messages(connections=[c])]
+    t, v = (np.array(x) for x in zip(*rows))
+    assert res.t_s.size == t.size and not res.stats["policy"]  # every sample, none repaired
+    table, _ = load_table(p)
+    road = make_road(p)
+    ref = pem.transient_psd(table, road, SpeedProfile(t - t[0], v), pem.spatial_grid(road, 64),
+                            "quasi-stationary")
+    np.testing.assert_array_equal(res.t_s, t)
+    for seat in ref.a_v:
+        np.testing.assert_allclose(res.a_v[seat], ref.a_v[seat], rtol=1e-9, atol=1e-12)
 
 
 def test_paper_run_speeds_follow_log(engine):

@@ -1,12 +1,11 @@
 """Rerun sink: save an .rrd, read it back with rerun.chunk.RrdReader, check entities and values."""
 
-from types import SimpleNamespace as NS
-
 import numpy as np
 import pyarrow as pa
 import pytest
 
 from ride_comfort_node.recording.rerun_sink import RerunSink
+from solver.estimator import Metrics
 
 SEAT_ROWS = {"driver_seat": {"x": 0, "y": 1, "z": 2}, "rear_seat": {"z": 3}}
 
@@ -14,13 +13,13 @@ SEAT_ROWS = {"driver_seat": {"x": 0, "y": 1, "z": 2}, "rear_seat": {"z": 3}}
 def _metrics(k, n):
     t = 50.0 + 0.05 * k
     psd = np.outer(np.arange(1, 5), np.exp(-n)) * (1 + k)
-    return NS(t_s=t, v_mps=0.5 * k, a_mps2=None if k < 10 else 2.0,
-              a_w={"driver_seat": {"x": 0.01 * k, "y": 0.02 * k, "z": 0.03 * k},
-                   "rear_seat": {"z": 0.04 * k}},
-              a_v={"driver_seat": 0.05 * k, "rear_seat": 0.06 * k},
-              label={"driver_seat": "not uncomfortable" if k < 30 else "a little uncomfortable",
-                     "rear_seat": "not uncomfortable"},
-              psd=psd)
+    return Metrics(t_s=t, v_mps=0.5 * k, a_mps2=None if k < 10 else 2.0,
+                   a_w={"driver_seat": {"x": 0.01 * k, "y": 0.02 * k, "z": 0.03 * k},
+                        "rear_seat": {"z": 0.04 * k}},
+                   a_v={"driver_seat": 0.05 * k, "rear_seat": 0.06 * k},
+                   label={"driver_seat": "not uncomfortable" if k < 30 else
+                          "a little uncomfortable", "rear_seat": "not uncomfortable"},
+                   psd=psd)
 
 
 def _scalars(chunks, entity):

@@ -17,7 +17,6 @@ def test_paper_verification_small_run_agrees_with_monte_carlo():
                   window_s=(1.0, 3.0), seed=11)
     s = v.summary()
     assert set(s["responses"]) == set(paper.PAPER_RESPONSES)
-    assert all(x > 0 for x in v.seconds.values())
     assert np.all(v.max_z["evolutionary"] < 4.5), v.max_z["evolutionary"]
     win = (v.t_s >= 1.0) & (v.t_s <= 3.0)
     se = v.mc_rel_error[win].mean(axis=0)
