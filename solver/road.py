@@ -96,14 +96,19 @@ class CoherenceModel(Protocol):
         ...
 
 
+def _uniform_rho(n, track_m: float, value: float) -> np.ndarray:
+    """rho(n) = value at every (checked) spatial frequency n, for a (checked) track, m."""
+    n = _spatial_freq(n)
+    _finite_positive(track_m, "track_m")
+    return np.full(n.shape, value)
+
+
 @dataclass(frozen=True)
 class Independent:
     """Uncorrelated tracks: rho(n) = 0."""
 
     def rho(self, n, track_m: float) -> np.ndarray:
-        n = _spatial_freq(n)
-        _finite_positive(track_m, "track_m")
-        return np.zeros(n.shape)
+        return _uniform_rho(n, track_m, 0.0)
 
 
 @dataclass(frozen=True)
@@ -111,9 +116,7 @@ class Identical:
     """Identical tracks (a single-track road, pure pitch/bounce input): rho(n) = 1."""
 
     def rho(self, n, track_m: float) -> np.ndarray:
-        n = _spatial_freq(n)
-        _finite_positive(track_m, "track_m")
-        return np.ones(n.shape)
+        return _uniform_rho(n, track_m, 1.0)
 
 
 @dataclass(frozen=True)
@@ -128,9 +131,7 @@ class Constant:
             raise ValueError(f"value (coherence) must be in [0, 1], got {self.value!r}")
 
     def rho(self, n, track_m: float) -> np.ndarray:
-        n = _spatial_freq(n)
-        _finite_positive(track_m, "track_m")
-        return np.full(n.shape, float(self.value))
+        return _uniform_rho(n, track_m, float(self.value))
 
 
 @dataclass(frozen=True)
