@@ -45,6 +45,8 @@ import solver
 from solver.models import LinearModel, load_model
 from solver.table import PoleResidueTable, modal_parameters
 
+__all__ = ["ModalExpansion", "build_table", "expansion", "modes", "reduction_error"]
+
 
 @dataclass
 class ModalExpansion:

@@ -18,6 +18,8 @@ from .profile import SpeedProfile, constant_acceleration
 from .road import Road
 from .table import default_table_path, load
 
+__all__ = ["PAPER_RESPONSES", "Verification", "fe_vehicle_run", "qs_departure", "response_names", "run", "write_figures"]
+
 #: the nine responses of the paper's Figures 4-5
 PAPER_RESPONSES = (
     "body_cg.z",

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+__all__ = ["SpeedProfile", "check_states", "constant_acceleration", "load_profile_csv"]
+
 
 @dataclass(frozen=True)
 class SpeedProfile:

@@ -19,6 +19,8 @@ from solver.road import COHERENCES
 from solver.road_fit import load_road
 from solver.road_id import RoadIdentifier, identify_series
 
+__all__ = ["load_table", "profile_from_log", "register", "resample", "road_from_args", "run"]
+
 
 def register(sub) -> None:
     p = sub.add_parser("analyze", help="transient spatial PSD and RMS along a speed profile")

@@ -8,6 +8,8 @@ from ride_comfort_node.bench.config import GROUPS, BenchConfig
 from ride_comfort_node.bench.markdown import to_markdown
 from ride_comfort_node.bench.suite import run_suite, write_json
 
+__all__ = ["register", "run"]
+
 
 def register(sub) -> None:
     p = sub.add_parser(

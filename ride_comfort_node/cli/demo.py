@@ -9,6 +9,8 @@ from ride_comfort_node.ros.sumo_demo import demo_sumo
 from ride_comfort_node.sim.scenario import ScenarioSettings
 from solver.comfort import comfort_label
 
+__all__ = ["register", "run"]
+
 
 def register(sub) -> None:
     p = sub.add_parser("demo", help="run the ROS 2 node on a drive log played over DDS "

@@ -19,6 +19,8 @@ from solver.fe.op2_import import table_from_op2
 from solver.fe.sol103 import requested_band, solve_requested_modes
 from solver.fe.weight import weight_summary
 
+__all__ = ["register", "run"]
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("fe", help="Nastran BDF models: modes and reduced FRF tables")

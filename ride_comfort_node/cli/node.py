@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+__all__ = ["register", "run"]
+
 
 def register(subparsers) -> None:
     """Add the ``node`` sub-command."""

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+__all__ = ["register", "run"]
+
 
 def register(sub) -> None:
     p = sub.add_parser("play", help="publish a ROS 2 MCAP drive log into ROS (needs rclpy)",

@@ -12,6 +12,8 @@ from ride_comfort_node.online.params import NodeParams
 from ride_comfort_node.recording.replay import format_summary, replay
 from ride_comfort_node.recording.sinks import rerun_sink
 
+__all__ = ["register", "run"]
+
 
 def register(sub) -> None:
     p = sub.add_parser("replay", help="replay a ROS 2 MCAP drive log offline (no ROS needed)",

@@ -6,6 +6,8 @@ import argparse
 
 from ride_comfort_node.recording.report import write_report
 
+__all__ = ["register", "run"]
+
 
 def register(sub) -> None:
     p = sub.add_parser("report", help="PNG plots of a ride-comfort recording", description=__doc__)

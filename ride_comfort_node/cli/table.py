@@ -23,6 +23,8 @@ from solver.modal import build_table, reduction_error
 from solver.models import load_model
 from solver.table import PoleResidueTable, TabulatedTable
 
+__all__ = ["register", "run"]
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("table", help="build or describe a reduced modal FRF table",

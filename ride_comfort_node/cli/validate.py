@@ -8,6 +8,8 @@ import json
 from ride_comfort_node.cli.options import add_n_frequencies, add_road
 from solver import paper
 
+__all__ = ["register", "run"]
+
 
 def register(sub) -> None:
     p = sub.add_parser("validate", help="PEM vs Monte Carlo verification (the paper's Section 5)")
