@@ -88,7 +88,9 @@ def test_node_and_replay_agree_with_imu_gravity_compensation(tmp_path):
     diff = np.max(np.abs(raw.a_v["driver_seat"] / off.a_v["driver_seat"] - 1.0))
     assert diff > 1e-3, diff
     domain = new_domain()
-    node = start_node(domain, params, log_path=str(tmp_path / "node.log"))
+    # the node on sim time from play's /clock: its receive times are the log times, as in the
+    # replay (the pipeline compares the two inputs' receive-time lags)
+    node = start_node(domain, params | {"use_sim_time": True}, log_path=str(tmp_path / "node.log"))
     ros = RosTestContext(domain)
     player = None
     try:
@@ -98,7 +100,7 @@ def test_node_and_replay_agree_with_imu_gravity_compensation(tmp_path):
         ), (tmp_path / "node.log").read_text()
         player = subprocess.Popen(
             [sys.executable, "-m", "ride_comfort_node.cli", "play", str(log), "--rate", "4",
-             "--wait", "30"], env=ros_env(domain), stdout=subprocess.PIPE,
+             "--clock", "--wait", "30"], env=ros_env(domain), stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT, text=True)
         assert ros.spin_until(lambda: len(total) >= n and player.poll() is not None, 90.0), (
             len(total), n, player.poll())
