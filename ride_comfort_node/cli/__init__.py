@@ -17,7 +17,7 @@ import sys
 
 COMMANDS = (
     "table", "fe", "analyze", "validate", "node", "play", "replay", "report", "demo", "bench",
-    "sim", "fleet", "view", "road",
+    "sim", "fleet", "view", "road", "recover",
 )
 
 

@@ -21,7 +21,6 @@ from pathlib import Path
 import numpy as np
 import yaml
 from mcap.records import Channel, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
 
 from ride_comfort_node.messages.cdr import deserialize
 from ride_comfort_node.messages.registry import (
@@ -35,6 +34,7 @@ from ride_comfort_node.messages.registry import (
     speed_input,
 )
 from ride_comfort_node.messages.topics import OUTPUT_PREFIX
+from ride_comfort_node.recording.mcap_scan import ScanReport, scan
 
 __all__ = [
     "DriveLog",
@@ -76,6 +76,7 @@ class ReadReport:
     counts: dict[str, int] = field(default_factory=dict)  # topic -> messages read
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     truncated: bool = False
+    messages_lost: int = 0  # in chunks failing their CRC, or on undefined channels
     problems: list[str] = field(default_factory=list)
 
 
@@ -107,42 +108,46 @@ def storage_files(path: str | Path) -> list[Path]:
 
 
 def iter_raw(path: str | Path, report: ReadReport | None = None) -> Iterator[RawMessage]:
-    """Yield every message of a drive log in file order, tolerating truncation and damage.
+    """Yield every readable message of a drive log in file order, tolerating truncation and damage.
 
-    Problems (truncated file, bad chunk, unknown record) end the read of that file; they are
-    recorded in ``report`` (if given) and the messages read so far stay valid.
+    The files are scanned record by record (`ride_comfort_node.recording.mcap_scan.scan`):
+    chunk CRCs are checked (a chunk that fails is dropped and its messages counted as lost), a
+    chunk cut by the end of the file is decoded as far as its stream goes, and the scan skips
+    damaged records to the next valid chunk. Every loss is a line in ``report.problems``.
     """
     report = report if report is not None else ReadReport()
     for f in storage_files(path):
         report.files.append(f)
         schemas: dict[int, str] = {}
         channels: dict[int, tuple[str, str]] = {}
-        with open(f, "rb") as fh:
-            try:
-                for rec in StreamReader(fh, record_size_limit=1 << 30).records:
-                    if isinstance(rec, Message):
-                        ch = channels.get(rec.channel_id)
-                        if ch is None:
-                            continue
-                        report.counts[ch[0]] = report.counts.get(ch[0], 0) + 1
-                        yield RawMessage(ch[0], ch[1], rec.log_time, rec.publish_time, rec.data)
-                    elif isinstance(rec, Schema):
-                        schemas[rec.id] = rec.name
-                    elif isinstance(rec, Channel):
-                        msgtype = schemas.get(rec.schema_id, "")
-                        if msgtype:
-                            msgtype = normalise_type(msgtype)
-                        channels[rec.id] = (rec.topic, msgtype)
-                        report.topics.setdefault(rec.topic, msgtype)
-                    elif isinstance(rec, Metadata):
-                        report.metadata[rec.name] = dict(rec.metadata)
-            except Exception as exc:  # noqa: BLE001 - any damage ends this file's read
-                report.truncated = True
-                pos = fh.tell()
-                report.problems.append(
-                    f"{f}: unreadable after byte {pos} ({type(exc).__name__}: {exc}); "
-                    "messages before that point were read"
-                )
+        scanned = ScanReport()
+        orphans = 0
+        try:
+            for rec in scan(f, scanned):
+                if isinstance(rec, Message):
+                    ch = channels.get(rec.channel_id)
+                    if ch is None:
+                        orphans += 1
+                        continue
+                    report.counts[ch[0]] = report.counts.get(ch[0], 0) + 1
+                    yield RawMessage(ch[0], ch[1], rec.log_time, rec.publish_time, rec.data)
+                elif isinstance(rec, Schema):
+                    schemas[rec.id] = rec.name
+                elif isinstance(rec, Channel):
+                    msgtype = schemas.get(rec.schema_id, "")
+                    if msgtype:
+                        msgtype = normalise_type(msgtype)
+                    channels[rec.id] = (rec.topic, msgtype)
+                    report.topics.setdefault(rec.topic, msgtype)
+                elif isinstance(rec, Metadata):
+                    report.metadata[rec.name] = dict(rec.metadata)
+        except (OSError, ValueError) as exc:  # not an MCAP file, unreadable
+            report.problems.append(f"{f}: unreadable ({exc})")
+        report.truncated = report.truncated or scanned.truncated
+        report.messages_lost += scanned.messages_lost + orphans
+        report.problems.extend(f"{f}: {p}" for p in scanned.problems)
+        if orphans:
+            report.problems.append(f"{f}: {orphans} message(s) on a channel never defined, skipped")
 
 
 # --------------------------------------------------------------------------- series

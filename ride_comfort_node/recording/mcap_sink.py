@@ -8,7 +8,9 @@ separators, channel metadata ``offered_qos_profiles``, chunk/message indexes and
 Crash safety: the file is opened unbuffered and every chunk is self-contained (its schemas and
 channels are repeated inside it), so a killed process leaves a file that a streaming reader
 (`ride_comfort_node.recording.drivelog.iter_raw`) reads up to its last complete chunk. A chunk is closed
-when it reaches ``chunk_size`` bytes or ``flush_interval_s`` seconds after the last one.
+when it reaches ``chunk_size`` bytes, ``flush_interval_s`` seconds (wall clock) after the last
+one, or when its messages span ``chunk_duration_s`` of log time (a fast replay writes ~1 s of data
+per chunk, so damage or a cut loses about that much).
 ``close()`` (or leaving the ``with`` block, or interpreter exit) writes the summary section.
 
 Topics written by ``write_metrics`` (``seat`` = an estimator seat, e.g. ``driver_seat``):
@@ -172,6 +174,8 @@ class McapSink:
     chunk_size : bytes of uncompressed messages per chunk (> 0).
     flush_interval_s : close the open chunk when it is older than this (wall clock, s, > 0),
         bounding what a crash can lose.
+    chunk_duration_s : close the open chunk before a message whose log time is more than this
+        after the chunk's first message (s, > 0), bounding the data a damaged chunk holds.
     psd_period_s : data time between PSD messages, s (0 = every state, None = no PSD); the
         node publishes the PSD at ``psd_rate_hz`` (default 1 Hz), so replay passes 1/rate.
     """
@@ -185,6 +189,7 @@ class McapSink:
         compression: str = "zstd",
         chunk_size: int = 512 * 1024,
         flush_interval_s: float = 1.0,
+        chunk_duration_s: float = 1.0,
         qos_yaml: str = DEFAULT_QOS_YAML,
         psd_period_s: float | None = 0.0,
     ):
@@ -197,6 +202,8 @@ class McapSink:
             raise ValueError(f"psd_period_s={psd_period_s}: must be >= 0 s or None")
         if not flush_interval_s > 0:
             raise ValueError(f"flush_interval_s={flush_interval_s}: must be > 0 s")
+        if not chunk_duration_s > 0:
+            raise ValueError(f"chunk_duration_s={chunk_duration_s}: must be > 0 s")
 
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -212,6 +219,8 @@ class McapSink:
         self._qos = qos_yaml
         self._flush_interval = float(flush_interval_s)
         self._last_flush = time.monotonic()
+        self._chunk_span_ns = int(chunk_duration_s * 1e9)
+        self._chunk_t0_ns: int | None = None  # log time of the open chunk's first message
         self._labels: dict[str, str] = {}
         self._layout = psd_layout
         self._layout_written = False
@@ -251,6 +260,11 @@ class McapSink:
         return cid
 
     def _add(self, cid: int, stamp_ns: int, data: bytes) -> None:
+        if self._chunk_t0_ns is None:
+            self._chunk_t0_ns = stamp_ns
+        elif abs(stamp_ns - self._chunk_t0_ns) > self._chunk_span_ns:
+            self.flush()
+            self._chunk_t0_ns = stamp_ns
         seq = self._seq[cid]
         self._seq[cid] = seq + 1
         self._writer.add_message(cid, stamp_ns, data, stamp_ns, sequence=seq)
@@ -261,6 +275,7 @@ class McapSink:
         if now - self._last_flush > self._flush_interval:
             self._writer.flush()
             self._last_flush = now
+            self._chunk_t0_ns = None
 
     # ------------------------------------------------------------------ public API
 
@@ -414,6 +429,7 @@ class McapSink:
         if not self._fh.closed:
             self._writer.flush()
             self._last_flush = time.monotonic()
+            self._chunk_t0_ns = None
 
     def close(self) -> None:
         """Finalise the file (summary, indexes, statistics, footer). Idempotent."""
