@@ -109,7 +109,7 @@ def test_byte_flips_never_raise_and_never_lose_silently(tmp_path, compression):
     rng = np.random.default_rng(16)
     bad = tmp_path / "bad.mcap"
     lost_seen = 0
-    for pos in rng.integers(8, len(data), 60):
+    for pos in rng.integers(8, len(data), 200):
         b = bytearray(data)
         b[pos] ^= 1 << int(rng.integers(8))
         bad.write_bytes(bytes(b))

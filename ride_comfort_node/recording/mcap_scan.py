@@ -25,8 +25,8 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mcap.data_stream import ReadDataStream
 from mcap.records import Channel, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
 
 __all__ = ["MAGIC", "ScanReport", "scan"]
 
@@ -40,6 +40,7 @@ _OP_FOOTER = 0x02
 _OP_KEEP = {0x03, 0x04, 0x05, 0x0C}
 _KNOWN_OPS = set(range(0x01, 0x10))
 _COMPRESSIONS = {"", "zstd", "lz4"}
+_PARSERS = {0x03: Schema, 0x04: Channel, 0x05: Message, 0x0C: Metadata}
 
 
 @dataclass
@@ -69,14 +70,30 @@ class ScanReport:
 Record = Schema | Channel | Message | Metadata
 
 
-def _inner_records(data: bytes) -> Iterator[Record]:
-    """The complete records of a (possibly cut) records stream, up to the first bad one."""
-    try:
-        for rec in StreamReader(io.BytesIO(data), skip_magic=True, record_size_limit=None).records:
-            if isinstance(rec, Schema | Channel | Message | Metadata):
-                yield rec
-    except Exception:  # noqa: BLE001 - a cut or damaged stream ends here
-        return
+def _inner_records(data: bytes) -> tuple[list[Record], bool]:
+    """The schema, channel, message and metadata records of a (possibly cut) records stream, up
+    to the first bad one, and whether the whole stream parsed."""
+    out: list[Record] = []
+    pos, end = 0, len(data)
+    while pos < end:
+        if pos + 9 > end:
+            return out, False
+        op = data[pos]
+        (length,) = struct.unpack_from("<Q", data, pos + 1)
+        if pos + 9 + length > end:
+            return out, False
+        cls = _PARSERS.get(op)
+        if cls is not None:
+            stream = ReadDataStream(io.BytesIO(data[pos + 9:pos + 9 + length]))
+            try:
+                rec = cls.read(stream, length) if cls is Message else cls.read(stream)
+            except Exception:  # noqa: BLE001 - a damaged record ends the stream
+                return out, False
+            if stream.count > length:
+                return out, False
+            out.append(rec)
+        pos += 9 + length
+    return out, True
 
 
 def _decompress(compression: str, data: bytes, partial: bool) -> bytes:
@@ -117,9 +134,10 @@ def _parse_chunk_header(buf, pos: int, end: int):
     return comp, c0 + clen + 8, rlen, usize, crc
 
 
-def _chunk_ok(buf, pos: int, end: int) -> bool:
-    """A complete chunk with a matching CRC starts at `pos` (used to resynchronise)."""
-    if buf[pos] != _OP_CHUNK or pos + 9 > end:
+def _chunk_ok(buf, pos: int, end: int, any_opcode: bool = False) -> bool:
+    """A complete chunk with a matching CRC starts at `pos` (used to resynchronise); with
+    `any_opcode`, whatever the record's opcode byte says (a flipped opcode)."""
+    if pos + 9 > end or not (any_opcode or buf[pos] == _OP_CHUNK):
         return False
     (length,) = struct.unpack_from("<Q", buf, pos + 1)
     if pos + 9 + length > end:
@@ -172,7 +190,7 @@ def _scan_chunk(buf, pos: int, end: int, report: ScanReport) -> tuple[list[Recor
         report.problems.append(f"byte {pos}: chunk does not decompress "
                                f"({type(exc).__name__}: {exc}); dropped")
         return [], stop
-    recs = list(_inner_records(data))
+    recs, ok = _inner_records(data)
     if cut:
         n = sum(isinstance(r, Message) for r in recs)
         report.truncated_chunk_messages += n
@@ -187,6 +205,9 @@ def _scan_chunk(buf, pos: int, end: int, report: ScanReport) -> tuple[list[Recor
         report.problems.append(f"byte {pos}: chunk CRC mismatch; {n} message(s) dropped")
         return [], stop
     report.chunks += 1
+    if not ok:  # only possible without a CRC
+        report.problems.append(f"byte {pos}: chunk records do not parse after "
+                               f"{sum(isinstance(r, Message) for r in recs)} message(s); rest lost")
     return recs, stop
 
 
@@ -223,8 +244,6 @@ def _scan(buf, end: int, report: ScanReport) -> Iterator[Record]:
             return
         op = buf[pos]
         (length,) = struct.unpack_from("<Q", buf, pos + 1)
-        if op == _OP_DATA_END or op == _OP_FOOTER:
-            return
         if op not in _KNOWN_OPS:
             nxt = _resync(buf, pos, end)
             report.bytes_skipped += nxt - pos
@@ -232,7 +251,13 @@ def _scan(buf, end: int, report: ScanReport) -> Iterator[Record]:
                                    f"{nxt - pos} byte(s) skipped to the next valid chunk")
             pos = nxt
             continue
-        if op == _OP_CHUNK:
+        flipped = op != _OP_CHUNK and _chunk_ok(buf, pos, end, any_opcode=True)
+        if not flipped and (op, length) in ((_OP_DATA_END, 4), (_OP_FOOTER, 20)):
+            return  # end of the data section
+        if flipped:
+            report.problems.append(f"byte {pos}: record with opcode 0x{op:02x} is a valid chunk "
+                                   "(damaged opcode); read as a chunk")
+        if op == _OP_CHUNK or flipped:
             got = _scan_chunk(buf, pos, end, report)
             if got is None:
                 nxt = _resync(buf, pos, end)
@@ -260,5 +285,9 @@ def _scan(buf, end: int, report: ScanReport) -> Iterator[Record]:
             pos = nxt
             continue
         if op in _OP_KEEP:
-            yield from _inner_records(bytes(buf[pos:pos + 9 + length]))
+            recs, ok = _inner_records(bytes(buf[pos:pos + 9 + length]))
+            if not ok:
+                report.problems.append(f"byte {pos}: record with opcode 0x{op:02x} does not "
+                                       "parse; skipped")
+            yield from recs
         pos += 9 + length
