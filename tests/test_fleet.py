@@ -83,6 +83,14 @@ def _no_speed_log(path: Path) -> Path:
     return path
 
 
+def _first_chunk_end(data: bytes) -> int:
+    """End offset of the first chunk record (MCAP: magic, then opcode u8 + length u64 records)."""
+    pos = 8
+    while data[pos] != 0x06:
+        pos += 9 + int.from_bytes(data[pos + 1:pos + 9], "little")
+    return pos + 9 + int.from_bytes(data[pos + 1:pos + 9], "little")
+
+
 @pytest.fixture(scope="module")
 def logs(tmp_path_factory):
     """Good logs (bundled bags, simulated cycles, the ramp) and damaged ones."""
@@ -100,7 +108,7 @@ def logs(tmp_path_factory):
     data = (good / "sim_0.mcap").read_bytes()
     (bad / "truncated.mcap").write_bytes(data[: int(0.6 * len(data))])
     flipped = bytearray(data)
-    flipped[int(0.4 * len(data))] ^= 0xFF  # inside the zstd chunk
+    flipped[_first_chunk_end(data) - 20] ^= 0xFF  # inside the first zstd chunk's records
     (bad / "flipped.mcap").write_bytes(bytes(flipped))
     _no_speed_log(bad / "no_speed.mcap")
     _sumo_logs(good / "sumo")
@@ -280,10 +288,13 @@ def test_damaged_logs_give_error_rows(logs, local_run):
         assert err and "\n" not in err, (name, err)
         assert rows[name]["states"] is None
     assert "no speed topic" in rows["no_speed.mcap"]["error"]
-    assert "ZstdError" in rows["flipped.mcap"]["error"]
+    # a flipped byte fails its chunk's CRC (or its decompression): said in the error or warnings
+    f = rows["flipped.mcap"]
+    said = (f["error"] or "") + (f["warnings"] or "")
+    assert "CRC" in said or "does not decompress" in said, f
     # a truncated log keeps what was read before the cut, and its warnings say so
     r = rows["truncated.mcap"]
-    assert r["error"] is None and "unreadable after byte" in r["warnings"]
+    assert r["error"] is None and "file ends inside" in r["warnings"]
     assert 0 < r["states"] <= rows["sim_0.mcap"]["states"]
     assert local_run["run"].errors == sum(r["error"] is not None for r in rows.values())
 

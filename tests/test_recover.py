@@ -191,3 +191,28 @@ def test_fast_written_recording_has_chunks_of_about_one_second(tmp_path):
         idx = make_reader(fh).get_summary().chunk_indexes
     spans = [(c.message_end_time - c.message_start_time) * 1e-9 for c in idx]
     assert len(idx) >= 9 and max(spans) <= 1.0
+
+
+def _crcless_log(path: Path, log_times: list[int]) -> None:
+    """A Float64 speed log written without CRCs (as some writers do), value i*0.5."""
+    from mcap.writer import CompressionType, Writer
+
+    with open(path, "wb") as fh:
+        w = Writer(fh, compression=CompressionType.NONE, enable_crcs=False)
+        w.start(profile="ros2", library="test")
+        sid = w.register_schema("std_msgs/msg/Float64", "ros2msg", b"float64 data")
+        cid = w.register_channel(TOPIC, "cdr", sid)
+        for i, t in enumerate(log_times):
+            w.add_message(cid, t, b"\x00\x01\x00\x00" + struct.pack("<d", i * 0.5), t)
+        w.finish()
+
+
+def test_log_time_beyond_int64_is_skipped_and_counted_not_an_overflow_traceback(tmp_path):
+    # the issue's OverflowError: a flipped top bit of a log time where no CRC can catch it
+    times = [T0 + i * DT for i in range(50)]
+    times[20] |= 1 << 63
+    path = tmp_path / "nocrc.mcap"
+    _crcless_log(path, times)
+    log = read_drive_log(path)
+    np.testing.assert_array_equal(log.speed.values, [i * 0.5 for i in range(50) if i != 20])
+    assert any("1 message(s)" in p and "int64" in p for p in log.report.problems)

@@ -273,6 +273,9 @@ def read_drive_log(
     return DriveLog(Path(path), speed, accel, report)
 
 
+_INT64_END = 1 << 63
+
+
 def _series(msgs: list[RawMessage], positions: list[int], topic: str, report: ReadReport,
             spec: InputType, imu_gravity_compensation: str = "none") -> Series:
     """The samples of one topic, read by the registry's `spec` exactly as the node reads them;
@@ -289,6 +292,9 @@ def _series(msgs: list[RawMessage], positions: list[int], topic: str, report: Re
     k = 0
     bad: dict[str, int] = {}
     for m, at in zip(msgs, positions):
+        if not 0 <= m.log_time_ns < _INT64_END:  # a damaged time in a file without CRCs
+            bad["with a log time beyond int64 ns"] = bad.get("with a log time beyond int64 ns", 0) + 1
+            continue
         try:
             msg = deserialize(m.data, msgtype)
         except Exception:  # noqa: BLE001 - a corrupt message is skipped and counted
