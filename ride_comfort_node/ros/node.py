@@ -281,7 +281,10 @@ class _RideComfortCore:
                   "accel_topic": self.resolve_topic_name(p.accel_topic) if p.accel_topic else "",
                   "accel_type": p.accel_type if p.accel_topic else ""}
         sinks = []
-        for enabled, make in ((p.record_mcap, lambda: recording.mcap_sink(p.record_mcap, p, e, inputs)),
+        def sinks_make_mcap():
+            return recording.mcap_sink(p.record_mcap, p, e, inputs)
+
+        for enabled, make in ((p.record_mcap, sinks_make_mcap),
                               (p.rerun, lambda: recording.rerun_sink(p.rerun, e, p.rerun_path or None,
                                                                      p.rerun_url or None))):
             sink = None
@@ -290,6 +293,10 @@ class _RideComfortCore:
                     sink = make()
                 except Exception as exc:  # noqa: BLE001 - the node keeps running without it
                     self.get_logger().error(f"recording off: {type(exc).__name__}: {exc}")
+                if sink is not None and make is sinks_make_mcap:
+                    self.get_logger().info(
+                        f"recording to {p.record_mcap}; if the node is killed, rebuild the file "
+                        f"with: ride-comfort recover {p.record_mcap} -o recovered.mcap")
             sinks.append(sink)
         return tuple(sinks)
 
