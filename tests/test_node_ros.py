@@ -193,6 +193,12 @@ def test_bad_inputs_missing_table_wrong_type_and_parameters(tmp_path):
         ros.close()
         rc = stop_process(node)
     assert rc == 0
+    log = (tmp_path / "node.log").read_text()
+    # one start-up line naming what runs, and the unknown parameter named (rclpy drops it quietly)
+    started = [ln for ln in log.splitlines() if "started: table" in ln]
+    assert len(started) == 1 and "16 spatial frequencies" in started[0], log
+    assert "method evolutionary" in started[0] and "input QoS" in started[0]
+    assert "unknown parameters ignored: no_such_parameter" in log
 
 
 def test_invalid_startup_parameter_exits_with_reason(tmp_path):
@@ -218,7 +224,7 @@ def test_params_file_is_accepted(tmp_path):
     path = os.path.join(os.path.dirname(__file__), "..", "ride_comfort_node", "config",
                         "params.yaml")
     domain = new_domain()
-    node = start_node(domain, {"n_frequencies": 16}, params_file=path,
+    node = start_node(domain, {"n_frequencies": 16, "no_such_parameter": 3}, params_file=path,
                       log_path=str(tmp_path / "node.log"))
     ros = RosTestContext(domain)
     try:

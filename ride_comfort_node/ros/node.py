@@ -167,6 +167,13 @@ class _RideComfortCore:
                 value = value or [""]
             self.declare_parameter(name, value, desc)
         self._pending, self._pending_engine = None, None
+        # overrides (params file, --ros-args -p) of names the node does not declare would be
+        # dropped by rclpy without a word: name them
+        unknown = sorted(n for n in self._parameter_overrides if not self.has_parameter(n))
+        if unknown:
+            self.get_logger().warning(
+                f"unknown parameters ignored: {', '.join(unknown)} (every parameter is listed, "
+                "with its default, in ride_comfort_node/config/params.yaml)")
         self.add_on_set_parameters_callback(self._validate_params)
         self.add_post_set_parameters_callback(self._apply_params)
 
@@ -207,6 +214,18 @@ class _RideComfortCore:
         # not `_timers`: rclpy's Node keeps its own list under that name (the executor waits on it)
         self._rc_timers = []
         self._make_timers()
+        self.get_logger().info(self._startup_line(in_qos))
+
+    def _startup_line(self, in_qos) -> str:
+        """One line saying what the node runs: table, seats, method, topics and QoS."""
+        p, e = self.params, self.engine
+        table = f"table {e.table_source}, seats {', '.join(e.estimator.seats)}" if e else \
+            f"NO table ({self.engine_error})"
+        accel = f"{p.accel_topic} [{p.accel_type}]" if p.accel_topic else "none"
+        return (f"started: {table}; method {p.method}, road {p.road_class}, "
+                f"{p.n_frequencies} spatial frequencies; speed {self.resolve_topic_name(p.speed_topic)} "
+                f"[{p.speed_type}], accel {accel}; input QoS {p.qos_reliability} depth "
+                f"{in_qos.depth}; outputs under {_PREFIX}")
 
     def _stop(self) -> None:
         """Release what `_start` created (managed node: cleanup and shutdown)."""
