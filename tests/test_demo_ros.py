@@ -53,7 +53,7 @@ def test_demo_records_what_the_node_computed(tmp_path):
         assert (tmp_path / f).read_bytes()[:4] == b"\x89PNG"
 
 
-def test_demo_uses_the_acceleration_of_a_carla_style_log(tmp_path):
+def test_demo_uses_the_acceleration_of_a_carla_style_log(tmp_path, capsys):
     """The bundled start-up log: Float32 speed (no header: timed on receipt) beside an Imu
     keeping the log's stamps. Played with /clock and the node on sim time, every state after
     the first acceleration sample carries it; the log's own acceleration (read with rosbags)
@@ -65,6 +65,8 @@ def test_demo_uses_the_acceleration_of_a_carla_style_log(tmp_path):
 
     log = BAGS / "paper_accel_0_30.mcap"
     assert main(["demo", str(log), "--out", str(tmp_path), "--rate", "4"]) == 0
+    steps = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("demo: ")]
+    assert len(steps) == 4 and "playing" in steps[1]  # no silent stretch (was: nothing printed)
     with AnyReader([log]) as r:
         imu = next(c for c in r.connections if c.msgtype == "sensor_msgs/msg/Imu")
         a_log = np.array([r.deserialize(raw, imu.msgtype).linear_acceleration.x

@@ -3,6 +3,8 @@ live SUMO co-simulation, on its /clock), recording MCAP and Rerun, then the repo
 
 from __future__ import annotations
 
+import sys
+
 from ride_comfort_node.cli.options import add_method, add_road
 from ride_comfort_node.ros.demo import demo
 from ride_comfort_node.ros.sumo_demo import demo_sumo
@@ -36,7 +38,8 @@ def run(args) -> int:
         raise ValueError("give a drive log or --sim sumo (one of the two)")
     if args.sim:
         return _run_sim(args)
-    res = demo(args.log, args.out, rate=args.rate, road_class=args.road, method=args.method)
+    res = demo(args.log, args.out, rate=args.rate, road_class=args.road, method=args.method,
+               progress=lambda line: print(f"demo: {line}", file=sys.stderr, flush=True))
     print(f"node processed {res.states} states from {args.log} over DDS")
     for seat, v in res.max_a_v.items():
         print(f"  {seat:16s} max a_v {v:.3f} m/s^2 ({comfort_label(v)})")

@@ -10,6 +10,7 @@ from __future__ import annotations
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,8 +34,10 @@ class DemoResult:
 
 
 def demo(log_path, out_dir, *, rate: float = 1.0, road_class: str = "A",
-         method: str = "evolutionary", timeout_s: float = 600.0) -> DemoResult:
-    """Play ``log_path`` into a freshly started node that records into ``out_dir``."""
+         method: str = "evolutionary", timeout_s: float = 600.0,
+         progress: Callable[[str], None] = lambda line: None) -> DemoResult:
+    """Play ``log_path`` into a freshly started node that records into ``out_dir``;
+    ``progress`` receives one line per step (node start, play, finalise, report)."""
     log = read_drive_log(log_path)  # topics and types, detected as replay does
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -49,8 +52,12 @@ def demo(log_path, out_dir, *, rate: float = 1.0, road_class: str = "A",
     if log.accel is not None:
         params |= {"accel_topic": log.accel.topic, "accel_type": log.accel.msgtype}
     domain = domain_for(int(time.time()) % 97)
+    progress(f"starting the node on ROS domain {domain} (its log: {out / 'node.log'})")
     node = start_node(domain, params, log_path=str(out / "node.log"))
     try:
+        span = float(log.speed.t_s[-1] - log.speed.t_s[0]) if log.speed.t_s.size else 0.0
+        progress(f"playing {log_path} ({span:.0f} s of log at {rate:g}x, /clock on) once the "
+                 "node subscribes")
         play = subprocess.run(
             [sys.executable, "-m", "ride_comfort_node.cli", "play", str(log_path),
              "--rate", str(rate), "--wait", "30", "--clock"],
@@ -59,10 +66,12 @@ def demo(log_path, out_dir, *, rate: float = 1.0, road_class: str = "A",
             raise RuntimeError(f"play failed:\n{play.stdout}{play.stderr}")
         time.sleep(1.0)  # the last states reach the node
     finally:
+        progress("stopping the node (it finalises its MCAP and Rerun recordings)")
         code = stop_process(node)  # SIGTERM: the node finalises its recording
     if code != 0 or not rec.exists():
         raise RuntimeError(f"the node exited with {code}; its log: {out / 'node.log'}")
     r = read_recording(rec)
     max_a_v = {s: float(axes["total"][1].max()) for s, axes in r.a_w.items() if "total" in axes}
     states = max((axes["total"][1].size for axes in r.a_w.values() if "total" in axes), default=0)
+    progress(f"writing the report into {out}")
     return DemoResult(rec, rrd, write_report(rec, out), max_a_v, states, code)
