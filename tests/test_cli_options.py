@@ -56,3 +56,21 @@ def test_validate_passes_the_road_it_is_given(monkeypatch, tmp_path, case, targe
     assert main(["validate", case, "--road", road, "--n-frequencies", "32",
                  "--out", str(tmp_path)]) == 0
     assert seen == {"road": road, "n": 32}  # before: fe-vehicle replaced A by B, qs-departure ignored both
+
+
+def test_every_command_and_option_has_help():
+    """`--help` explains every command, sub-command and option (some had none)."""
+    missing = []
+    stack = [("ride-comfort", build_parser())]
+    while stack:
+        name, parser = stack.pop()
+        for a in parser._actions:
+            if isinstance(a, argparse._SubParsersAction):
+                helps = {c.dest: c.help for c in a._choices_actions}
+                for sub, sp in a.choices.items():
+                    if not helps.get(sub):
+                        missing.append(f"{name} {sub}")
+                    stack.append((f"{name} {sub}", sp))
+            elif not isinstance(a, argparse._HelpAction) and not a.help:
+                missing.append(f"{name} {a.option_strings or a.dest}")
+    assert not missing, missing

@@ -36,7 +36,8 @@ def register(sub) -> None:
                    help="with --road auto: the table output at the IMU (default: the body "
                         "vertical acceleration, else a floor point's)")
     p.add_argument("--gd-n0", type=float, help="custom G_d(n0) in m^3 (overrides --road)")
-    p.add_argument("--waviness", type=float, default=2.0)
+    p.add_argument("--waviness", type=float, default=2.0,
+                   help="ISO 8608 waviness w, G_d(n) ~ n^-w (default 2)")
     p.add_argument(
         "--band",
         type=float,
@@ -49,6 +50,7 @@ def register(sub) -> None:
         "--coherence",
         default="isotropic",
         choices=COHERENCES,
+        help="coherence between the left and right tracks (default isotropic, Kamash-Robson)",
     )
     add_n_frequencies(p)
     add_method(p)

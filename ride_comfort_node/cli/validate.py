@@ -13,13 +13,16 @@ __all__ = ["register", "run"]
 
 def register(sub) -> None:
     p = sub.add_parser("validate", help="PEM vs Monte Carlo verification (the paper's Section 5)")
-    p.add_argument("case", choices=["paper-7dof", "qs-departure", "fe-vehicle", "road-id"])
+    p.add_argument("case", choices=["paper-7dof", "qs-departure", "fe-vehicle", "road-id"],
+                   help="paper-7dof: both PEM forms vs Monte Carlo; qs-departure: where the "
+                        "quasi-stationary form departs; fe-vehicle: the bundled FE table on the "
+                        "paper's run; road-id: road identification vs Monte Carlo drives")
     p.add_argument("--samples", type=int, default=5000, help="Monte Carlo realisations N")
     add_road(p, default=None, help_default="default: the paper's road of each case, A for "
              "paper-7dof, B for qs-departure and fe-vehicle")
     add_n_frequencies(p)
     p.add_argument("--dt", type=float, default=1e-3, help="Monte Carlo time step, s")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="random seed of the road realisations")
     p.add_argument("--out", default="out/validate", help="folder for the PNG figures")
     p.add_argument("--json", metavar="FILE", help="write the summary as JSON")
     p.add_argument("--drives", type=int, default=100,
