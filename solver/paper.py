@@ -28,6 +28,11 @@ PAPER_RESPONSES = (
 )
 
 
+def _unit(v, i: int) -> str:
+    """Unit of response `i` of a Verification (the model's; "?" for results without units)."""
+    return v.units[i] if i < len(v.units) else "?"
+
+
 @dataclass
 class Verification:
     """Results of one verification run (errors are relative RMS errors against Monte Carlo)."""
@@ -45,6 +50,7 @@ class Verification:
     psd: dict = field(default_factory=dict)  # method -> (T, O, N)
     n_cycles_per_m: np.ndarray | None = None
     settings: dict = field(default_factory=dict)
+    units: tuple[str, ...] = ()  # unit of each response ("m/s^2", "m", "1", ...)
 
     def summary(self) -> dict:
         """Plain-JSON summary."""
@@ -140,7 +146,8 @@ def run(
         "evolutionary_max_substep_s": max_substep_s,
     }
     return Verification(names, profile.t_s, sigma, mc.rel_error, max_error,
-                        np.max(mc.rel_error[win], axis=0), max_z, mean_dev, seconds, window_s, psd, n, settings)
+                        np.max(mc.rel_error[win], axis=0), max_z, mean_dev, seconds, window_s, psd, n, settings,
+                        tuple({r.name: r.unit for r in model.responses}[k] for k in names))
 
 
 def write_figures(v: Verification, out_dir) -> list:
@@ -158,7 +165,7 @@ def write_figures(v: Verification, out_dir) -> list:
         ax.plot(v.t_s, mc, "k", lw=1, label="Monte Carlo")
         ax.plot(v.t_s, v.sigma["quasi-stationary"][:, i], "C0--", label="PEM quasi-stationary")
         ax.plot(v.t_s, v.sigma["evolutionary"][:, i], "C3:", lw=2, label="PEM evolutionary")
-        ax.set_title(name, fontsize=10)
+        ax.set_title(f"{name}: RMS ({_unit(v, i)})", fontsize=10)
         ax.grid(alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("t (s)")
@@ -175,7 +182,7 @@ def write_figures(v: Verification, out_dir) -> list:
                              shading="auto", cmap="viridis")
         ax.set_xscale("log")
         ax.set_title(name, fontsize=10)
-        fig.colorbar(mesh, ax=ax, label="log10 G(n, t)")
+        fig.colorbar(mesh, ax=ax, label=f"log10 G(n, t), G in ({_unit(v, i)})²/(cycles/m)")
     for ax in axes[-1]:
         ax.set_xlabel("n (cycles/m)")
     for ax in axes[:, 0]:

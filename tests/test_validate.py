@@ -39,3 +39,22 @@ def test_quasi_stationary_departure_grows_with_the_rate_of_speed_change(tmp_path
     assert max(gentle.values()) < 0.03  # slow change: quasi-stationary is accurate
     assert min(brake.values()) > 5 * max(gentle.values())  # hard braking: it is not
     assert (tmp_path / "qs_departure.png").exists()
+
+
+def test_verification_figures_carry_units(tmp_path, monkeypatch):
+    """Each RMS panel and PSD colour bar names its response's unit, read from the model."""
+    from solver import paper
+    from solver.models import load_model
+
+    v = paper.run(20, "A", 32, 2e-3, 0)
+    units = {r.name: r.unit for r in load_model("full_car_7dof").responses}
+    assert v.units == tuple(units[k] for k in v.names)
+    titles = []
+    import matplotlib.axes
+
+    orig = matplotlib.axes.Axes.set_title
+    monkeypatch.setattr(matplotlib.axes.Axes, "set_title",
+                        lambda self, label, *a, **k: (titles.append(label), orig(self, label, *a, **k))[1])
+    paper.write_figures(v, tmp_path)
+    for name in v.names:
+        assert f"{name}: RMS ({units[name]})" in titles
