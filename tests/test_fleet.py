@@ -183,9 +183,12 @@ def test_expand_logs_dirs_globs_folders_and_errors(logs, tmp_path):
     again = expand_logs([str(logs["root"] / "good" / "sim_*.mcap"), str(logs["good"][0])])
     assert len(again) == len(set(again)) == 7
     # a rosbag2 folder is one log, also when found below a directory
-    assert expand_logs([str(BAGS)]) == [(BAGS / "hard_braking_autoware.mcap").absolute(),
-                                        (BAGS / "paper_accel_0_30.mcap").absolute(),
-                                        (BAGS / "urban_stop_and_go").absolute()]
+    # (expected: the bare .mcap files beside the folders holding a metadata.yaml, by name)
+    expected = sorted([p.absolute() for p in BAGS.glob("*.mcap")]
+                      + [p.parent.absolute() for p in BAGS.glob("*/metadata.yaml")])
+    found = expand_logs([str(BAGS)])
+    assert found == expected and (BAGS / "urban_stop_and_go").absolute() in found
+    assert not any(p.parent == (BAGS / "urban_stop_and_go").absolute() for p in found)
     with pytest.raises(FleetError, match="does not exist"):
         expand_logs([str(tmp_path / "missing.mcap")])
     with pytest.raises(FleetError, match="matches no drive log"):
