@@ -193,12 +193,6 @@ def test_bad_inputs_missing_table_wrong_type_and_parameters(tmp_path):
         ros.close()
         rc = stop_process(node)
     assert rc == 0
-    log = (tmp_path / "node.log").read_text()
-    # one start-up line naming what runs, and the unknown parameter named (rclpy drops it quietly)
-    started = [ln for ln in log.splitlines() if "started: table" in ln]
-    assert len(started) == 1 and "16 spatial frequencies" in started[0], log
-    assert "method evolutionary" in started[0] and "input QoS" in started[0]
-    assert "unknown parameters ignored: no_such_parameter" in log
 
 
 def test_invalid_startup_parameter_exits_with_reason(tmp_path):
@@ -236,6 +230,12 @@ def test_params_file_is_accepted(tmp_path):
         ros.close()
         rc = stop_process(node)
     assert rc == 0
+    log = (tmp_path / "node.log").read_text()
+    # one start-up line naming what runs, and the unknown parameter named (rclpy drops it quietly)
+    started = [ln for ln in log.splitlines() if "started: table" in ln]
+    assert len(started) == 1 and "seats driver_seat, passenger_seat" in started[0], log
+    assert "method evolutionary" in started[0] and "input QoS" in started[0]
+    assert "unknown parameters ignored: no_such_parameter" in log
 
 
 def test_sim_time_receive_stamps_follow_clock(tmp_path):
