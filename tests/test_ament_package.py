@@ -315,6 +315,8 @@ def test_colcon_builds_the_package_and_the_installed_executable_runs_the_node(tm
     pytest.importorskip("rclpy")
     colcon = Path(sys.executable).parent / "colcon"
     if not colcon.exists():
+        # the test extra installs it: under CI a missing colcon is a failure, not a skip
+        assert not os.environ.get("CI"), "colcon missing from the test environment"
         pytest.skip("colcon not installed (test extra: colcon-common-extensions)")
     from ros_helpers import RosTestContext, new_domain, ros_env, stop_process
 

@@ -8,7 +8,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ride_comfort_node.cli.options import add_method, add_n_frequencies, add_road
+from ride_comfort_node.cli.options import (
+    add_method,
+    add_n_frequencies,
+    add_road,
+    add_road_identification,
+)
 from ride_comfort_node.recording.drivelog import read_drive_log
 from solver import pem, table
 from solver import road as rd
@@ -29,12 +34,7 @@ def register(sub) -> None:
     src.add_argument("--profile", help="CSV with columns t (s), v (m/s)[, a (m/s^2)]")
     src.add_argument("--drive-log", help="ROS 2 MCAP drive log (speed/acceleration topics)")
     add_road(p, measured=True)
-    p.add_argument("--road-initial", default="A",
-                   help="with --road auto: the class held until the identification is "
-                        "trustworthy (default A)")
-    p.add_argument("--imu-output", default="",
-                   help="with --road auto: the table output at the IMU (default: the body "
-                        "vertical acceleration, else a floor point's)")
+    add_road_identification(p)
     p.add_argument("--gd-n0", type=float, help="custom G_d(n0) in m^3 (overrides --road)")
     p.add_argument("--waviness", type=float, default=2.0,
                    help="ISO 8608 waviness w, G_d(n) ~ n^-w (default 2)")

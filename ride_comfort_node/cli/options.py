@@ -10,7 +10,7 @@ from __future__ import annotations
 from ride_comfort_node.online.params import ROAD_CLASSES, NodeParams
 from solver.pem import METHODS
 
-__all__ = ["add_method", "add_n_frequencies", "add_road"]
+__all__ = ["add_method", "add_n_frequencies", "add_road", "add_road_identification"]
 
 _DEFAULTS = NodeParams()
 
@@ -40,3 +40,13 @@ def add_n_frequencies(parser) -> None:
     parser.add_argument("--n-frequencies", type=int, default=_DEFAULTS.n_frequencies, metavar="N",
                         help=f"spatial-frequency grid size, log-spaced over the road band "
                              f"(default {_DEFAULTS.n_frequencies}, as the node)")
+
+
+def add_road_identification(parser) -> None:
+    """``--road-initial`` and ``--imu-output``: settings of ``--road auto``."""
+    parser.add_argument("--road-initial", default="A",
+                   help="with --road auto: the class held until the identification is "
+                        "trustworthy (default A)")
+    parser.add_argument("--imu-output", default="",
+                   help="with --road auto: the table output at the IMU (default: the body "
+                        "vertical acceleration, else a floor point's)")

@@ -6,7 +6,12 @@ import argparse
 import json
 import sys
 
-from ride_comfort_node.cli.options import add_method, add_n_frequencies, add_road
+from ride_comfort_node.cli.options import (
+    add_method,
+    add_n_frequencies,
+    add_road,
+    add_road_identification,
+)
 from ride_comfort_node.online.engine import build_estimator
 from ride_comfort_node.online.params import NodeParams
 from ride_comfort_node.recording.replay import format_summary, replay
@@ -23,12 +28,7 @@ def register(sub) -> None:
     p.add_argument("--accel-topic", help="acceleration topic (default: auto-detect)")
     p.add_argument("--table", default="", help="FRF table .npz (default: bundled / built 7-DOF)")
     add_road(p, measured=True)
-    p.add_argument("--road-initial", default="A",
-                   help="with --road auto: the class held until the identification is "
-                        "trustworthy (default A)")
-    p.add_argument("--imu-output", default="",
-                   help="with --road auto: the table output at the IMU (default: the body "
-                        "vertical acceleration, else a floor point's)")
+    add_road_identification(p)
     add_method(p)
     add_n_frequencies(p)
     p.add_argument("--psd-rate", type=float, default=10.0,
