@@ -1,13 +1,21 @@
-"""Quadratic solids: 10-node tetrahedron (CTETRA10) and 20-node hexahedron (CHEXA20).
+"""Quadratic solids: 10-node tetrahedron (CTETRA10), 15-node pentahedron (CPENTA15) and
+20-node hexahedron (CHEXA20).
 
 Isoparametric, full integration: the tetrahedron with a collapsed-cube (Stroud conical)
 4×4×4 Gauss rule, exact for the consistent mass (degree 4) and the stiffness of curved
-elements to high order; the hexahedron with 3×3×3 Gauss. Shape functions (natural
+elements to high order; the pentahedron with a collapsed-square 3×3 rule on the triangle
+(exact to degree 5) times 3-point Gauss through the thickness; the hexahedron with 3×3×3
+Gauss. Shape functions (natural
 coordinates, node order as Nastran's cards):
 
 * CTETRA10: corners G1-G4 at L1..L4 = 1 (L1 = 1 − r − s − t, L2 = r, L3 = s, L4 = t),
   N = L(2L − 1); mid-side G5 (1-2), G6 (2-3), G7 (3-1), G8 (1-4), G9 (2-4), G10 (3-4),
   N = 4 Li Lj.
+* CPENTA15: corners G1-G3 on the face ζ = −1 and G4-G6 on ζ = +1 (area coordinates
+  L1 = 1 − r − s, L2 = r, L3 = s), N = L(2L − 1)(1 + ζζi)/2 − L(1 − ζ²)/2; mid-edge G7-G9
+  (triangle edges 1-2, 2-3, 3-1 at ζ = −1), G10-G12 (edges 1-4, 2-5, 3-6), G13-G15 (edges
+  4-5, 5-6, 6-4), N = 2 Li Lj (1 + ζζk) on the triangle edges and Li (1 − ζ²) on the
+  edges through the thickness.
 * CHEXA20: corners G1-G8 of the cube [−1, 1]³ (G1-G4 at ζ = −1), serendipity
   N = (1 + ξξi)(1 + ηηi)(1 + ζζi)(ξξi + ηηi + ζζi − 2)/8; mid-edge G9-G12 (bottom face
   edges 1-2, 2-3, 3-4, 4-1), G13-G16 (vertical edges 1-5 ... 4-8), G17-G20 (top face edges
@@ -22,7 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["hexa20_rule", "solid_matrices_q", "tetra10_rule"]
+__all__ = ["hexa20_rule", "penta15_rule", "solid_matrices_q", "tetra10_rule"]
 
 _TET_EDGES = ((0, 1), (1, 2), (2, 0), (0, 3), (1, 3), (2, 3))
 
@@ -54,6 +62,51 @@ def tetra10_rule(n: int = 4):
     for k, (i, j) in enumerate(_TET_EDGES):
         N[:, 4 + k] = 4 * L[:, i] * L[:, j]
         dN[:, 4 + k] = 4 * (L[:, j, None] * dL[i] + L[:, i, None] * dL[j])
+    return N, dN, w
+
+
+_TRI_EDGES = ((0, 1), (1, 2), (2, 0))
+
+
+def _tri_points(n: int = 3):
+    """Collapsed-square rule on the unit triangle (area 1/2): points (q, 2), weights."""
+    x, w = np.polynomial.legendre.leggauss(n)
+    x, w = (x + 1) / 2, w / 2
+    pts = [(u, v * (1 - u)) for u in x for v in x]
+    wts = [wu * wv * (1 - u) for u, wu in zip(x, w) for wv in w]
+    return np.array(pts), np.array(wts)
+
+
+def penta15_rule(n: int = 3):
+    """(N (q, 15), dN/d(r, s, ζ) (q, 15, 3), weights (q,)) of the 15-node pentahedron."""
+    tp, tw = _tri_points(n)
+    zx, zw = np.polynomial.legendre.leggauss(n)
+    p = np.array([[r, s, z] for z in zx for r, s in tp])
+    w = np.array([a * b for b in zw for a in tw])
+    q = p.shape[0]
+    r, s, z = p.T
+    L = np.stack([1 - r - s, r, s], axis=1)
+    dL = np.array([[-1, -1], [1, 0], [0, 1]], dtype=float)
+    N = np.zeros((q, 15))
+    dN = np.zeros((q, 15, 3))
+    for a in range(3):
+        for half, zi in ((0, -1.0), (1, 1.0)):
+            k = a + 3 * half
+            La, fz = L[:, a], 1 + zi * z
+            N[:, k] = 0.5 * La * ((2 * La - 1) * fz - (1 - z**2))
+            dNdL = 0.5 * ((4 * La - 1) * fz - (1 - z**2))
+            dN[:, k, :2] = dNdL[:, None] * dL[a]
+            dN[:, k, 2] = 0.5 * La * ((2 * La - 1) * zi + 2 * z)
+        # edge through the thickness a - (a + 3): G10-G12
+        N[:, 9 + a] = L[:, a] * (1 - z**2)
+        dN[:, 9 + a, :2] = (1 - z**2)[:, None] * dL[a]
+        dN[:, 9 + a, 2] = -2 * z * L[:, a]
+    for m, (i, j) in enumerate(_TRI_EDGES):
+        for base, zi in ((6, -1.0), (12, 1.0)):      # G7-G9 bottom, G13-G15 top
+            fz = 1 + zi * z
+            N[:, base + m] = 2 * L[:, i] * L[:, j] * fz
+            dN[:, base + m, :2] = (2 * fz)[:, None] * (L[:, j, None] * dL[i] + L[:, i, None] * dL[j])
+            dN[:, base + m, 2] = 2 * L[:, i] * L[:, j] * zi
     return N, dN, w
 
 
@@ -95,7 +148,7 @@ def solid_matrices_q(kind: str, X, E, nu, rho, mass: str = "consistent"):
 
     Parameters
     ----------
-    kind : "tetra10" or "hexa20".
+    kind : "tetra10", "penta15" or "hexa20".
     X : (e, nn, 3) node positions (m), Nastran node order.
     E (Pa), nu, rho (kg/m³) : arrays (e,).
     mass : "consistent" or "lumped" (row sums of the consistent matrix scaled to the
@@ -108,6 +161,8 @@ def solid_matrices_q(kind: str, X, E, nu, rho, mass: str = "consistent"):
         N, dN, w = tetra10_rule()
     elif kind == "hexa20":
         N, dN, w = hexa20_rule()
+    elif kind == "penta15":
+        N, dN, w = penta15_rule()
     else:
         raise ValueError(f"unknown quadratic solid {kind!r}")
     if N.shape[1] != nn:

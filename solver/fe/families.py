@@ -431,20 +431,31 @@ def _pshell(p, etype, eid) -> tuple[float, float, float, float, float]:
     return float(p.t) if p.t is not None else np.nan, E, nu, rho, float(p.nsm or 0.0)
 
 
-def _gather_shell(ctx: GatherContext, cards, family: str, nn: int) -> list[ElementBatch]:
+def _gather_shell(ctx: GatherContext, cards, family: str, nn: int,
+                  corners: int | None = None) -> list[ElementBatch]:
+    """Shells on PSHELL (PCOMP/PCOMPG: :func:`solver.fe.families_more.gather_laminate_shells`)
+    with ``nn`` grids, of which the first ``corners`` (default nn) carry T1, T2, ..."""
     if not cards:
         return []
+    corners = nn if corners is None else corners
+    etype = cards[0].type
     lam = [e for e in cards if e.pid_ref.type in ("PCOMP", "PCOMPG")]
+    if lam and corners != nn:
+        raise ValueError(f"{etype} {lam[0].eid}: property {lam[0].pid} is "
+                         f"{lam[0].pid_ref.type}; {etype} is supported on PSHELL only")
     if lam:  # laminates: their own batch (A, B, D, H arrays), see solver.fe.families_more
         from .families_more import gather_laminate_shells
 
         rest = [e for e in cards if e.pid_ref.type not in ("PCOMP", "PCOMPG")]
         return _gather_shell(ctx, rest, family, nn) + gather_laminate_shells(ctx, lam, family)
-    etype = cards[0].type
+    for e in cards:
+        if len(e.nodes) != nn or any(g in (None, 0) for g in e.nodes):
+            raise ValueError(f"{etype} {e.eid}: all {nn} grids are needed (a missing mid-side "
+                             "grid is not supported)")
     n = len(cards)
     nodes = ctx.index(np.array([e.nodes for e in cards]), etype)
     corner = np.array([[np.nan if getattr(e, f"T{k}") is None else getattr(e, f"T{k}")
-                        for k in range(1, nn + 1)] for e in cards], dtype=float)
+                        for k in range(1, corners + 1)] for e in cards], dtype=float)
     tflag = np.array([bool(getattr(e, "tflag", 0)) for e in cards])
     off = np.array([float(e.zoffset or 0.0) for e in cards])
     pt, E, nu, rho, nsm = (np.zeros(n) for _ in range(5))
@@ -479,7 +490,7 @@ def _gather_solid(ctx: GatherContext, cards, family: str, nn: int) -> list[Eleme
     etype = cards[0].type
     quad = _QUADRATIC.get(etype)
     count = [len([g for g in e.nodes if g]) for e in cards]
-    if quad is not None and quad[0] != nn and quad[0] in count:   # 10-node tets, 20-node hexas
+    if quad is not None and quad[0] != nn and quad[0] in count:   # 10-node tets, 15-node pentas, 20-node hexas
         lin = [e for e, c in zip(cards, count) if c != quad[0]]
         hi = [e for e, c in zip(cards, count) if c == quad[0]]
         return _gather_solid(ctx, lin, family, nn) + _gather_solid(ctx, hi, quad[1], quad[0])
@@ -499,7 +510,7 @@ def _gather_solid(ctx: GatherContext, cards, family: str, nn: int) -> list[Eleme
 
 
 #: quadratic variants of the solid cards: (grids, family name)
-_QUADRATIC = {"CTETRA": (10, "tetra10"), "CHEXA": (20, "hexa20")}
+_QUADRATIC = {"CTETRA": (10, "tetra10"), "CHEXA": (20, "hexa20"), "CPENTA": (15, "penta15")}
 
 
 def _solid_q_kernel(kind, nn):
@@ -551,6 +562,7 @@ FAMILIES: tuple[Family, ...] = (
     # kernels only: their batches come from the CTETRA/CHEXA gathers (by grid count)
     Family("tetra10", (), lambda c, e: [], _solid_q_kernel("tetra10", 10)),
     Family("hexa20", (), lambda c, e: [], _solid_q_kernel("hexa20", 20)),
+    Family("penta15", (), lambda c, e: [], _solid_q_kernel("penta15", 15)),
 )
 
 
@@ -562,7 +574,15 @@ def _more_families() -> tuple:
     return more_families()
 
 
-FAMILIES = FAMILIES + _more_families()
+def _shell_families() -> tuple:
+    # CQUAD8/CTRIA6, CQUADR/CTRIAR, CSHEAR (solver.fe.families_shell uses this module's
+    # classes and shell gather, defined above)
+    from .families_shell import shell_families
+
+    return shell_families()
+
+
+FAMILIES = FAMILIES + _more_families() + _shell_families()
 #: shells also read these property cards (laminates), through the CQUAD4/CTRIA3 families
 _EXTRA_PROPERTY_CARDS = ("PCOMP", "PCOMPG", "MAT8", "MAT2")
 
