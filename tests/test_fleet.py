@@ -496,3 +496,49 @@ def test_a_scheduler_without_workers_is_a_one_line_error():
             Client(cluster) as c:
         with pytest.raises(FleetError, match="has no worker after 1 s"):
             _warm_up(c, FleetConfig(), wait_s=1.0)
+
+
+def test_a_worker_of_another_version_is_refused(tmp_path):
+    """A real `dask worker` whose ride-comfort reports another version (set by a --preload
+    script in the worker process) makes the run stop with one line before any log is read."""
+    from distributed import Client
+
+    preload = tmp_path / "other_version.py"
+    preload.write_text("import solver\nsolver.__version__ = '0.0.0+other'\n")
+    sched_file = tmp_path / "scheduler.json"
+    procs = []
+    try:
+        procs.append(_start([str(DASK), "scheduler", "--host", "127.0.0.1", "--port", "0",
+                             "--no-dashboard", "--scheduler-file", str(sched_file)],
+                            tmp_path / "scheduler.log"))
+        _wait_file(sched_file)
+        procs.append(_start([str(DASK), "worker", "--scheduler-file", str(sched_file),
+                             "--host", "127.0.0.1", "--nthreads", "1", "--no-nanny",
+                             "--no-dashboard", "--preload", str(preload)],
+                            tmp_path / "worker.log"))
+        addr = json.loads(sched_file.read_text())["address"]
+        with Client(addr, timeout="30s") as c:
+            c.wait_for_workers(1, timeout=60)
+            with pytest.raises(FleetError, match=r"another ride-comfort version .*0\.0\.0\+other"):
+                _warm_up_only(c)
+        with pytest.raises(FleetError, match="another ride-comfort version"):
+            run_fleet([tmp_path / "never_read.mcap"], tmp_path / "out.parquet", QS,
+                      scheduler=addr)
+        out = tmp_path / "out.parquet"  # a refused run writes no row
+        assert not out.exists() or pq.read_table(out).num_rows == 0
+    finally:
+        for p in procs[::-1]:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGTERM)
+        for p in procs[::-1]:
+            try:
+                p.wait(15)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait(5)
+
+
+def _warm_up_only(client):
+    from ride_comfort_node.recording.fleet import _warm_up
+
+    _warm_up(client, FleetConfig(), wait_s=30.0)

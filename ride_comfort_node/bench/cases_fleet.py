@@ -63,7 +63,7 @@ def case_fleet(cfg, ctx: dict) -> list[dict]:
         runs: dict[int, list] = {1: [], 2: []}
         direct = _direct(half[0])  # the direct replays bracket the fleet runs, one half each
         for k, workers in enumerate((1, 2, 2, 1)):
-            part = half[k % 2] if k < 2 else half[(k + 1) % 2]
+            part = half[k % 2]  # 1 worker: h0, h1; 2 workers: h1, h0
             res = run_fleet(part, tmp / f"out_{k}.parquet", FleetConfig(), workers=workers)
             if res.interrupted:  # Ctrl-C / SIGTERM end the bench, not just this run
                 raise KeyboardInterrupt
@@ -73,6 +73,10 @@ def case_fleet(cfg, ctx: dict) -> list[dict]:
     compute = {w: sum(r.elapsed_s - r.startup_s for r in rs) for w, rs in runs.items()}
     wall = {w: sum(r.elapsed_s for r in rs) for w, rs in runs.items()}
     states = {w: sum(r.states for r in rs) for w, rs in runs.items()}
+    cpu = {w: sum(r.worker_cpu_s for r in rs) for w, rs in runs.items()}
+    # cores the workers actually got (CPU s per wall s): below the worker count on a machine
+    # shared with other jobs, where the speed-up cannot reach the worker count either
+    cores = {w: cpu[w] / compute[w] for w in runs}
     errors = sum(r.errors for rs in runs.values() for r in rs)
     speedup = compute[1] / compute[2]
     params = {"logs": n, "log_duration_s": duration, "source": source, "generate_s": t_gen,
@@ -84,12 +88,18 @@ def case_fleet(cfg, ctx: dict) -> list[dict]:
     out.append(entry("fleet/1-worker", median_s=compute[1], p99_s=compute[1], n=1,
                      params=params, metrics={"states_per_s": states[1] / compute[1],
                                              "logs_per_s": n / compute[1],
-                                             "wall_with_startup_s": wall[1]}))
+                                             "wall_with_startup_s": wall[1],
+                                             "worker_cpu_s": cpu[1], "cores_used": cores[1],
+                                             "cpu_per_log_ms": 1e3 * cpu[1] / n}))
     out.append(entry("fleet/2-workers", median_s=compute[2], p99_s=compute[2], n=1,
                      baseline="fleet/1-worker", ratio_to_baseline=compute[2] / compute[1],
                      target_ratio=1 / 1.8, meets_target=bool(speedup >= 1.8), params=params,
                      metrics={"speedup": speedup, "states_per_s": states[2] / compute[2],
-                              "logs_per_s": n / compute[2], "wall_with_startup_s": wall[2]}))
+                              "logs_per_s": n / compute[2], "wall_with_startup_s": wall[2],
+                              "worker_cpu_s": cpu[2], "cores_used": cores[2],
+                              "cpu_per_log_ms": 1e3 * cpu[2] / n,
+                              "cpu_efficiency": (states[2] / cpu[2]) / (states[1] / cpu[1])
+                              if cpu[1] and cpu[2] else None}))
     overhead = (compute[1] - direct) / n
     if urban is not None:
         ratio = overhead / urban
@@ -110,8 +120,11 @@ def _direct(logs) -> float:
     from ..recording.replay import replay
 
     p = NodeParams().validate()
-    c0 = time.perf_counter()
     engine = build_estimator(p)
+    # engine built and its kernels warmed up before the clock starts, as the fleet's workers
+    # are (their start-up is excluded from the fleet's time as well)
+    replay(logs[0], params=p, engine=engine)
+    c0 = time.perf_counter()
     for log in logs:
         replay(log, params=p, engine=engine)
     return time.perf_counter() - c0

@@ -63,11 +63,15 @@ def _note(e: dict) -> str:
         return (f"{m['states_per_s']:,.0f} states/s, {m['x_real_time_loop']:,.0f}x real time "
                 f"(loop), {m['x_real_time_end_to_end']:,.0f}x end to end")
     if g == "fleet":
+        cores = (f", workers got {m['cores_used']:.2f} cores, {m['cpu_per_log_ms']:.0f} ms CPU/log"
+                 if m.get("cores_used") else "")
         if "speedup" in m:
             return (f"speedup {m['speedup']:.2f}x over 1 worker (target ≥ 1.8: "
-                    f"{'met' if e['meets_target'] else 'NOT met'}), {m['logs_per_s']:.1f} logs/s")
+                    f"{'met' if e['meets_target'] else 'NOT met'}), {m['logs_per_s']:.1f} logs/s"
+                    + cores)
         if "logs_per_s" in m:
-            return f"{e['params']['logs']} logs, {m['logs_per_s']:.1f} logs/s, {m['states_per_s']:,.0f} states/s"
+            return (f"{e['params']['logs']} logs, {m['logs_per_s']:.1f} logs/s, "
+                    f"{m['states_per_s']:,.0f} states/s" + cores)
         return (f"overhead {e['ratio_to_baseline']:.2%} of the urban replay (target ≤ 5 %: "
                 f"{'met' if e['meets_target'] else 'NOT met'})")
     if g == "sim":

@@ -444,6 +444,10 @@ class FleetRun:
     interrupted: bool = False
     rows_in_output: int = 0
     workers: list[str] = field(default_factory=list)
+    # CPU seconds the workers spent from the first task to the last row (workers that left
+    # the cluster meanwhile are not counted): with wall time, tells a run limited by free
+    # cores (CPU per log unchanged, wall time not shrinking) from one limited by the engine
+    worker_cpu_s: float = 0.0
 
 
 class _Interrupt(Exception):
@@ -582,6 +586,7 @@ def run_fleet(
             run.workers = sorted(client.scheduler_info().get("workers", {}))
             _warm_up(client, cfg)
             run.startup_s = time.perf_counter() - t0
+            cpu0 = _worker_cpu(client)
             if progress:
                 from tqdm import tqdm
 
@@ -589,6 +594,8 @@ def run_fleet(
                 bar = tqdm(total=len(paths), unit="log", desc="fleet", mininterval=0.5)
             _drive(client, _pending(paths, done_keys), cfg, base, retries, window,
                    lambda row: stop.guarded(writer.add, row), run, bar, on_row)
+            cpu1 = _worker_cpu(client)
+            run.worker_cpu_s = sum(cpu1[w] - cpu0[w] for w in cpu1.keys() & cpu0.keys())
         except (KeyboardInterrupt, _Interrupt):
             run.interrupted = True
         finally:
@@ -627,6 +634,19 @@ def _warm_up(client, cfg: FleetConfig, wait_s: float = 60.0) -> None:
         client.run(_engine_ready, cfg)
     except Exception:  # noqa: BLE001 - the per-log rows carry any error
         pass
+
+
+def _worker_cpu(client) -> dict[str, float]:
+    """CPU seconds (user + system) of each worker process so far, by worker address."""
+    try:
+        return client.run(_process_cpu_s)
+    except Exception:  # noqa: BLE001 - a worker lost meanwhile: its figure is simply missing
+        return {}
+
+
+def _process_cpu_s() -> float:
+    t = os.times()
+    return t.user + t.system
 
 
 def _worker_version() -> str:
