@@ -73,7 +73,10 @@ def build(density: float, path: str) -> dict:
         out["stage_row"] = stage_row(out)
     except Exception as exc:  # noqa: BLE001 - reported to the parent in the JSON
         out["table_error"] = f"{type(exc).__name__}: {exc}"
-    out["peak_rss_mb"] = peak_rss_mb()
+    # the stage log resets the high-water mark at each stage (solver.fe.stages), so the
+    # process's VmHWM now covers only the last one: the peak is the largest of them all
+    stage_peaks = [v.get("peak_rss_mb") or 0.0 for v in (out.get("stages") or {}).values()]
+    out["peak_rss_mb"] = max([peak_rss_mb() or 0.0, *stage_peaks])
     return out
 
 
