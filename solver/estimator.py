@@ -114,6 +114,8 @@ class Estimator:
         # start-up, rather than on the first state the node receives
         self._engine.warm_up()
         self.output_names = tuple(names)
+        #: shape (O, N) of `Metrics.psd`
+        self.psd_shape = (len(names), int(self.n_cycles_per_m.size))
         self._groups = seat_groups(self._metas)
         # per seat, (output row, factor k) pairs as Python numbers: the per-state a_v is a
         # handful of scalars, cheaper in plain Python than through small numpy arrays
@@ -147,6 +149,79 @@ class Estimator:
                              "frequency grid limit")
         if last_t_s is not None and t <= last_t_s:
             raise ValueError(f"time stamp {t} s is not after the previous one {last_t_s} s")
+
+    def valid_states(self, t_s, v_mps, a_mps2) -> np.ndarray:
+        """Mask of the states (arrays; a NaN where a state has no acceleration) that `_check`
+        accepts, leaving out its time order: finite t and v, 0 <= v <= max_speed_mps, a not
+        ±inf. The batch form of the same rule, beside it."""
+        t, v, a = (np.asarray(x, dtype=float) for x in (t_s, v_mps, a_mps2))
+        with np.errstate(invalid="ignore"):
+            return (np.isfinite(t) & np.isfinite(v) & (v >= 0.0) & (v <= self.max_speed_mps)
+                    & ~np.isinf(a))
+
+    def update_many(self, t_s, v_mps, a_mps2, restart, psd: np.ndarray | None = None
+                    ) -> np.ndarray:
+        """a_w² (T, O), (m/s²)², of T states in one call: what T calls of `update` give, with
+        `reset` before state k where ``restart[k]`` (and before state 0 when no state came
+        before). t_s, v_mps (T,); a_mps2 (T,) NaN where a state has no acceleration;
+        ``psd`` (T, O, N) to keep the weighted PSDs. Raises ValueError unless every state is
+        valid (`valid_states`) and times increase between restarts. `seat_values` turns the
+        result into a_w and a_v."""
+        t, v, a = (np.ascontiguousarray(x, dtype=float) for x in (t_s, v_mps, a_mps2))
+        restart = np.asarray(restart, dtype=bool).copy()
+        if t.size == 0:
+            return np.empty((0, len(self.output_names)))
+        if self._last is None:
+            restart[0] = True
+        bad = ~self.valid_states(t, v, a) | (np.diff(t, prepend=-np.inf) <= 0) & ~restart
+        if not restart[0] and t[0] <= self._last[0]:
+            bad[0] = True
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise ValueError(f"state {k} (t={t[k]} s, v={v[k]} m/s, a={a[k]}) is not valid "
+                             "after the one before it")
+        aw2 = np.empty((t.size, len(self.output_names)))
+        starts = np.flatnonzero(restart).tolist()
+        bounds = ([0] if not restart[0] else []) + starts + [t.size]
+        for i, j in zip(bounds[:-1], bounds[1:]):
+            self._run_segment(t[i:j], v[i:j], a[i:j], bool(restart[i]), aw2[i:j],
+                              None if psd is None else psd[i:j])
+        last_a = float(a[-1])
+        self._last = (float(t[-1]), float(v[-1]), None if math.isnan(last_a) else last_a)
+        return aw2
+
+    def _run_segment(self, t, v, a, fresh: bool, aw2, psd) -> None:
+        """States of one history (``fresh``: it starts at t[0]; else it continues `_last`)."""
+        eng = self._engine
+        if self.config.method == "quasi-stationary":
+            eng.run(v, aw2, psd)
+            return
+        has = ~np.isnan(a)
+        a0 = np.where(has, a, 0.0)
+        if fresh:
+            self._state = eng.start(float(v[0]))
+            eng.run(self._state, t, v, a0, has, 0, self.config.max_substep_s, aw2, psd)
+            return
+        t_p, v_p, a_p = self._last
+        eng.run(self._state, np.concatenate([[t_p], t]), np.concatenate([[v_p], v]),
+                np.concatenate([[0.0 if a_p is None else a_p], a0]),
+                np.concatenate([[a_p is not None], has]), 1, self.config.max_substep_s, aw2,
+                psd)
+
+    def seat_values(self, aw2: np.ndarray) -> tuple[dict, dict]:
+        """a_w (seat → axis → (T,)) and a_v (seat → (T,)), m/s², from a_w² (T, O), by the
+        arithmetic of `update`'s Metrics."""
+        a_w_all = np.sqrt(np.asarray(aw2, dtype=float))
+        a_w: dict[str, dict[str, np.ndarray]] = {}
+        for col, (loc, axis) in enumerate(self._axes):
+            a_w.setdefault(loc, {})[axis] = a_w_all[:, col]
+        a_v = {}
+        for loc, rows in self._seat_rows:
+            acc = np.zeros(a_w_all.shape[0])
+            for i, k in rows:
+                acc = acc + (k * a_w_all[:, i]) ** 2
+            a_v[loc] = np.sqrt(acc)
+        return a_w, a_v
 
     def update(self, t_s: float, v_mps: float, a_mps2: float | None = None) -> Metrics:
         """Metrics at a new state; raises ValueError on NaN/inf, negative speed or t not increasing."""

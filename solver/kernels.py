@@ -65,6 +65,18 @@ class Kernels:
               phi, h_t, ybuf, psd, aw2)
         PSD and a_w² from the mode states at distance s, speed v, acceleration a: the pair
         columns (g₁ + g₂, i(g₁ − g₂)) of the basis, one product, the contraction.
+    qs_real_run(two_pi_n, v, sig, wd, c, lr, powers, sections, coef_t, xr, xi, widx, q,
+                phi, h_t, w2, ybuf, psd, aw2)
+        ``qs_real`` for the T speeds v (T,) in one call: a_w² into aw2 (T, O); psd (T, O, N)
+        keeps every state's PSD, psd (1, O, N) is scratch.
+    evo_run(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t, v, a, has_a, k0,
+            max_step, powers, coef_t, xr, xi, widx, w2, q, phi, h_t, ybuf, psd, aw2)
+        ``evo_advance`` + ``evo_state`` along the states t, v, a, has_a (T,) from distance s0:
+        state k (k ≥ k0) is advanced from state k − 1 (when k > 0; the accelerations count
+        where both states have one) and evaluated (a = 0 where it has none) into row k − k0
+        of aw2 (and of psd when it has T − k0 rows, else psd (1, O, N) is scratch); k0 = 0
+        when state 0 is the start of the history, 1 when it is the state the modes are at.
+        Returns the distance at the last state, m.
     """
 
     name: str
@@ -72,6 +84,8 @@ class Kernels:
     qs_complex: Callable
     evo_advance: Callable
     evo_state: Callable
+    qs_real_run: Callable
+    evo_run: Callable
 
 
 def weighting_sections(weightings) -> np.ndarray:
@@ -226,7 +240,32 @@ def _np_evo_state(z1, z2, zr, two_pi_n, s, v, a, powers, coef_t, xr, xi, widx, w
     _np_contract(h_t, xr, xi, widx, w2, q, psd, aw2)
 
 
-NUMPY = Kernels("numpy", _np_qs_real, _np_qs_complex, _np_evo_advance, _np_evo_state)
+def _np_qs_real_run(two_pi_n, v, sig, wd, c, lr, powers, sections, coef_t, xr, xi, widx, q,
+                    phi, h_t, w2, ybuf, psd, aw2):
+    keep = psd.shape[0] == v.size
+    for k in range(v.size):
+        _np_qs_real(two_pi_n, v[k], sig, wd, c, lr, powers, sections, coef_t, xr, xi, widx, q,
+                    phi, h_t, w2, ybuf, psd[k if keep else 0], aw2[k])
+
+
+def _np_evo_run(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t, v, a, has_a, k0,
+                max_step, powers, coef_t, xr, xi, widx, w2, q, phi, h_t, ybuf, psd, aw2):
+    keep = psd.shape[0] == t.size - k0
+    s = s0
+    for k in range(k0, t.size):
+        if k > 0:
+            both = bool(has_a[k - 1] and has_a[k])
+            s += _np_evo_advance(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s,
+                                 t[k - 1], t[k], v[k - 1], v[k], a[k - 1] if both else 0.0,
+                                 a[k] if both else 0.0, both, max_step)
+        _np_evo_state(z1, z2, zr, two_pi_n, s, v[k], a[k] if has_a[k] else 0.0, powers, coef_t,
+                      xr, xi, widx, w2, q, phi, h_t, ybuf, psd[k - k0 if keep else 0],
+                      aw2[k - k0])
+    return s
+
+
+NUMPY = Kernels("numpy", _np_qs_real, _np_qs_complex, _np_evo_advance, _np_evo_state,
+                _np_qs_real_run, _np_evo_run)
 
 
 # --------------------------------------------------------------------------- numba backend
@@ -556,6 +595,32 @@ def _nb_evo_state(z1, z2, zr, two_pi_n, s, v, a, powers, coef_t, xr, xi, widx, w
     _nb_contract(h_t, xr, xi, widx, w2, q, ybuf, psd, aw2)
 
 
+@_jit
+def _nb_qs_real_run(two_pi_n, v, sig, wd, c, lr, powers, sections, coef_t, xr, xi, widx, q,
+                    phi, h_t, w2, ybuf, psd, aw2):
+    keep = psd.shape[0] == v.size
+    for k in range(v.size):
+        _nb_qs_real(two_pi_n, v[k], sig, wd, c, lr, powers, sections, coef_t, xr, xi, widx, q,
+                    phi, h_t, w2, ybuf, psd[k if keep else 0], aw2[k])
+
+
+@_jit
+def _nb_evo_run(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t, v, a, has_a, k0,
+                max_step, powers, coef_t, xr, xi, widx, w2, q, phi, h_t, ybuf, psd, aw2):
+    keep = psd.shape[0] == t.size - k0
+    s = s0
+    for k in range(k0, t.size):
+        if k > 0:
+            both = has_a[k - 1] and has_a[k]
+            s += _nb_evo_advance(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s,
+                                 t[k - 1], t[k], v[k - 1], v[k], a[k - 1] if both else 0.0,
+                                 a[k] if both else 0.0, both, max_step)
+        _nb_evo_state(z1, z2, zr, two_pi_n, s, v[k], a[k] if has_a[k] else 0.0, powers, coef_t,
+                      xr, xi, widx, w2, q, phi, h_t, ybuf, psd[k - k0 if keep else 0],
+                      aw2[k - k0])
+    return s
+
+
 def real_basis(omega, sig, wd, c, lr, powers, phi) -> None:
     """Real-form basis at s = iω, ω (N,) rad/s, into phi (m, 2, N): compiled when numba is
     there, else numpy (used by :meth:`solver.frf.RealForm.frf`)."""
@@ -566,7 +631,8 @@ def real_basis(omega, sig, wd, c, lr, powers, phi) -> None:
 
 
 NUMBA = (None if _numba is None else
-         Kernels("numba", _nb_qs_real, _nb_qs_complex, _nb_evo_advance, _nb_evo_state))
+         Kernels("numba", _nb_qs_real, _nb_qs_complex, _nb_evo_advance, _nb_evo_state,
+                 _nb_qs_real_run, _nb_evo_run))
 
 
 def kernels(backend: str = "auto") -> Kernels:

@@ -264,6 +264,22 @@ class QuasiStationaryEngine(_Engine):
     def warm_up(self) -> None:
         """Load (or compile) the kernels now, not on the first state (one throwaway call)."""
         self.evaluate(1.0, *self.new_outputs())
+        if self._real:
+            self.run(np.ones(1), self.new_outputs((1,))[1])
+
+    def run(self, v_mps: np.ndarray, aw2: np.ndarray, psd: np.ndarray | None = None) -> None:
+        """`evaluate` at the T speeds v (T,) in one call: a_w² into ``aw2`` (T, O), the PSDs
+        into ``psd`` (T, O, N) when given (else they are not kept)."""
+        v = np.ascontiguousarray(v_mps, dtype=float)
+        out = psd if psd is not None else self.new_outputs((1,))[0]
+        if not self._real:  # tabulated tables: one call per state
+            for k in range(v.size):
+                self.evaluate(v[k], out[k if psd is not None else 0], aw2[k])
+            return
+        self.k.qs_real_run(self.two_pi_n, v, self._sig, self._wd, self._c, self._lr,
+                           self._powers, self._sections, self._coef_t, self.xr, self.xi,
+                           self._widx, self.q, self._phi, self._h_t, self._w2, self._ybuf,
+                           out, aw2)
 
     def profile(self, v_mps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(T, O, N) PSDs and (T, O) a_w² at the speeds v (T,)."""
@@ -339,6 +355,25 @@ class EvolutionaryEngine(_Engine):
         state = self.start(1.0)
         self.advance(state, Interval(0.0, 1e-3, 1.0, 1.0, 0.0, 0.0), 1e-3)
         self.evaluate(state, 1.0, 0.0, *self.new_outputs())
+        self.run(state, np.array([0.0, 1e-3]), np.ones(2), np.zeros(2), np.ones(2, dtype=bool),
+                 0, 1e-3, self.new_outputs((2,))[1])
+
+    def run(self, state: ModeState, t_s, v_mps, a_mps2, has_a, k0: int, max_substep_s: float,
+            aw2: np.ndarray, psd: np.ndarray | None = None) -> None:
+        """`advance` + `evaluate` along T states (t, v, a, has_a: (T,); a = 0 is used where
+        has_a is false) in one call, ``state`` at state k0 − 1 (k0 = 1) or freshly
+        `start`-ed at state 0 (k0 = 0): a_w² of states k0.. into ``aw2`` (T − k0, O), the PSDs
+        into ``psd`` (T − k0, O, N) when given. ``state`` ends at the last state."""
+        t = np.ascontiguousarray(t_s, dtype=float)
+        v = np.ascontiguousarray(v_mps, dtype=float)
+        a = np.ascontiguousarray(a_mps2, dtype=float)
+        has = np.ascontiguousarray(has_a, dtype=np.bool_)
+        out = psd if psd is not None else self.new_outputs((1,))[0]
+        state.s_m = self.k.evo_run(state.z1, state.z2, state.zr, self._lam, self._lam_conj,
+                                   self._lr, self._scratch, self.two_pi_n, float(state.s_m), t, v,
+                                   a, has, int(k0), float(max_substep_s), self._powers,
+                                   self._coef_t, self.xr, self.xi, self._widx, self._w2, self.q,
+                                   self._phi, self._h_t, self._ybuf, out, aw2)
 
     def advance(self, state: ModeState, step: Interval, max_substep_s: float) -> float:
         """Advance ``state`` in place over ``step`` by exact sub-steps of ≤ max_substep_s;

@@ -41,9 +41,12 @@ from __future__ import annotations
 
 import importlib
 import math
+import operator
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
+
+import numpy as np
 
 from solver.road_id import vertical_acceleration
 
@@ -55,9 +58,12 @@ __all__ = [
     "SPEED_TYPES",
     "InputType",
     "accel_input",
+    "column_fields",
+    "extract_columns",
     "imu_accel_gravity_compensated",
     "imu_vertical",
     "imu_pitch_rad",
+    "imu_pitch_rad_array",
     "message_class",
     "normalise_type",
     "sample_time",
@@ -73,11 +79,15 @@ FLOAT_TYPES = ("std_msgs/msg/Float32", "std_msgs/msg/Float64")
 
 @dataclass(frozen=True)
 class InputType:
-    """A supported input message type: its ROS name and how to read ``(stamp_s, value)``."""
+    """A supported input message type: its ROS name and how to read ``(stamp_s, value)``;
+    ``value_field`` the dotted path of the value (the batch reader `extract_columns` reads it
+    from decoded columns), ``gravity`` true for the gravity-compensated Imu reader."""
 
     name: str  # "pkg/msg/Name"
     extract: Callable[[Any], tuple[float | None, float]]
     has_header: bool
+    value_field: str = ""
+    gravity: bool = False
 
 
 def normalise_type(name: str) -> str:
@@ -113,28 +123,20 @@ def sample_time(stamp_s: float | None, receive_s: float, use_header_stamp: bool 
     return stamp_s if (stamp_s is not None and use_header_stamp) else receive_s
 
 
-def _data(msg) -> tuple[float | None, float]:
-    return None, float(msg.data)
+def _input(name: str, value_field: str, has_header: bool = True) -> InputType:
+    """The `InputType` reading ``value_field`` (and the header stamp when it has one)."""
+    get = operator.attrgetter(value_field)
+    if has_header:
+        def extract(msg) -> tuple[float | None, float]:
+            return stamp_seconds(msg.header), float(get(msg))
+    else:
+        def extract(msg) -> tuple[float | None, float]:
+            return None, float(get(msg))
+    return InputType(name, extract, has_header, value_field)
 
 
-def _twist_stamped(msg) -> tuple[float | None, float]:
-    return stamp_seconds(msg.header), float(msg.twist.linear.x)
-
-
-def _twist_cov_stamped(msg) -> tuple[float | None, float]:
-    return stamp_seconds(msg.header), float(msg.twist.twist.linear.x)
-
-
-def _accel_stamped(msg) -> tuple[float | None, float]:
-    return stamp_seconds(msg.header), float(msg.accel.linear.x)
-
-
-def _accel_cov_stamped(msg) -> tuple[float | None, float]:
-    return stamp_seconds(msg.header), float(msg.accel.accel.linear.x)
-
-
-def _imu_raw(msg) -> tuple[float | None, float]:
-    return stamp_seconds(msg.header), float(msg.linear_acceleration.x)
+_IMU = _input("sensor_msgs/msg/Imu", "linear_acceleration.x")
+_imu_raw = _IMU.extract
 
 
 def imu_pitch_rad(orientation) -> float:
@@ -146,6 +148,16 @@ def imu_pitch_rad(orientation) -> float:
         raise ValueError(f"Imu orientation must be a unit quaternion, got norm {norm}")
     s = 2.0 * (w * y - z * x) / (norm * norm)
     return math.asin(max(-1.0, min(1.0, s)))
+
+
+def imu_pitch_rad_array(x, y, z, w) -> tuple[np.ndarray, np.ndarray]:
+    """`imu_pitch_rad` of many quaternions (arrays): ``(pitch, unit)``, ``unit`` false where
+    `imu_pitch_rad` raises (not a unit quaternion; pitch meaningless there)."""
+    norm = np.sqrt(x * x + y * y + z * z + w * w)
+    unit = np.isfinite(norm) & ~(np.abs(norm - 1.0) > 1e-3)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = 2.0 * (w * y - z * x) / (norm * norm)
+    return np.arcsin(np.clip(np.where(unit, s, 0.0), -1.0, 1.0)), unit
 
 
 def imu_accel_gravity_compensated(msg) -> tuple[float | None, float]:
@@ -180,23 +192,71 @@ def imu_vertical(msg, imu_gravity_compensation: str = "none") -> tuple[float | N
 
 SPEED_TYPES: dict[str, InputType] = {
     t.name: t for t in (
-        InputType("nav_msgs/msg/Odometry", _twist_cov_stamped, True),
-        InputType("geometry_msgs/msg/TwistWithCovarianceStamped", _twist_cov_stamped, True),
-        InputType("geometry_msgs/msg/TwistStamped", _twist_stamped, True),
-        InputType("std_msgs/msg/Float32", _data, False),
-        InputType("std_msgs/msg/Float64", _data, False),
+        _input("nav_msgs/msg/Odometry", "twist.twist.linear.x"),
+        _input("geometry_msgs/msg/TwistWithCovarianceStamped", "twist.twist.linear.x"),
+        _input("geometry_msgs/msg/TwistStamped", "twist.linear.x"),
+        _input("std_msgs/msg/Float32", "data", has_header=False),
+        _input("std_msgs/msg/Float64", "data", has_header=False),
     )
 }
 
 ACCEL_TYPES: dict[str, InputType] = {
     t.name: t for t in (
-        InputType("geometry_msgs/msg/AccelWithCovarianceStamped", _accel_cov_stamped, True),
-        InputType("geometry_msgs/msg/AccelStamped", _accel_stamped, True),
-        InputType("sensor_msgs/msg/Imu", _imu_raw, True),
-        InputType("std_msgs/msg/Float32", _data, False),
-        InputType("std_msgs/msg/Float64", _data, False),
+        _input("geometry_msgs/msg/AccelWithCovarianceStamped", "accel.accel.linear.x"),
+        _input("geometry_msgs/msg/AccelStamped", "accel.linear.x"),
+        _IMU,
+        _input("std_msgs/msg/Float32", "data", has_header=False),
+        _input("std_msgs/msg/Float64", "data", has_header=False),
     )
 }
+
+_STAMP = ("header.stamp.sec", "header.stamp.nanosec")
+_IMU_FIELDS = ("orientation.x", "orientation.y", "orientation.z", "orientation.w",
+               "orientation_covariance[0]", "linear_acceleration.x", "linear_acceleration.y",
+               "linear_acceleration.z")
+
+
+def column_fields(spec: InputType) -> tuple[str, ...]:
+    """The fields `extract_columns` needs decoded for `spec` (an Imu: also the orientation and
+    the whole linear acceleration, for the gravity compensation and `imu_vertical`)."""
+    stamp = _STAMP if spec.has_header else ()
+    return stamp + (spec.value_field,) + (_IMU_FIELDS if spec.name == _IMU.name else ())
+
+
+def extract_columns(spec: InputType, cols: dict, imu_gravity_compensation: str = "none"):
+    """`InputType.extract` and, for an Imu, `imu_vertical` on decoded columns
+    (`ride_comfort_node.messages.cdr.decode_columns` of `column_fields`), all rows at once.
+
+    Returns ``(stamp_s, value, vertical, ok)`` (K,): stamp NaN where `extract` gives None;
+    vertical None unless Imu (NaN where `imu_vertical` raises); ``ok`` false where `extract`
+    raises (read those messages one by one for its error).
+    """
+    value = np.asarray(cols[spec.value_field], dtype=float)
+    ok = np.ones(value.size, dtype=bool)
+    stamp = np.full(value.size, np.nan)
+    if spec.has_header:
+        sec = cols["header.stamp.sec"].astype(np.int64)
+        nsec = cols["header.stamp.nanosec"].astype(np.int64)
+        stamp = np.where((sec == 0) & (nsec == 0), np.nan, sec + nsec * 1e-9)
+    if spec.name != _IMU.name:
+        return stamp, value, None, ok
+    f = np.stack([cols[f"linear_acceleration.{k}"] for k in "xyz"], axis=-1).astype(float)
+    q = np.stack([cols[f"orientation.{k}"] for k in "xyzw"], axis=-1).astype(float)
+    has_q = cols["orientation_covariance[0]"] != -1.0
+    pitch, unit = imu_pitch_rad_array(*q.T)
+    if spec.gravity:
+        ok = has_q & unit
+        value = value + G_MPS2 * np.sin(pitch)
+    vertical = np.full(value.size, np.nan)
+    if imu_gravity_compensation == "orientation":
+        # vertical_acceleration's own unit test (|norm - 1| < 1e-3 on the normalised sum)
+        norm = np.sqrt((q * q).sum(axis=-1))
+        use = has_q & (np.abs(norm - 1.0) < 1e-3)
+        if use.any():
+            vertical[use] = vertical_acceleration(f[use], q[use])
+    else:
+        vertical = vertical_acceleration(f)
+    return stamp, value, vertical, ok
 
 
 def speed_input(type_name: str) -> InputType:
@@ -216,5 +276,5 @@ def accel_input(type_name: str, imu_gravity_compensation: str = "none") -> Input
         raise ValueError(f"imu_gravity_compensation must be one of {list(IMU_GRAVITY_MODES)}, "
                          f"got {imu_gravity_compensation!r}")
     if name == "sensor_msgs/msg/Imu" and imu_gravity_compensation == "orientation":
-        return InputType(name, imu_accel_gravity_compensated, True)
+        return InputType(name, imu_accel_gravity_compensated, True, _IMU.value_field, True)
     return ACCEL_TYPES[name]

@@ -12,11 +12,14 @@ samples instead of discarding all of them as older than ``accel_timeout_s``.
 
 from __future__ import annotations
 
+import dataclasses
 from collections import deque
 from dataclasses import dataclass, field
 from statistics import median
 
-__all__ = ["ClockCheck"]
+import numpy as np
+
+__all__ = ["ClockCheck", "accel_times"]
 
 
 @dataclass
@@ -67,3 +70,30 @@ class ClockCheck:
     def accel_time(self, t_s: float) -> float:
         """An acceleration time mapped onto the speed's clock (unchanged unless mixed)."""
         return t_s + self.offset_s() if self.mixed() else t_s
+
+
+def accel_times(check: ClockCheck, is_speed, t_s, now_s) -> np.ndarray:
+    """The batch form of `ClockCheck.observe` + `ClockCheck.accel_time` over a whole stream in
+    receive order, from a fresh check with the settings of `check`: the sample times (K,), s,
+    acceleration samples mapped onto the speed's clock as the pipeline maps them one by one.
+
+    A median lies within its window, so no offset can exceed the largest difference between
+    any acceleration lag and any speed lag: when that is within ``tolerance_s`` no time moves.
+    Otherwise the samples go through a fresh check one by one.
+    """
+    sp = np.asarray(is_speed, dtype=bool)
+    t = np.array(t_s, dtype=float)
+    lag = np.asarray(now_s, dtype=float) - t
+    if not sp.any() or sp.all():
+        return t
+    ls, la = lag[sp], lag[~sp]
+    bound = max(abs(la.max() - ls.min()), abs(la.min() - ls.max()))
+    if bound <= check.tolerance_s:  # False for NaN: then one by one
+        return t
+    fresh = dataclasses.replace(check)
+    for k in range(t.size):
+        stream = "speed" if sp[k] else "accel"
+        fresh.observe(stream, float(t[k]), float(now_s[k]))
+        if not sp[k]:
+            t[k] = fresh.accel_time(float(t[k]))
+    return t

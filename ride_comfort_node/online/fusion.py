@@ -7,6 +7,11 @@ last correction; a speed sample z then corrects it with gain ``K = P / (P + σ_v
 fresh acceleration (none received, or older than ``accel_timeout_s``) nothing is propagated and
 K = 1: the output is the measured speed itself. With ``σ_v = 0`` every speed sample is taken as
 exact. Propagated speeds are floored at 0 m/s: a braking vehicle stops, it does not reverse.
+
+The rule is written once, as scalar step functions on a state vector (`fuse_speed`,
+`fuse_accel`; NaN stands for "none"): `SpeedAccelFilter` runs them interpreted, one sample at
+a time (the node), and `fuse_stream` runs the same functions compiled with numba over a whole
+stream of samples (the replay's batch form; plain Python without numba).
 """
 
 from __future__ import annotations
@@ -14,7 +19,156 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["SpeedAccelFilter"]
+import numpy as np
+
+__all__ = ["SpeedAccelFilter", "forget_accel", "fresh_accel", "fuse_accel", "fuse_speed",
+           "fuse_stream", "new_state", "reset_state"]
+
+try:  # numba compiles the same step functions for the batch form; without it they run as is
+    from numba import njit as _njit
+    from numba.extending import register_jitable as _both
+except ImportError:
+    _njit = None
+
+    def _both(fn):
+        return fn
+
+
+# fields of the state vector (NaN: none)
+_T, _V, _TC, _VAR, _DR, _A, _TA = range(7)
+_NONE = math.nan
+
+
+def new_state() -> list[float]:
+    """A filter state with no speed and no acceleration yet (see `fuse_speed`)."""
+    return [_NONE, _NONE, _NONE, math.inf, 0.0, _NONE, _NONE]
+
+
+@_both
+def reset_state(s) -> None:
+    """Forget the speed and the acceleration of state ``s`` (in place)."""
+    s[_T] = _NONE
+    s[_V] = _NONE
+    s[_TC] = _NONE
+    s[_A] = _NONE
+    s[_TA] = _NONE
+    s[_VAR] = math.inf
+    s[_DR] = 0.0
+
+
+@_both
+def forget_accel(s) -> None:
+    """Drop the held acceleration of state ``s``; the speed stays."""
+    s[_A] = _NONE
+    s[_TA] = _NONE
+
+
+@_both
+def fresh_accel(s, t_s: float, timeout_s: float) -> float:
+    """The held acceleration if at most ``timeout_s`` old at ``t_s``, else NaN."""
+    if math.isnan(s[_A]) or math.isnan(s[_TA]):
+        return _NONE
+    if t_s - s[_TA] > timeout_s:
+        return _NONE
+    return s[_A]
+
+
+@_both
+def _propagate(s, t_s: float, timeout_s: float) -> None:
+    if math.isnan(s[_T]) or math.isnan(s[_V]) or t_s <= s[_T]:
+        return
+    a = fresh_accel(s, s[_T], timeout_s)
+    if not math.isnan(a):
+        # the held acceleration is valid up to timeout_s after its stamp
+        t_valid = min(t_s, s[_TA] + timeout_s)
+        s[_V] = max(0.0, s[_V] + a * (t_valid - s[_T]))
+    if math.isnan(a) or math.isnan(fresh_accel(s, t_s, timeout_s)):
+        s[_DR] = 1.0  # no model of the speed in between: trust the next sample
+    s[_T] = t_s
+
+
+@_both
+def fuse_speed(s, t_s: float, v_mps: float, speed_noise_mps: float, accel_noise_mps2: float,
+               timeout_s: float) -> None:
+    """Fuse a speed sample into state ``s`` (in place); the state is then at ``s[0]`` with
+    speed ``s[1]`` and acceleration ``fresh_accel(s, s[0], timeout_s)``."""
+    _propagate(s, t_s, timeout_s)
+    r = speed_noise_mps**2
+    if math.isnan(s[_V]) or s[_DR] != 0.0 or r == 0.0:
+        s[_V] = v_mps
+        s[_VAR] = r
+    else:
+        tau = t_s - s[_TC]
+        var = s[_VAR] + (accel_noise_mps2 * tau) ** 2
+        gain = var / (var + r)
+        s[_V] = max(0.0, s[_V] + gain * (v_mps - s[_V]))
+        s[_VAR] = (1.0 - gain) * var
+    s[_T] = t_s if math.isnan(s[_T]) else max(t_s, s[_T])
+    s[_TC] = s[_T]
+    s[_DR] = 0.0
+
+
+@_both
+def fuse_accel(s, t_s: float, a_mps2: float, timeout_s: float) -> bool:
+    """Take an acceleration sample into state ``s`` (in place); True when it gives a state
+    (``s[0]``, speed ``s[1]``, the held acceleration ``s[5]``): there is a speed and the sample
+    is after the filter's time."""
+    newer = not math.isnan(s[_T]) and t_s > s[_T]
+    if newer:
+        _propagate(s, t_s, timeout_s)
+    if math.isnan(s[_TA]) or t_s >= s[_TA]:
+        s[_A] = a_mps2
+        s[_TA] = t_s
+    return newer and not math.isnan(s[_V])
+
+
+def _fuse_stream(is_speed, t_s, value, reset, forget, speed_noise_mps, accel_noise_mps2,
+                 timeout_s, st, sv, sa, made):
+    s = np.empty(7)
+    reset_state(s)
+    for k in range(t_s.size):
+        if reset[k]:
+            reset_state(s)
+        if forget[k]:
+            forget_accel(s)
+        if is_speed[k]:
+            fuse_speed(s, t_s[k], value[k], speed_noise_mps, accel_noise_mps2, timeout_s)
+            a = fresh_accel(s, s[_T], timeout_s)
+            made[k] = True
+        else:
+            made[k] = fuse_accel(s, t_s[k], value[k], timeout_s)
+            a = s[_A]
+        st[k] = s[_T]
+        sv[k] = s[_V]
+        sa[k] = a
+
+
+_fuse_stream_run = _fuse_stream if _njit is None else _njit(cache=True, nogil=True)(_fuse_stream)
+
+
+def fuse_stream(is_speed, t_s, value, reset, forget, speed_noise_mps: float,
+                accel_noise_mps2: float, accel_timeout_s: float):
+    """The filter over a whole stream of accepted samples in receive order, from no state.
+
+    is_speed (K,) bool (else an acceleration sample), t_s (K,) s, value (K,) m/s or m/s^2;
+    reset (K,): `SpeedAccelFilter.reset` before the sample; forget (K,):
+    `SpeedAccelFilter.forget_accel` before it. Returns ``(made, t_s, v_mps, a_mps2)`` (K,):
+    whether the sample gave a state (a speed sample always does; an acceleration sample as
+    `SpeedAccelFilter.on_accel`) and that state, acceleration NaN where none.
+    """
+    n = len(t_s)
+    st, sv, sa = np.empty(n), np.empty(n), np.empty(n)
+    made = np.zeros(n, dtype=np.bool_)
+    _fuse_stream_run(np.ascontiguousarray(is_speed, dtype=np.bool_),
+                     np.ascontiguousarray(t_s, dtype=float), np.ascontiguousarray(value, dtype=float),
+                     np.ascontiguousarray(reset, dtype=np.bool_),
+                     np.ascontiguousarray(forget, dtype=np.bool_), float(speed_noise_mps),
+                     float(accel_noise_mps2), float(accel_timeout_s), st, sv, sa, made)
+    return made, st, sv, sa
+
+
+def _opt(x: float) -> float | None:
+    return None if math.isnan(x) else x
 
 
 @dataclass
@@ -38,21 +192,40 @@ class SpeedAccelFilter:
     accel_timeout_s: float = 0.2
 
     def __post_init__(self) -> None:
-        self.reset()
+        self._s = new_state()
 
     def reset(self) -> None:
         """Forget the state (no speed yet, no acceleration)."""
-        self.t_s: float | None = None  # time of the estimate
-        self.v_mps: float | None = None
-        self.t_corr_s: float | None = None  # time of the last speed correction
-        self.var_post_m2ps2 = math.inf  # variance after that correction
-        self.dead_reckoned = False  # True when propagated without a fresh acceleration
-        self.a_mps2: float | None = None  # held acceleration
-        self.t_a_s: float | None = None  # its stamp
+        reset_state(self._s)
 
     def forget_accel(self) -> None:
         """Drop the held acceleration (its stream had a gap or a reset); the speed stays."""
-        self.a_mps2 = self.t_a_s = None
+        forget_accel(self._s)
+
+    @property
+    def t_s(self) -> float | None:
+        """Time of the estimate, s (None before the first speed)."""
+        return _opt(self._s[_T])
+
+    @property
+    def v_mps(self) -> float | None:
+        """The speed estimate, m/s."""
+        return _opt(self._s[_V])
+
+    @property
+    def a_mps2(self) -> float | None:
+        """The held acceleration, m/s^2."""
+        return _opt(self._s[_A])
+
+    @property
+    def t_a_s(self) -> float | None:
+        """Stamp of the held acceleration, s."""
+        return _opt(self._s[_TA])
+
+    @property
+    def dead_reckoned(self) -> bool:
+        """True when propagated without a fresh acceleration."""
+        return self._s[_DR] != 0.0
 
     def configure(self, speed_noise_mps: float, accel_noise_mps2: float,
                   accel_timeout_s: float) -> None:
@@ -62,48 +235,19 @@ class SpeedAccelFilter:
 
     def fresh_accel(self, t_s: float) -> float | None:
         """The held acceleration if it is at most `accel_timeout_s` old at `t_s`, else None."""
-        if self.a_mps2 is None or self.t_a_s is None:
-            return None
-        if t_s - self.t_a_s > self.accel_timeout_s:
-            return None
-        return self.a_mps2
-
-    def _propagate(self, t_s: float) -> None:
-        if self.t_s is None or self.v_mps is None or t_s <= self.t_s:
-            return
-        a = self.fresh_accel(self.t_s)
-        if a is not None:
-            # the held acceleration is valid up to accel_timeout_s after its stamp
-            t_valid = min(t_s, self.t_a_s + self.accel_timeout_s)
-            self.v_mps = max(0.0, self.v_mps + a * (t_valid - self.t_s))
-        if a is None or self.fresh_accel(t_s) is None:
-            self.dead_reckoned = True  # no model of the speed in between: trust the next sample
-        self.t_s = t_s
+        return _opt(fresh_accel(self._s, t_s, self.accel_timeout_s))
 
     def on_speed(self, t_s: float, v_mps: float) -> tuple[float, float, float | None]:
         """Fuse a speed sample; returns the state ``(t_s, v_mps, a_mps2 or None)`` at `t_s`."""
-        self._propagate(t_s)
-        r = self.speed_noise_mps**2
-        if self.v_mps is None or self.dead_reckoned or r == 0.0:
-            self.v_mps, self.var_post_m2ps2 = float(v_mps), r
-        else:
-            tau = t_s - self.t_corr_s
-            var = self.var_post_m2ps2 + (self.accel_noise_mps2 * tau) ** 2
-            gain = var / (var + r)
-            self.v_mps = max(0.0, self.v_mps + gain * (float(v_mps) - self.v_mps))
-            self.var_post_m2ps2 = (1.0 - gain) * var
-        self.t_s = t_s if self.t_s is None else max(t_s, self.t_s)
-        self.t_corr_s, self.dead_reckoned = self.t_s, False
-        return self.t_s, self.v_mps, self.fresh_accel(self.t_s)
+        s = self._s
+        fuse_speed(s, float(t_s), float(v_mps), self.speed_noise_mps, self.accel_noise_mps2,
+                   self.accel_timeout_s)
+        return s[_T], s[_V], self.fresh_accel(s[_T])
 
     def on_accel(self, t_s: float, a_mps2: float) -> tuple[float, float, float | None] | None:
         """Take an acceleration sample; returns the propagated state at `t_s`, or None when
         there is no speed yet or the sample is not after the filter's time."""
-        newer = self.t_s is not None and t_s > self.t_s
-        if newer:
-            self._propagate(t_s)
-        if self.t_a_s is None or t_s >= self.t_a_s:
-            self.a_mps2, self.t_a_s = float(a_mps2), t_s
-        if self.v_mps is None or not newer:
+        s = self._s
+        if not fuse_accel(s, float(t_s), float(a_mps2), self.accel_timeout_s):
             return None
-        return self.t_s, self.v_mps, self.a_mps2
+        return s[_T], s[_V], s[_A]

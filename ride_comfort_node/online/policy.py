@@ -31,6 +31,9 @@ burst                  stamp - last processed < min_interval_s      reject (deci
 The burst rule is applied by the caller to processed states (`InputPolicy.check_burst`),
 since a state may come from either input. A rejected sample does not move the topic's
 "previous stamp"; a reset or accepted one does.
+
+`decide_stream` is the batch form (the replay): the decisions on a whole stream at once, the
+same as `check_speed` / `check_accel` sample by sample.
 """
 
 from __future__ import annotations
@@ -39,7 +42,10 @@ import math
 from collections import Counter
 from dataclasses import dataclass, field
 
-__all__ = ["Decision", "InputPolicy", "PolicyConfig"]
+import numpy as np
+
+__all__ = ["ACCEPT", "REJECT", "REPAIR", "RESET", "Decision", "InputPolicy", "PolicyConfig",
+           "decide_stream"]
 
 
 @dataclass(frozen=True)
@@ -155,3 +161,62 @@ class InputPolicy:
     def _count(self, d: Decision) -> Decision:
         self.counters[d.reason] += 1
         return d
+
+
+#: action codes of `decide_stream`
+REJECT, ACCEPT, REPAIR, RESET = 0, 1, 2, 3
+_CODES = {"reject": REJECT, "accept": ACCEPT, "repair": REPAIR, "reset": RESET}
+
+
+def decide_stream(config: PolicyConfig, stream: str, t_s, x) -> tuple[np.ndarray, np.ndarray,
+                                                                       Counter]:
+    """The decisions of a fresh `InputPolicy` on a whole stream ("speed" or "accel"): stamps
+    `t_s` (K,) s and values `x` (K,) in arrival order, as K calls of `check_speed` /
+    `check_accel` give them. Returns ``(action, value, counters)``: action (K,) codes
+    `REJECT` / `ACCEPT` / `REPAIR` / `RESET`, the (possibly repaired) values, and the counts.
+
+    Vectorised when the stamps left after the value rules strictly increase (then no sample
+    is a duplicate or goes back, and resets are the large gaps); otherwise every sample goes
+    through the per-sample rule.
+    """
+    t, v = np.asarray(t_s, dtype=float), np.asarray(x, dtype=float)
+    c = config
+    finite = np.isfinite(t) & np.isfinite(v)
+    with np.errstate(invalid="ignore"):
+        if stream == "speed":
+            neg = finite & (v < -c.negative_speed_tolerance_mps)
+            repaired = finite & ~neg & (v < 0.0)
+            rejects = {"negative_speed": neg, "implausible_speed": finite & (v > c.max_speed_mps)}
+        else:
+            repaired = np.zeros(v.shape, dtype=bool)
+            rejects = {"implausible_accel": finite & (np.abs(v) > c.max_accel_mps2)}
+    kept = finite.copy()
+    for mask in rejects.values():
+        kept &= ~mask
+    idx = np.flatnonzero(kept)
+    step = np.diff(t[idx])
+    if not np.all(step > 0.0):
+        return _decide_each(config, stream, t, v)
+    gap = np.zeros(v.shape, dtype=bool)
+    gap[idx[1:]] = step > c.max_gap_s
+    action = np.full(v.shape, REJECT, dtype=np.int8)
+    action[kept] = ACCEPT
+    action[kept & repaired] = REPAIR
+    action[gap] = RESET
+    counts = {"non_finite": int((~finite).sum()), "large_gap": int(gap.sum()),
+              "negative_speed_repaired": int((kept & repaired).sum()),
+              **{why: int(m.sum()) for why, m in rejects.items()}}
+    return action, np.where(kept & repaired, 0.0, v), Counter({k: n for k, n in counts.items()
+                                                                if n})
+
+
+def _decide_each(config: PolicyConfig, stream: str, t, v):
+    """`decide_stream` sample by sample through the per-sample rule."""
+    policy = InputPolicy(config)
+    check = policy.check_speed if stream == "speed" else policy.check_accel
+    action = np.empty(v.shape, dtype=np.int8)
+    value = np.empty(v.shape)
+    for k, (tk, vk) in enumerate(zip(t.tolist(), v.tolist())):
+        d = check(tk, vk)
+        action[k], value[k] = _CODES[d.action], d.value
+    return action, value, policy.counters

@@ -22,13 +22,15 @@ import numpy as np
 import yaml
 from mcap.records import Channel, Message, Metadata, Schema
 
-from ride_comfort_node.messages.cdr import deserialize
+from ride_comfort_node.messages.cdr import decode_columns, deserialize
 from ride_comfort_node.messages.registry import (
     ACCEL_TYPES,
     FLOAT_TYPES,
     SPEED_TYPES,
     InputType,
     accel_input,
+    column_fields,
+    extract_columns,
     imu_vertical,
     normalise_type,
     speed_input,
@@ -281,44 +283,66 @@ def _series(msgs: list[RawMessage], positions: list[int], topic: str, report: Re
     """The samples of one topic, read by the registry's `spec` exactly as the node reads them;
     a message that cannot be deserialised or read is skipped and counted in the report.
     ``positions`` are the messages' places in the whole log (file order). For an Imu the
-    vertical acceleration is read too (`Series.vertical`)."""
-    msgtype = report.topics[topic]
-    file_pos = np.empty(len(msgs), dtype=np.int64)
-    t = np.empty(len(msgs))
-    v = np.empty(len(msgs))
-    vert = np.full(len(msgs), np.nan) if msgtype == "sensor_msgs/msg/Imu" else None
-    log_ns = np.empty(len(msgs), dtype=np.int64)
-    data: list[bytes] = []
-    k = 0
-    bad: dict[str, int] = {}
-    for m, at in zip(msgs, positions):
-        if not 0 <= m.log_time_ns < _INT64_END:  # a damaged time in a file without CRCs
-            bad["with a log time beyond int64 ns"] = bad.get("with a log time beyond int64 ns", 0) + 1
-            continue
-        try:
-            msg = deserialize(m.data, msgtype)
-        except Exception:  # noqa: BLE001 - a corrupt message is skipped and counted
-            bad["failed to deserialise"] = bad.get("failed to deserialise", 0) + 1
-            continue
-        try:
-            stamp_s, v[k] = spec.extract(msg)
-        except (ValueError, AttributeError, TypeError) as exc:  # as the node: unreadable
-            why = f"unreadable ({exc})"
-            bad[why] = bad.get(why, 0) + 1
-            continue
-        if vert is not None:
-            try:
-                vert[k] = imu_vertical(msg, imu_gravity_compensation)[1]
-            except (ValueError, AttributeError, TypeError):
-                vert[k] = np.nan  # counted by the pipeline as a non-finite vertical sample
-        # No or a zero header stamp (unset by the publisher): the log (receive) time instead.
-        t[k] = stamp_s if stamp_s is not None else m.log_time_ns * 1e-9
-        log_ns[k] = m.log_time_ns
-        file_pos[k] = at
-        data.append(m.data)
-        k += 1
-    for why, n in bad.items():
-        report.problems.append(f"{topic}: {n} message(s) of {msgtype} {why}, skipped")
-    return Series(topic, msgtype, t[:k], v[:k], log_ns[:k], data, file_pos[:k],
-                  None if vert is None else vert[:k])
+    vertical acceleration is read too (`Series.vertical`).
 
+    The messages are decoded all at once where their layout allows
+    (`ride_comfort_node.messages.cdr.decode_columns`, `registry.extract_columns`), the others
+    one by one through rosbags and `spec.extract` (the same values, and the errors)."""
+    msgtype = report.topics[topic]
+    n = len(msgs)
+    log_u64 = np.fromiter((m.log_time_ns for m in msgs), dtype=np.uint64, count=n)
+    in_range = log_u64 < np.uint64(_INT64_END)
+    lt = np.where(in_range, log_u64, 0).astype(np.int64)
+    datas = [m.data for m in msgs]
+    t, v = np.full(n, np.nan), np.full(n, np.nan)
+    vert = np.full(n, np.nan) if msgtype == "sensor_msgs/msg/Imu" else None
+    done = np.zeros(n, dtype=bool)
+    try:
+        ok, cols = decode_columns(datas, msgtype, column_fields(spec))
+    except ValueError:  # a layout without column decoding: every message one by one
+        ok = None
+    if ok is not None:
+        stamp, value, vertical, readable = extract_columns(spec, cols, imu_gravity_compensation)
+        done = ok & readable & in_range
+        t[done], v[done] = stamp[done], value[done]
+        if vert is not None:
+            vert[done] = vertical[done]
+    good = done.copy()
+    bad: dict[str, int] = {}
+    for k in np.flatnonzero(~done).tolist():
+        why = _one(msgs[k], msgtype, spec, imu_gravity_compensation, t, v, vert, k)
+        if why is None:
+            good[k] = True
+        else:
+            bad[why] = bad.get(why, 0) + 1
+    for why, count in bad.items():
+        report.problems.append(f"{topic}: {count} message(s) of {msgtype} {why}, skipped")
+    # No or a zero header stamp (unset by the publisher): the log (receive) time instead.
+    t = np.where(np.isnan(t) & good, lt * 1e-9, t)
+    return Series(topic, msgtype, t[good], v[good], lt[good],
+                  [d for d, g in zip(datas, good.tolist()) if g],
+                  np.asarray(positions, dtype=np.int64)[good] if n else np.zeros(0, np.int64),
+                  None if vert is None else vert[good])
+
+
+def _one(m: RawMessage, msgtype: str, spec: InputType, imu_gravity_compensation: str, t, v,
+         vert, k: int) -> str | None:
+    """Read message k one by one into t, v, vert (t NaN: no stamp); the reason it is skipped,
+    or None."""
+    if not 0 <= m.log_time_ns < _INT64_END:  # a damaged time in a file without CRCs
+        return "with a log time beyond int64 ns"
+    try:
+        msg = deserialize(m.data, msgtype)
+    except Exception:  # noqa: BLE001 - a corrupt message is skipped and counted
+        return "failed to deserialise"
+    try:
+        stamp_s, v[k] = spec.extract(msg)
+    except (ValueError, AttributeError, TypeError) as exc:  # as the node: unreadable
+        return f"unreadable ({exc})"
+    if vert is not None:
+        try:
+            vert[k] = imu_vertical(msg, imu_gravity_compensation)[1]
+        except (ValueError, AttributeError, TypeError):
+            vert[k] = np.nan  # counted by the pipeline as a non-finite vertical sample
+    t[k] = np.nan if stamp_s is None else stamp_s
+    return None

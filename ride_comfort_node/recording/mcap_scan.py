@@ -41,6 +41,8 @@ _OP_KEEP = {0x03, 0x04, 0x05, 0x0C}
 _KNOWN_OPS = set(range(0x01, 0x10))
 _COMPRESSIONS = {"", "zstd", "lz4"}
 _PARSERS = {0x03: Schema, 0x04: Channel, 0x05: Message, 0x0C: Metadata}
+#: a Message record's fixed fields: channel id, sequence, log time, publish time
+_MESSAGE_HEAD = struct.Struct("<HIQQ")
 
 
 @dataclass
@@ -83,7 +85,14 @@ def _inner_records(data: bytes) -> tuple[list[Record], bool]:
         if pos + 9 + length > end:
             return out, False
         cls = _PARSERS.get(op)
-        if cls is not None:
+        if cls is Message:  # the bulk of a log: its fixed fields unpacked directly
+            if length < _MESSAGE_HEAD.size:
+                return out, False
+            channel, seq, log_time, publish_time = _MESSAGE_HEAD.unpack_from(data, pos + 9)
+            out.append(Message(channel_id=channel, log_time=log_time,
+                               data=data[pos + 9 + _MESSAGE_HEAD.size:pos + 9 + length],
+                               publish_time=publish_time, sequence=seq))
+        elif cls is not None:
             stream = ReadDataStream(io.BytesIO(data[pos + 9:pos + 9 + length]))
             try:
                 rec = cls.read(stream, length) if cls is Message else cls.read(stream)

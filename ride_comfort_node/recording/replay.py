@@ -23,11 +23,12 @@ from pathlib import Path
 import numpy as np
 
 from ride_comfort_node.messages.registry import sample_time
+from ride_comfort_node.online.batch import pipeline_states
 from ride_comfort_node.online.engine import build_estimator
 from ride_comfort_node.online.params import NodeParams
 from ride_comfort_node.online.pipeline import Pipeline
 from ride_comfort_node.recording import sinks as recording
-from ride_comfort_node.recording.drivelog import DriveLog, read_drive_log
+from ride_comfort_node.recording.drivelog import DriveLog, Series, read_drive_log
 from solver.comfort import comfort_label, vdv_from_sigma
 from solver.estimator import Metrics
 from solver.road_id import RoadEstimate
@@ -261,15 +262,20 @@ class _SinkProcess:
         self.t_mcap = self.t_rr = 0.0
 
     def metrics(self, pos: int, m) -> None:
+        """Queue the Metrics of the state produced by the input received pos-th."""
         self._rows.append((pos, m))
         if len(self._rows) >= self._batch:
             self._send()
+
+    def put(self, batch: dict) -> None:
+        """Send a batch of states as arrays (the keys `_decode` reads)."""
+        self._feed.put(batch)
 
     def _send(self) -> None:
         rows, self._rows = self._rows, []
         first = rows[0][1]
         keys = [(s, ax) for s, axes in first.a_w.items() for ax in axes]
-        self._feed.put({
+        self.put({
             "pos": np.array([p for p, _ in rows]),
             "t": np.array([m.t_s for _, m in rows]),
             "v": np.array([m.v_mps for _, m in rows]),
@@ -302,6 +308,237 @@ class _SinkProcess:
             raise RuntimeError(f"recording failed in the sink process:\n{err}")
 
 
+@dataclass
+class _Inputs:
+    """The log's input messages in receive order: merged by log time; equal log times (a
+    recorder on a coarse or simulated clock) keep the order the recorder wrote them in, else
+    speed first. ``order[pos]`` indexes the concatenation [speed, accel] of the series;
+    ``is_speed``, ``index`` (into its series), ``log_ns`` per concatenated message."""
+
+    speed: Series
+    accel: Series | None
+    order: np.ndarray
+    is_speed: np.ndarray
+    index: np.ndarray
+    log_ns: np.ndarray
+
+    @classmethod
+    def of(cls, log: DriveLog) -> _Inputs:
+        series = [log.speed] + ([log.accel] if log.accel is not None else [])
+        kind = np.concatenate([np.full(x.t_s.size, k, dtype=np.int8) for k, x in enumerate(series)])
+        pos = np.concatenate([x.file_pos if x.file_pos is not None
+                              else np.zeros(x.t_s.size, dtype=np.int64) for x in series])
+        lt = np.concatenate([x.log_ns for x in series])
+        idx = np.concatenate([np.arange(x.t_s.size) for x in series])
+        return cls(log.speed, log.accel, np.lexsort((kind, pos, lt)), kind == 0, idx, lt)
+
+    def at(self, pos: int):
+        """(topic, msgtype, log time ns, CDR bytes) of the message received pos-th."""
+        j = self.order[pos]
+        ser = self.speed if self.is_speed[j] else self.accel
+        return ser.topic, ser.msgtype, int(self.log_ns[j]), ser.data[self.index[j]]
+
+    def stamp_at(self, pos: int) -> int:
+        """Log time (ns) of the message received pos-th."""
+        return int(self.log_ns[self.order[pos]])
+
+    def arrays(self, use_header_stamp: bool):
+        """(is_speed, t_s, value, now_s) (K,) in receive order: t_s the time the node takes a
+        sample at (`sample_time`: its stamp, or its receive time), now_s the receive time."""
+        stamps = np.concatenate([self.speed.t_s] + ([self.accel.t_s] if self.accel else []))
+        values = np.concatenate([self.speed.values] + ([self.accel.values] if self.accel else []))
+        o = self.order
+        now = self.log_ns[o] * 1e-9
+        return self.is_speed[o], sample_time(stamps[o], now, use_header_stamp), values[o], now
+
+
+@dataclass
+class _History:
+    """What a replay run collected: state histories, pipeline counts, timings."""
+
+    t_s: np.ndarray
+    v_mps: np.ndarray
+    a_mps2: np.ndarray
+    a_w: dict
+    a_v: dict
+    stats: dict
+    road_rows: list = field(default_factory=list)
+    road_text: list = field(default_factory=list)
+
+
+def _output_folders(*targets) -> None:
+    """Create the output folders now (fail now, not after the log)."""
+    for target in targets:
+        if target is not None:
+            folder = Path(target).parent
+            try:
+                folder.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise FileNotFoundError(f"cannot create output folder {folder}: {exc}") from None
+
+
+def _open_sinks(params, engine, log: DriveLog, inputs: _Inputs, out_mcap, rrd, rerun_sink):
+    """The sinks of the run: ``_InlineSinks`` with a live Rerun sink, else the file sinks in a
+    ``_SinkProcess``, else None."""
+    _output_folders(out_mcap, rrd)
+    n_grid = engine.estimator.n_cycles_per_m
+    make_mcap = make_rr = None
+    if out_mcap is not None:
+        meta = {"input_log": str(log.path), "speed_topic": log.speed.topic,
+                "accel_topic": log.accel.topic if log.accel is not None else ""}
+
+        def make_mcap():
+            return recording.mcap_sink(out_mcap, params, engine, meta)
+
+    if rerun_sink is None and rrd is not None:
+        # the whole spectrogram image is re-logged per refresh: about 60 refreshes per replay
+        span_s = float(np.ptp(log.speed.log_ns)) * 1e-9 if log.speed.log_ns.size else 0.0
+
+        def make_rr():
+            return recording.rerun_sink("save", engine, rrd, psd_refresh_s=max(1.0, span_s / 60.0))
+
+    if rerun_sink is not None:
+        return _InlineSinks(make_mcap() if make_mcap else None, rerun_sink, n_grid, owns_rr=False)
+    if make_mcap or make_rr:
+        return _SinkProcess(lambda: (make_mcap() if make_mcap else None,
+                                     make_rr() if make_rr else None),
+                            n_grid, inputs.at, int(inputs.order.size), inputs.stamp_at)
+    return None
+
+
+class _Progress:
+    """A tqdm bar over the input messages (lazy import: only for an interactive bar)."""
+
+    def __init__(self, total: int, name: str):
+        from tqdm import tqdm  # lazy: only for an interactive progress bar
+
+        self.bar = tqdm(total=total, unit="msg", desc=name, mininterval=0.2)
+        self.done = 0
+
+    def to(self, done: int) -> None:
+        """Messages handled so far."""
+        if done > self.done:
+            self.bar.update(done - self.done)
+            self.done = done
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def _run_per_message(pipe: Pipeline, inputs: _Inputs, use_stamp: bool, sinks, bar) -> _History:
+    """Every sample through `Pipeline.on_speed` / `on_accel` as the node receives it (with
+    road identification, or a live Rerun sink)."""
+    is_speed, t_all, values, now_all = inputs.arrays(use_stamp)
+    accel = inputs.accel
+    vertical = accel.vertical if (accel is not None and pipe.road is not None) else None
+    inline = sinks if isinstance(sinks, _InlineSinks) else None
+    hist = _History([], [], [], {}, {}, {})
+    clock = time.perf_counter
+    t_pipe = 0.0
+    for pos, j in enumerate(inputs.order.tolist()):
+        t, now = t_all[pos], now_all[pos]
+        if inline is not None and inline.mcap is not None:
+            inline.input(*inputs.at(pos))
+        c1 = clock()
+        if is_speed[pos]:
+            m = pipe.on_speed(t, values[pos], now)
+        else:
+            if vertical is not None:
+                pipe.on_imu_vertical(t, vertical[inputs.index[j]])
+            m = pipe.on_accel(t, values[pos], now)
+        t_pipe += clock() - c1
+        if m is not None:
+            _collect(hist, m)
+            if inline is not None:
+                inline.metrics(m, int(inputs.log_ns[j]))
+            elif sinks is not None:
+                sinks.metrics(pos, m)
+        if bar is not None and pos % 256 == 255:
+            bar.to(pos + 1)
+    hist.t_s, hist.v_mps, hist.a_mps2 = (np.asarray(x) for x in (hist.t_s, hist.v_mps,
+                                                                   hist.a_mps2))
+    hist.a_w = {s: {ax: np.asarray(x) for ax, x in d.items()} for s, d in hist.a_w.items()}
+    hist.a_v = {s: np.asarray(x) for s, x in hist.a_v.items()}
+    st = pipe.stats
+    hist.stats = {"received": dict(st.received), "processed": st.processed,
+                  "dropped": dict(st.dropped), "policy": dict(pipe.policy.counters),
+                  "time_s": {"pipeline": t_pipe}}
+    return hist
+
+
+def _collect(hist: _History, m) -> None:
+    """Append one state's Metrics to the histories."""
+    hist.t_s.append(m.t_s)
+    hist.v_mps.append(m.v_mps)
+    hist.a_mps2.append(math.nan if m.a_mps2 is None else m.a_mps2)
+    for seat, axes in m.a_w.items():
+        d = hist.a_w.setdefault(seat, {})
+        for ax, val in axes.items():
+            d.setdefault(ax, []).append(val)
+        hist.a_v.setdefault(seat, []).append(m.a_v[seat])
+    if m.road is not None:
+        hist.road_rows.append(_road_row(m.road))
+        hist.road_text.append((m.road.identified_class, m.road.status))
+
+
+def _run_batch(pipe: Pipeline, inputs: _Inputs, use_stamp: bool, sinks, bar,
+               chunk: int = 256) -> _History:
+    """The whole log at once (`ride_comfort_node.online.batch`): the states the pipeline
+    would process, then the estimator over them in chunks (the PSDs kept only for the file
+    sinks); the same numbers as `_run_per_message`."""
+    c0 = time.perf_counter()
+    states = pipeline_states(pipe, *inputs.arrays(use_stamp))
+    est = pipe.estimator
+    n = states.processed
+    aw2 = np.empty((n, len(est.output_names)))
+    step = chunk if sinks is not None else max(chunk, 4096)
+    for i in range(0, n, step):
+        j = min(i + step, n)
+        psd = None if sinks is None else np.empty((j - i,) + est.psd_shape)
+        aw2[i:j] = est.update_many(states.t_s[i:j], states.v_mps[i:j], states.a_mps2[i:j],
+                                   states.restart[i:j], psd)
+        if sinks is not None:
+            sinks.put(_batch_message(est, states, i, j, aw2[i:j], psd))
+        if bar is not None:
+            bar.to(int(states.pos[j - 1]) + 1)
+    a_w, a_v = est.seat_values(aw2) if n else ({}, {})  # as the per-message histories
+    stats = {"received": dict(states.received), "processed": n, "dropped": dict(states.dropped),
+             "policy": dict(states.policy), "time_s": {"pipeline": time.perf_counter() - c0}}
+    return _History(states.t_s, states.v_mps, states.a_mps2, a_w, a_v, stats)
+
+
+def _batch_message(est, states, i: int, j: int, aw2, psd) -> dict:
+    """States i..j as the arrays `_SinkProcess` sends (see `_decode`)."""
+    a_w, a_v = est.seat_values(aw2)
+    keys = [(s, ax) for s, axes in a_w.items() for ax in axes]
+    return {"pos": states.pos[i:j], "t": states.t_s[i:j], "v": states.v_mps[i:j],
+            "a": states.a_mps2[i:j], "aw_keys": keys,
+            "aw": np.stack([a_w[s][ax] for s, ax in keys], axis=1), "seats": list(a_v),
+            "av": np.stack(list(a_v.values()), axis=1), "psd": psd, "road": None,
+            "road_text": None}
+
+
+def _fresh_pipeline(params: NodeParams, engine, log: DriveLog) -> Pipeline:
+    """The node's pipeline on the engine, its histories reset."""
+    engine.estimator.reset()
+    road_id = engine.road_id
+    if road_id is not None:
+        road_id.reset()
+        if log.accel is None or log.accel.vertical is None:
+            log.report.problems.append(
+                "road auto: the log has no Imu acceleration topic; the configured road holds")
+    return Pipeline.from_params(params, engine.estimator, road=road_id)
+
+
+def _road_history(road_id, hist: _History) -> dict:
+    """The per-state road identification histories (see `road_summary`)."""
+    rr = np.asarray(hist.road_rows, dtype=float).reshape(-1, 5)
+    return {"t_s": hist.t_s, "gd_n0_m3": rr[:, 0], "lo_m3": rr[:, 1], "hi_m3": rr[:, 2],
+            "dof": rr[:, 3], "level": road_id.config.level,
+            "class": [c for c, _ in hist.road_text], "status": [s for _, s in hist.road_text],
+            "imu_output": road_id.imu_output, "band_hz": road_id.band_hz}
+
+
 def replay(
     log_path,
     *,
@@ -313,166 +550,49 @@ def replay(
     rrd: str | Path | None = None,
     rerun_sink=None,
     progress: bool = False,
+    per_message: bool = False,
 ) -> ReplayResult:
     """Replay a drive log through the node's pipeline; see the module docstring.
 
     params : `NodeParams` (defaults if None); engine : a prebuilt `Engine` (else built from
     params). ``out_mcap``/``rrd`` write the sinks;
     ``rerun_sink`` passes any RerunSink (spawn/connect/serve) instead of ``rrd``.
+    ``per_message``: feed the samples one by one through the `Pipeline`, as the node does,
+    instead of the batch form (`ride_comfort_node.online.batch`; the same numbers, faster);
+    road identification and a live ``rerun_sink`` always run per message.
     Raises FileNotFoundError / DriveLogError for an unusable log.
     """
     params = (params or NodeParams()).validate()
     log = read_drive_log(log_path, speed_topic, accel_topic, params.imu_gravity_compensation)
     engine = engine or build_estimator(params)
-    est = engine.estimator
-    est.reset()
-    p = params
-    road_id = engine.road_id
-    if road_id is not None:
-        road_id.reset()
-        if log.accel is None or log.accel.vertical is None:
-            log.report.problems.append(
-                "road auto: the log has no Imu acceleration topic; the configured road holds")
-    pipe = Pipeline.from_params(params, est, road=road_id)
-
-    n_grid = est.n_cycles_per_m
-    for target in (out_mcap, rrd):  # create output folders now; fail now, not after the log
-        if target is not None:
-            folder = Path(target).parent
-            try:
-                folder.mkdir(parents=True, exist_ok=True)
-            except OSError as exc:
-                raise FileNotFoundError(f"cannot create output folder {folder}: {exc}") from None
-    make_mcap = make_rr = None
-    if out_mcap is not None:
-        inputs = {"input_log": str(log.path), "speed_topic": log.speed.topic,
-                  "accel_topic": log.accel.topic if log.accel is not None else ""}
-
-        def make_mcap():
-            return recording.mcap_sink(out_mcap, params, engine, inputs)
-
-    if rerun_sink is None and rrd is not None:
-        # the whole spectrogram image is re-logged per refresh: about 60 refreshes per replay
-        span_s = float(np.ptp(log.speed.log_ns)) * 1e-9 if log.speed.log_ns.size else 0.0
-
-        def make_rr():
-            return recording.rerun_sink("save", engine, rrd, psd_refresh_s=max(1.0, span_s / 60.0))
-
-    # Receive order: merge both topics by log time; equal log times (a recorder on a coarse or
-    # simulated clock) keep the order the recorder wrote them in, else speed first.
-    sp, ac = log.speed, log.accel
-    kinds = [np.zeros(sp.t_s.size, dtype=np.int8)]
-    logs = [sp.log_ns]
-    pos = [sp.file_pos if sp.file_pos is not None else np.zeros(sp.t_s.size, dtype=np.int64)]
-    if ac is not None:
-        kinds.append(np.ones(ac.t_s.size, dtype=np.int8))
-        logs.append(ac.log_ns)
-        pos.append(ac.file_pos if ac.file_pos is not None else np.zeros(ac.t_s.size, dtype=np.int64))
-    kind = np.concatenate(kinds)
-    idx = np.concatenate([np.arange(x.size) for x in logs])
-    lt = np.concatenate(logs)
-    order = np.lexsort((kind, np.concatenate(pos), lt))
-    use_stamp = p.use_header_stamp
-
-    def input_at(pos: int):
-        """(topic, msgtype, log time ns, CDR bytes) of the message received pos-th."""
-        j = order[pos]
-        ser = sp if kind[j] == 0 else ac
-        return ser.topic, ser.msgtype, int(lt[j]), ser.data[idx[j]]
-
-    inline = None  # sinks called in this process (a live Rerun viewer)
-    child = None  # file sinks in a forked process
-    if rerun_sink is not None:
-        inline = _InlineSinks(make_mcap() if make_mcap else None, rerun_sink, n_grid, owns_rr=False)
-    elif make_mcap or make_rr:
-        child = _SinkProcess(lambda: (make_mcap() if make_mcap else None,
-                                      make_rr() if make_rr else None),
-                             n_grid, input_at, int(order.size), lambda pos: int(lt[order[pos]]))
-    sinks = inline or child
-
-    ts, vs, as_ = [], [], []
-    road_rows: list[list[float]] = []
-    road_text: list[tuple[str, str]] = []
-    vertical = ac.vertical if (ac is not None and road_id is not None) else None
-    aw: dict[str, dict[str, list[float]]] = {}
-    av: dict[str, list[float]] = {}
-
-    it = order
-    bar = None
-    if progress:
-        from tqdm import tqdm  # lazy: only for an interactive progress bar
-
-        bar = tqdm(total=order.size, unit="msg", desc=Path(log_path).name, mininterval=0.2)
-    clock = time.perf_counter
-    t_pipe = 0.0
-    t_start = clock()
-    step = 0
+    pipe = _fresh_pipeline(params, engine, log)
+    inputs = _Inputs.of(log)
+    sinks = _open_sinks(params, engine, log, inputs, out_mcap, rrd, rerun_sink)
+    bar = _Progress(int(inputs.order.size), Path(log_path).name) if progress else None
+    run = (_run_per_message if per_message or pipe.road is not None or rerun_sink is not None
+           else _run_batch)
+    t_start = time.perf_counter()
     try:
-        for pos, j in enumerate(it):
-            k, i = kind[j], idx[j]
-            ser = sp if k == 0 else ac
-            now = lt[j] * 1e-9
-            t = sample_time(ser.t_s[i], now, use_stamp)
-            if inline is not None and inline.mcap is not None:
-                inline.input(*input_at(pos))
-            c1 = clock()
-            if k == 1 and vertical is not None:
-                pipe.on_imu_vertical(t, vertical[i])
-            m = (pipe.on_speed(t, ser.values[i], now) if k == 0
-                 else pipe.on_accel(t, ser.values[i], now))
-            t_pipe += clock() - c1
-            if m is not None:
-                ts.append(m.t_s)
-                vs.append(m.v_mps)
-                as_.append(math.nan if m.a_mps2 is None else m.a_mps2)
-                for seat, axes in m.a_w.items():
-                    d = aw.setdefault(seat, {})
-                    for ax, val in axes.items():
-                        d.setdefault(ax, []).append(val)
-                    av.setdefault(seat, []).append(m.a_v[seat])
-                if m.road is not None:
-                    road_rows.append(_road_row(m.road))
-                    road_text.append((m.road.identified_class, m.road.status))
-                if inline is not None:
-                    inline.metrics(m, int(lt[j]))
-                elif child is not None:
-                    child.metrics(pos, m)
-            step += 1
-            if bar is not None and step % 256 == 0:
-                bar.update(256)
+        hist = run(pipe, inputs, params.use_header_stamp, sinks, bar)
     finally:
         if sinks is not None:
             sinks.close()  # finalises the files (also after an error in the loop)
-    elapsed = clock() - t_start
-    t_mcap, t_rr = (sinks.t_mcap, sinks.t_rr) if sinks is not None else (0.0, 0.0)
+    elapsed = time.perf_counter() - t_start
+    hist.stats["time_s"].update(mcap=sinks.t_mcap if sinks else 0.0,
+                                rerun=sinks.t_rr if sinks else 0.0)
     if bar is not None:
-        bar.update(step % 256)
+        bar.to(int(inputs.order.size))
         bar.close()
-
-    t_arr = np.asarray(ts)
-    a_w = {s: {ax: np.asarray(x) for ax, x in d.items()} for s, d in aw.items()}
-    a_v = {s: np.asarray(x) for s, x in av.items()}
-    stamps = np.concatenate([sp.t_s] + ([ac.t_s] if ac is not None else []))
-    st = pipe.stats
-    stats = {
-        "received": dict(st.received),
-        "processed": st.processed,
-        "dropped": dict(st.dropped),
-        "policy": dict(pipe.policy.counters),
-        "time_s": {"pipeline": t_pipe, "mcap": t_mcap, "rerun": t_rr},
-    }
     road = None
-    if road_id is not None:
-        rr = np.asarray(road_rows, dtype=float).reshape(-1, 5)
-        road = {"t_s": t_arr, "gd_n0_m3": rr[:, 0], "lo_m3": rr[:, 1], "hi_m3": rr[:, 2],
-                "dof": rr[:, 3], "level": road_id.config.level,
-                "class": [c for c, _ in road_text], "status": [s for _, s in road_text],
-                "imu_output": road_id.imu_output, "band_hz": road_id.band_hz}
-        stats["road_late_samples"] = road_id.late
+    if pipe.road is not None:
+        road = _road_history(pipe.road, hist)
+        hist.stats["road_late_samples"] = pipe.road.late
+    stamps = np.concatenate([log.speed.t_s] + ([log.accel.t_s] if log.accel is not None else []))
     return ReplayResult(
-        log=log, t_s=t_arr, v_mps=np.asarray(vs), a_mps2=np.asarray(as_), a_w=a_w, a_v=a_v,
-        summary=summarise(t_arr, a_w, a_v) if t_arr.size else {}, stats=stats,
-        elapsed_s=elapsed, duration_s=float(stamps.max() - stamps.min()), road=road,
+        log=log, t_s=hist.t_s, v_mps=hist.v_mps, a_mps2=hist.a_mps2, a_w=hist.a_w,
+        a_v=hist.a_v, summary=summarise(hist.t_s, hist.a_w, hist.a_v) if hist.t_s.size else {},
+        stats=hist.stats, elapsed_s=elapsed, duration_s=float(stamps.max() - stamps.min()),
+        road=road,
     )
 
 
