@@ -48,8 +48,6 @@ class _Walk:
         self.pos = np.zeros(base.size, dtype=np.int64)  # from the payload start (base)
         self.ok = np.ones(base.size, dtype=bool)
         self.found: dict[str, tuple[np.ndarray, str]] = {}
-        # running count of non-ASCII bytes: a string with one is left to rosbags
-        self._high = np.concatenate([[0], np.cumsum(buf >= 0x80)])
 
     def _fits(self, nbytes) -> None:
         self.ok &= self.pos + nbytes <= self.size
@@ -105,7 +103,10 @@ class _Walk:
         last = np.where(self.ok, self.base + end - 1, 0)
         self.ok &= self.buf[last] == 0 if self.buf.size else False
         first = np.where(self.ok, self.base + self.pos + 4, 0)
-        self.ok &= self._high[np.where(self.ok, last, 0)] - self._high[first] == 0
+        if self.buf.size:  # a string with a non-ASCII byte is left to rosbags (UTF-8 rules)
+            bounds = np.empty(2 * first.size, dtype=np.int64)
+            bounds[0::2], bounds[1::2] = first, last  # max over [first, last), or the NUL
+            self.ok &= np.maximum.reduceat(self.buf, bounds)[0::2] < 0x80
         self.pos = np.where(self.ok, end, self.pos)
 
 

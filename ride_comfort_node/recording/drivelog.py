@@ -97,7 +97,9 @@ def storage_files(path: str | Path) -> list[Path]:
     files: list[Path] = []
     if meta.exists():
         try:
-            info = yaml.safe_load(meta.read_text()) or {}
+            # the C loader when libyaml is there: the pure-Python one takes ~50 ms here
+            info = yaml.load(meta.read_text(), Loader=getattr(yaml, "CSafeLoader",
+                                                              yaml.SafeLoader)) or {}
             rel = info.get("rosbag2_bagfile_information", {}).get("relative_file_paths", [])
             files = [p / r for r in rel if (p / r).exists()]
         except Exception:  # a damaged metadata.yaml: fall back to globbing
