@@ -385,3 +385,39 @@ def test_odd_messages_replay_batch_equals_per_message(tmp_path, table):
     batch = replay(path, params=params, engine=engine)
     assert batch.t_s.size > 50
     _same_result(batch, ref)
+
+
+def _fields(obj):
+    """The leaves of a rosbags message, in field order."""
+    if hasattr(obj, "__dataclass_fields__"):
+        return [x for name in obj.__dataclass_fields__ for x in _fields(getattr(obj, name))]
+    if isinstance(obj, list | tuple):
+        return [x for o in obj for x in _fields(o)]
+    return [obj]
+
+
+def test_recording_of_a_batch_replay_equals_the_per_message_one(tmp_path, table):
+    """The MCAP written by the sink process from the batch's arrays: the same messages, log
+    times and values as from the per-message Metrics (read back with rosbags)."""
+    from rosbags.highlevel import AnyReader
+
+    params = NodeParams(n_frequencies=32).validate()
+    engine = build_estimator(params, table=table)
+    outs = []
+    for per_message in (True, False):
+        out = tmp_path / f"out_{per_message}.mcap"
+        replay(BAGS_DIR / "hard_braking_autoware.mcap", params=params, engine=engine,
+               out_mcap=out, per_message=per_message)
+        with AnyReader([out]) as reader:
+            outs.append([(c.topic, t, _fields(reader.deserialize(raw, c.msgtype)))
+                         for c, t, raw in reader.messages()])
+    assert len(outs[0]) == len(outs[1]) > 900
+    for (topic, t, ref), (topic_b, t_b, got) in zip(*outs):
+        assert (topic_b, t_b) == (topic, t)
+        assert len(got) == len(ref)
+        for x, y in zip(got, ref):
+            if isinstance(y, str | bytes):
+                assert x == y
+            else:
+                np.testing.assert_allclose(np.asarray(x, dtype=float),
+                                           np.asarray(y, dtype=float), rtol=TOL, atol=1e-300)
