@@ -17,8 +17,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ride_comfort_node.messages.cdr import deserialize, typestore
-from ride_comfort_node.messages.registry import accel_input, imu_vertical, speed_input
+from ride_comfort_node.messages.cdr import decode_columns, deserialize, typestore
+from ride_comfort_node.messages.registry import (
+    accel_input,
+    column_fields,
+    imu_vertical,
+    speed_input,
+)
 from ride_comfort_node.online.batch import pipeline_states
 from ride_comfort_node.online.engine import build_estimator
 from ride_comfort_node.online.fusion import SpeedAccelFilter, fuse_stream
@@ -421,3 +426,54 @@ def test_recording_of_a_batch_replay_equals_the_per_message_one(tmp_path, table)
             else:
                 np.testing.assert_allclose(np.asarray(x, dtype=float),
                                            np.asarray(y, dtype=float), rtol=TOL, atol=1e-300)
+
+
+def _random_fields(ts, msgtype: str, rng, k: int) -> dict:
+    """A message of `msgtype` as nested dicts, every number random, strings of varied length."""
+    out = {}
+    for name, desc in ts.get_msgdef(msgtype).fields:
+        kind = desc[0].name
+        if kind == "NAME":
+            out[name] = _random_fields(ts, desc[1], rng, k)
+        elif kind == "ARRAY":
+            out[name] = rng.normal(size=desc[1][1])
+        elif desc[1][0] == "string":
+            out[name] = "f" * int(rng.integers(0, 9))
+        elif desc[1][0] in ("int32", "uint32"):
+            out[name] = 100 + k if name == "sec" else int(rng.integers(0, 10**9))
+        else:
+            out[name] = float(rng.normal(5.0, 2.0))
+    if msgtype == "sensor_msgs/msg/Imu":
+        out["orientation"] = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
+    return out
+
+
+@pytest.mark.parametrize("msgtype", sorted(
+    {**{t: "speed" for t in ("nav_msgs/msg/Odometry", "geometry_msgs/msg/TwistStamped",
+                             "geometry_msgs/msg/TwistWithCovarianceStamped")},
+     **{t: "accel" for t in ("geometry_msgs/msg/AccelStamped", "sensor_msgs/msg/Imu",
+                             "geometry_msgs/msg/AccelWithCovarianceStamped",
+                             "std_msgs/msg/Float64", "std_msgs/msg/Float32")}}.items()))
+def test_every_input_type_decodes_as_rosbags_reads_it(tmp_path, msgtype):
+    name, role = msgtype
+    ts = typestore()
+    rng = np.random.default_rng(len(name))
+    path = tmp_path / "types.mcap"
+    with McapSink(path, psd_period_s=None) as sink:
+        for k in range(60):
+            sink.write_input("/speed", "std_msgs/msg/Float64", 10**9 * (100 + k), {"data": 3.0})
+            msg = ts.types[name](**_objects(ts, name, _random_fields(ts, name, rng, k)))
+            sink.write_input("/x_accel" if role == "accel" else "/x_speed", name,
+                             10**9 * (100 + k) + 1, bytes(ts.serialize_cdr(msg, name)))
+    topic = "/x_accel" if role == "accel" else "/x_speed"
+    log = read_drive_log(path, speed_topic=topic if role == "speed" else "/speed",
+                         accel_topic=topic if role == "accel" else None)
+    ser = log.accel if role == "accel" else log.speed
+    spec = accel_input(name) if role == "accel" else speed_input(name)
+    ref = _reference_series(path, topic, spec, "none")
+    assert ser.t_s.size == 60
+    assert decode_columns(ser.data, name, column_fields(spec))[0].all()  # no fallback here
+    np.testing.assert_array_equal(ser.t_s, ref[:, 0])
+    np.testing.assert_array_equal(ser.values, ref[:, 1])
+    if name.endswith("Imu"):
+        np.testing.assert_array_equal(ser.vertical, ref[:, 2])
