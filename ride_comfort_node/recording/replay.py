@@ -5,8 +5,11 @@ The samples of the speed and acceleration topics are fed in receive (log-time) o
 node uses (`Pipeline.from_params`: input policy, speed/acceleration fusion, estimator), each
 decoded by the message registry as the node decodes it (IMU gravity compensation included) and
 timed by its header stamp (or its receive time when the type has none), so a replay gives the
-numbers the node would have published. Optional sinks: an output MCAP (inputs as received + metrics + PSD) and a Rerun
-recording.
+numbers the node would have published. By default the pipeline runs in its batch form
+(`ride_comfort_node.online.batch`: the whole log at once, the estimator over all states in one
+compiled call), which gives the same states and numbers as feeding the samples one by one
+(``per_message=True``, also used for road identification and a live Rerun viewer). Optional
+sinks: an output MCAP (inputs as received + metrics + PSD) and a Rerun recording.
 """
 
 from __future__ import annotations
