@@ -69,13 +69,15 @@ def case_replay(cfg: BenchConfig, ctx: dict) -> list[dict]:
         return [unavailable("replay", f"drive log {log} not found (--replay-log)")]
     out = []
     reps = 1 if cfg.quick else 3
-    # the default (evolutionary) form with each sink combination, and the quasi-stationary
-    # form without sinks
+    # the default (evolutionary) form with each sink combination, the quasi-stationary form
+    # without sinks, and both without sinks fed sample by sample as the node is (the batch
+    # form's baseline in the same run)
     variants = (("off", False, False, None), ("off/quasi-stationary", False, False,
                                                "quasi-stationary"),
                 ("mcap", True, False, None), ("rerun", False, True, None),
-                ("mcap+rerun", True, True, None))
-    base = None
+                ("mcap+rerun", True, True, None), ("off/per-message", False, False, None),
+                ("off/quasi-stationary/per-message", False, False, "quasi-stationary"))
+    bases: dict[str, dict] = {}
     with tempfile.TemporaryDirectory(prefix="rc-bench-") as tmp:
         for label, with_mcap, with_rr, method in variants:
             name = f"replay/{label}"
@@ -88,7 +90,8 @@ def case_replay(cfg: BenchConfig, ctx: dict) -> list[dict]:
                     mc = Path(tmp) / f"out_{k}.mcap" if with_mcap else None
                     rr = Path(tmp) / f"out_{k}.rrd" if with_rr else None
                     t0 = time.perf_counter()
-                    res = replay(log, out_mcap=mc, rrd=rr, params=params)
+                    res = replay(log, out_mcap=mc, rrd=rr, params=params,
+                                 per_message=label.endswith("/per-message"))
                     wall = time.perf_counter() - t0
                     if k:
                         walls.append(wall)
@@ -101,17 +104,22 @@ def case_replay(cfg: BenchConfig, ctx: dict) -> list[dict]:
                                   "method": params.method,
                                   "log_duration_s": res.duration_s, "mcap": with_mcap,
                                   "rerun": "save .rrd" if with_rr else False,
+                                  "per_message": label.endswith("/per-message"),
                                   "note": "median_s = whole call (read log, build, loop, close "
                                           "sinks); loop = the replay loop only"},
                           metrics={"states_per_s": states / loop_med,
                                    "x_real_time_loop": res.duration_s / loop_med,
                                    "x_real_time_end_to_end": res.duration_s / st["median_s"],
                                    "loop_median_s": loop_med})
-                if label == "off":
-                    base = e
-                elif base is not None and method is None:
+                if label in ("off", "off/quasi-stationary"):
+                    bases[label] = e
+                per = label.removesuffix("/per-message")
+                if per != label and per in bases:  # how much slower sample by sample
+                    e["baseline"] = f"replay/{per}"
+                    e["ratio_to_baseline"] = st["median_s"] / bases[per]["median_s"]
+                elif "off" in bases and method is None and label != "off":
                     e["baseline"] = "replay/off"
-                    e["ratio_to_baseline"] = st["median_s"] / base["median_s"]
+                    e["ratio_to_baseline"] = st["median_s"] / bases["off"]["median_s"]
                 out.append(e)
             except Exception as exc:  # noqa: BLE001
                 out.append(unavailable(name, describe_error(exc), "error"))
