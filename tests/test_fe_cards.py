@@ -299,12 +299,17 @@ def _lap_joint(tmp_path, mode):
     """Two 2 mm steel strips 0.6 × 0.2 m overlapping over x = 0.5 … 0.6 (coplanar), plate 1
     clamped at x = 0. mode "merged": the overlap's grids shared; "node": a CFAST (TYPE ELEM)
     at every overlap grid location; "centre": a CFAST (TYPE PROP, GS grids) at the centre of
-    every overlap element."""
+    every overlap element; "weld-node", "weld-centre", "weld-grid", "weld-elpat": CWELDs
+    (D 5 mm, E 10⁴ × steel, massless) in the ELEMID format at the grid locations, and PARTPAT
+    (XS, YS, ZS), GRIDID (QQ, the elements' grids) and ELPAT (SHIDA/SHIDB the neighbouring
+    elements, not those under the point) at the element centres."""
     h, ny = 0.05, 4
     lines = ["$ lap joint", "SOL 103", "CEND", "SPC = 1", "METHOD = 1", "BEGIN BULK",
-             "EIGRL,1,,,4", "PSHELL,1,1,0.002,1", "PSHELL,2,1,0.002,1",
+             "EIGRL,1,,,4", "PARAM,COUPMASS,1", "PSHELL,1,1,0.002,1", "PSHELL,2,1,0.002,1",
              "MAT1,1,2.1e11,,0.3,7850.",
-             "PFAST,7,0.005,-1,0,1.e10,1.e10,1.e10,1.e6,\n,1.e6,1.e6"]
+             "PFAST,7,0.005,-1,0,1.e10,1.e10,1.e10,1.e6,\n,1.e6,1.e6",
+             "$ spot welds: free field, PWELD continuation with LDMIN/LDMAX",
+             "PWELD,8,9,0.005,,,OFF,,,+PW", "+PW,0.2,5.0", "MAT1,9,2.1e15,,0.3"]
     gid = {}
 
     def grid(plate, i, j):
@@ -323,24 +328,64 @@ def _lap_joint(tmp_path, mode):
                      grid(plate, i, j + 1)]
                 lines.append(f"CQUAD4,{eid[(plate, i, j)]},{plate}," + ",".join(map(str, g)))
     n = 1000
-    if mode == "node":
+    if mode in ("node", "weld-node"):
         for i in range(10, 13):
             for j in range(ny + 1):
                 ea = eid[(1, min(i, 11), min(j, ny - 1))]
                 eb = eid[(2, min(i, 11), min(j, ny - 1))]
                 n += 1
-                lines.append(f"CFAST,{n},7,ELEM,{ea},{eb},,,,\n,{i * h!r},{j * h!r},0.")
+                if mode == "node":
+                    lines.append(f"CFAST,{n},7,ELEM,{ea},{eb},,,,\n,{i * h!r},{j * h!r},0.")
+                else:              # small field, GS at the location
+                    lines += [f"GRID,{n},,{i * h!r},{j * h!r},0.",
+                              f"CWELD   {n:<8}8       {n:<8}ELEMID", f"        {ea:<8}{eb:<8}"]
     elif mode == "centre":
         for i in range(10, 12):
             for j in range(ny):
                 n += 1
                 lines.append(f"GRID,{n},,{(i + 0.5) * h!r},{(j + 0.5) * h!r},0.")
                 lines.append(f"CFAST,{n},7,PROP,1,2,{n}")
+    elif mode.startswith("weld-"):
+        for i in range(10, 12):
+            for j in range(ny):
+                n += 1
+                x, y = (i + 0.5) * h, (j + 0.5) * h
+                if mode == "weld-centre":
+                    lines += [f"CWELD,{n},8,,PARTPAT", ",1,2", f",{x!r},{y!r},0."]
+                elif mode == "weld-grid":
+                    ga = [grid(1, i, j), grid(1, i + 1, j), grid(1, i + 1, j + 1),
+                          grid(1, i, j + 1)]
+                    gb = [grid(2, i, j), grid(2, i + 1, j), grid(2, i + 1, j + 1),
+                          grid(2, i, j + 1)]
+                    lines += [f"GRID,{n},,{x!r},{y!r},0.", f"CWELD,{n},8,{n},GRIDID,,,QQ",
+                              "," + ",".join(map(str, ga)), "," + ",".join(map(str, gb))]
+                else:                                   # ELPAT from the neighbour elements
+                    ea, eb = eid[(1, 9, j)], eid[(2, 13, j)]
+                    lines += [f"CWELD,{n},8,,ELPAT", f",{ea},{eb}", f",{x!r},{y!r},0."]
     lines += [f"SPC1,1,123456,{grid(1, 0, j)}" for j in range(ny + 1)]
     lines.append("ENDDATA")
     p = tmp_path / f"lap_{mode}.bdf"
     p.write_text("\n".join(lines) + "\n")
     return p
+
+
+def test_cweld_lap_joint_against_merged_nodes(tmp_path):
+    """Stiff CWELDs (ELEMID) at every overlap grid equal the merged-node joint (measured
+    −2.0e-5 on mode 1, ≤ 2e-6 on modes 2-4); at the element centres PARTPAT, GRIDID and
+    ELPAT (its fallback from the neighbouring elements to the property) build the same
+    patches, so the same frequencies to 1e-10, a little softer than merged like the CFAST
+    ones (measured −0.24, −1.25, −0.012, −0.005 %)."""
+    f = {}
+    for mode in ("merged", "weld-node", "weld-centre", "weld-grid", "weld-elpat"):
+        deck = read_deck(_lap_joint(tmp_path, mode))
+        fe = assemble(deck)
+        f[mode] = solve_requested_modes(fe.K, fe.M, requested_band(deck.eigen)).freq_hz
+    print({k: np.round((v / f["merged"] - 1) * 100, 4) for k, v in f.items()})
+    assert np.allclose(f["weld-node"], f["merged"], rtol=4e-5)
+    assert np.allclose(f["weld-grid"], f["weld-centre"], rtol=1e-10)
+    assert np.allclose(f["weld-elpat"], f["weld-centre"], rtol=1e-10)
+    err = f["weld-centre"] / f["merged"] - 1
+    assert np.all(err < 0) and np.all(err > -0.02)
 
 
 def test_cfast_lap_joint_against_merged_nodes(tmp_path):

@@ -47,29 +47,37 @@ def test_hypermesh_deck_nested_includes_and_ignored_cards():
 
 def test_hypermesh_cantilever_against_euler_bernoulli():
     """20 CBAR cantilever, L 1 m, 20 x 40 mm steel: the first bending frequency in each plane
-    against Euler-Bernoulli (β1 L = 1.8751) within 0.3 %; ND = 4 roots returned."""
+    and the second of the weak plane against Euler-Bernoulli (β1 L = 1.8751, β2 L = 4.6941);
+    ND = 4 roots returned. The deck has no PARAM COUPMASS, so the mass is lumped (Nastran's
+    default): from below, measured −0.11 % (modes 1, 2) and −0.40 % (mode 3); with
+    consistent mass +4e-6 and −2e-6."""
     deck = read_deck(HM)
-    fe = assemble(deck)
-    modes = solve_requested_modes(fe.K, fe.M, requested_band(deck.eigen))
-    assert modes.freq_hz.size == 4
     E, rho, A, L = 2.1e11, 7850.0, 8.0e-4, 1.0
     ref = [1.8751**2 / (2 * np.pi * L**2) * np.sqrt(E * inertia / (rho * A))
            for inertia in (2.6667e-8, 1.0667e-7)]
-    assert np.allclose(modes.freq_hz[:2], ref, rtol=3e-3)
-    # the second bending mode of the weak plane: (4.6941 / 1.8751)^2 times the first
-    assert modes.freq_hz[2] == pytest.approx(ref[0] * (4.6941 / 1.8751) ** 2, rel=3e-3)
+    ref.append(ref[0] * (4.6941 / 1.8751) ** 2)
+    for mass, lo, hi in ((None, -3e-3, 0.0), ("consistent", -1e-4, 1e-4)):
+        fe = assemble(deck, mass=mass)
+        assert fe.info["mass"] == (mass or "lumped")
+        modes = solve_requested_modes(fe.K, fe.M, requested_band(deck.eigen))
+        assert modes.freq_hz.size == 4
+        err = modes.freq_hz[:3] / ref - 1
+        assert np.all(err[:2] > lo) and np.all(err[:2] < hi)
+        assert 2 * lo < err[2] < hi
 
 
 def test_hypermesh_weight_summary_is_the_arm():
-    """PARAM GRDPNT 0: mass ρ A L, CG at mid-length, inertia m L²/12 about the CG."""
+    """PARAM GRDPNT 0: mass ρ A L, CG at mid-length; lumped mass (no COUPMASS): the 21 nodal
+    masses (half at the ends) give I = (m L²/12)(1 + 2/n²) about the CG, n = 20 elements
+    (the trapezoidal rule of ∫x² dm), to 1e-12."""
     deck = read_deck(HM)
     fe = assemble(deck)
     w = weight_summary(fe.M_all, fe.xyz, fe.beta, fe.grid_ids, deck.params.grdpnt)
     m = 7850.0 * 8.0e-4 * 1.0
     assert np.allclose(w.mass, m, rtol=1e-12)
     assert np.allclose(w.center_of_gravity, [0.5, 0.0, 0.0], atol=1e-12)
-    assert w.I_S[1, 1] == pytest.approx(m / 12, rel=2e-3)   # + section term m h²/12 ≤ 0.2 %
-    assert w.I_S[2, 2] == pytest.approx(m / 12, rel=2e-3)
+    assert w.I_S[1, 1] == pytest.approx(m / 12 * (1 + 2 / 20**2), rel=1e-12)
+    assert w.I_S[2, 2] == pytest.approx(m / 12 * (1 + 2 / 20**2), rel=1e-12)
 
 
 def test_wtmass_deck_equals_si_deck():
@@ -172,6 +180,10 @@ def test_eigrl_band_and_override(tmp_path):
     ("undefined_cd.bdf", ["GRID 2", "CD 9"]),
     ("unsupported_card.bdf", ["unsupported", "CGAP (1)", "PGAP (1)"]),
     ("missing_method.bdf", ["METHOD = 4"]),
+    ("cweld_format.bdf", ["CWELD 31", "SURFACE"]),
+    ("cweld_no_pweld.bdf", ["CWELD 31", "PWELD 5"]),
+    ("cquad8_missing_mid.bdf", ["CQUAD8 17", "mid-side"]),
+    ("pshear_f1.bdf", ["PSHEAR 2", "F1"]),
 ])
 def test_errors_are_one_line_exit_2(name, words, capsys):
     assert main(["fe", "modes", str(DATA / "errors" / name)]) == 2
@@ -256,3 +268,38 @@ def test_fe_table_lists_ignored_cards(tmp_path, capsys):
     assert main(["fe", "table", str(tmp_path / "qc.bdf"), "-o", str(tmp_path / "t.npz")]) == 0
     out = capsys.readouterr().out
     assert out.count("ignored (no effect on normal modes): FORCE (1), PARAM POST") == 1
+
+
+def _spring_deck(path, head, params=""):
+    path.write_text(head + "BEGIN BULK\nGRID,1,,0.,0.,0.,,23456\nGRID,2,,1.,0.,0.,,23456\n"
+                    "CELAS2,5,1000.,1,1,2,1\nCROD,6,7,1,2\nPROD,7,8,1.e-4\n"
+                    "MAT1,8,2.1e11,,0.3,7850.\nSPC1,3,1,1\n" + params + "ENDDATA\n")
+    return path
+
+
+def test_spc_set_not_selected_is_not_applied(tmp_path, capsys):
+    """SPC1 set 3 fixes grid 1 axially. A case control that selects no SPC applies none (as
+    Nastran) and lists the set as ignored; SPC = 3 applies it; a bulk-only file (no case
+    control to select with) applies its only set."""
+    cases = {"none": "SOL 103\nCEND\n", "selected": "SOL 103\nCEND\nSPC = 3\n", "bulk": ""}
+    n = {}
+    for name, head in cases.items():
+        deck = read_deck(_spring_deck(tmp_path / f"{name}.bdf", head))
+        n[name] = assemble(deck).info["n_spc"]
+        ignored = "SPC set 3 (not selected by SPC = in the case control)" in deck.ignored
+        assert ignored == (name == "none")
+    assert n["none"] == 10 and n["selected"] == 11 and n["bulk"] == 11   # 2 × PS 23456 (+1)
+
+
+@pytest.mark.parametrize("param, mass", [("", "lumped"), ("PARAM,COUPMASS,1\n", "consistent"),
+                                         ("PARAM,COUPMASS,-1\n", "lumped")])
+def test_mass_default_follows_nastran(tmp_path, param, mass):
+    """Lumped unless PARAM COUPMASS > 0: a rod of mass m has its translational mass split
+    m/2, m/2 (lumped) or [[2, 1], [1, 2]] m/6 along the axis (consistent)."""
+    fe = assemble(read_deck(_spring_deck(tmp_path / "m.bdf", "SOL 103\nCEND\nSPC = 3\n",
+                                         param)))
+    assert fe.info["mass"] == mass
+    m = 7850.0 * 1e-4 * 1.0
+    M = fe.M_all.toarray()[np.ix_([0, 6], [0, 6])]
+    want = m / 2 * np.eye(2) if mass == "lumped" else m / 6 * np.array([[2, 1], [1, 2]])
+    assert np.allclose(M, want, rtol=1e-12)

@@ -355,7 +355,8 @@ def test_tria_simply_supported_plate_frequencies():
 def test_tria_nafems_fv12_free_plate(tmp_path):
     """NAFEMS FV12 free thin square plate 10 x 10 x 0.05 m (E 200 GPa, nu 0.3, rho 8000)
     meshed with 12 x 12 quads each split into two CTRIA3, assembled from a BDF. Reference
-    modes 4-9 (thin-plate theory): 1.622, 2.360, 2.922, 4.233, 4.233, 7.416 Hz; tolerance 2 %."""
+    modes 4-9 (thin-plate theory): 1.622, 2.360, 2.922, 4.233, 4.233, 7.416 Hz; consistent
+    mass; tolerance 2 %."""
     from solver.fe.eigen import solve_modes
 
     n, L = 12, 10.0
@@ -377,7 +378,7 @@ def test_tria_nafems_fv12_free_plate(tmp_path):
     b.add_mat1(1, 200e9, None, 0.3, rho=8000.0)
     path = tmp_path / "fv12_tria.bdf"
     b.write_bdf(str(path))
-    fe = assemble(path)
+    fe = assemble(path, mass="consistent")
     f = solve_modes(fe.K, fe.M, fmax_hz=8.0).freq_hz
     assert f.size >= 12
     assert np.all(f[:6] < 1e-3 * f[6])

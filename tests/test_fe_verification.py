@@ -42,7 +42,7 @@ def test_nafems_fv12_free_square_plate(tmp_path):
     (the Mindlin elements converge to ~0.8 % below the thin-plate value for modes 7-8)."""
     path = tmp_path / "fv12.bdf"
     _plate_bdf(16, path)
-    fe = assemble(path)
+    fe = assemble(path, mass="consistent")
     modes = solve_modes(fe.K, fe.M, fmax_hz=8.0)
     f = modes.freq_hz
     assert f.size >= 12

@@ -28,7 +28,8 @@ def register(subparsers) -> None:
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("bdf", help="Nastran bulk data file")
     common.add_argument("--mass", choices=("consistent", "lumped"), default=None,
-                        help="mass formulation (default: PARAM COUPMASS, else consistent)")
+                        help="mass formulation (default as Nastran: consistent if PARAM "
+                        "COUPMASS > 0, else lumped)")
     common.add_argument("--spc-id", type=int, default=None, help="SPC set id")
     common.add_argument("--method", choices=("auto", "cholmod", "splu"), default="auto",
                         help="sparse factorisation of K - sigma M")

@@ -9,13 +9,14 @@ vectorised kernel), rotated to CD where a grid's CD is not basic and scattered c
 chunk into CSR (:mod:`solver.fe.scatter`); no per-element Python objects are built.
 
 Supported cards: :data:`SUPPORTED_CARDS` (grids and coordinate systems of every type for CP
-and CD, the element families' cards of :mod:`solver.fe.families`, MAT1, RBE2, RBE3,
-SPC/SPC1/SPCADD, PARAM). The deck is read by :func:`solver.fe.deck.read_deck`: cards that
+and CD, the element families' cards of :mod:`solver.fe.families`, MAT1, RBE2, RBE3, RBAR,
+RBE1, RROD, RSPLINE, MPC/MPCADD, SPC/SPC1/SPCADD, CWELD/PWELD (:mod:`solver.fe.weld`),
+PARAM). The deck is read by :func:`solver.fe.deck.read_deck`: cards that
 cannot change normal modes are ignored and listed, any other card raises a one-line
 :class:`~solver.fe.deck.DeckError` listing each unsupported card with its count.
 
-Mass: ``mass="consistent"`` (default unless PARAM COUPMASS ≤ 0 says lumped) or
-``"lumped"``; PARAM WTMASS multiplies every mass term (structural and CONM2).
+Mass: ``mass="consistent"`` or ``"lumped"``; by default Nastran's: lumped unless PARAM
+COUPMASS > 0; PARAM WTMASS multiplies every mass term (structural and CONM2).
 Structural damping (GE, PARAM G) is not converted to viscous damping.
 """
 
@@ -32,18 +33,20 @@ from .coords import coord_axes
 from .deck import Deck, deck_from_model, read_deck
 from .dmig import dmig_gset
 from .families import FAMILIES, ElementBatch, GatherContext, coord_beta, family_cards
-from .mpc import mpc_rows, rbar_rows, rbe1_rows, rrod_rows
+from .mpc import mpc_rows, rbar_rows, rbe1_rows, rrod_rows, rspline_rows
 from .nsm import nsm_batches
 from .scatter import SparseAccumulator, chunks, rotate_to_cd
+from .weld import weld_batches
 
 __all__ = ["SUPPORTED_CARDS", "FEModel", "assemble", "assemble_matrices", "dof_index",
            "gather_batches", "grounded_scalars", "read_model"]
 
 #: Cards besides the element families' (grids, coordinate systems, materials, constraints).
 _MODEL_CARDS = frozenset(["GRID", "SPOINT", "DMIG", "NSM", "NSM1", "NSML", "NSML1", "NSMADD",
-                          "MPC", "MPCADD", "RBAR", "RBE1", "RROD", "CORD1R", "CORD2R",
+                          "MPC", "MPCADD", "RBAR", "RBE1", "RROD", "RSPLINE", "CORD1R", "CORD2R",
                           "CORD1C", "CORD2C", "CORD1S", "CORD2S", "MAT1", "RBE2", "RBE3",
-                          "SPC", "SPC1", "SPCADD", "PARAM", "EIGRL", "EIGR", "ENDDATA"])
+                          "SPC", "SPC1", "SPCADD", "PARAM", "EIGRL", "EIGR", "ENDDATA",
+                          "CWELD", "PWELD"])
 SUPPORTED_CARDS = _MODEL_CARDS | family_cards()
 
 
@@ -111,10 +114,11 @@ def read_model(path: str | os.PathLike):
 
 
 def _mass_option(deck: Deck, mass: str | None) -> str:
-    """The mass formulation: ``mass`` if given, else PARAM COUPMASS (> 0 consistent)."""
+    """The mass formulation: ``mass`` if given, else Nastran's: consistent if PARAM
+    COUPMASS > 0, lumped otherwise (also when COUPMASS is absent)."""
     if mass is None:
         coup = deck.params.coupmass
-        mass = "consistent" if coup is None or int(coup) > 0 else "lumped"
+        mass = "consistent" if coup is not None and int(coup) > 0 else "lumped"
     if mass not in ("consistent", "lumped"):
         raise ValueError(f"mass must be 'consistent' or 'lumped', got {mass!r}")
     return mass
@@ -229,11 +233,12 @@ def grounded_scalars(batches: list[ElementBatch]) -> dict[int, tuple[int, float,
     return out
 
 
-def _mpc_cards(model, mpc_id) -> list:
-    """MPC cards of the selected set (MPCADD resolved); None = the only set present."""
+def _mpc_cards(model, mpc_id, lone: bool = True) -> list:
+    """MPC cards of the selected set (MPCADD resolved); None = the only set present if
+    ``lone`` (a bulk-only deck), else none (a case control that selects no MPC)."""
     ids = sorted(set(model.mpcs) | set(model.mpcadds))
     if mpc_id is None:
-        if not ids:
+        if not ids or not lone:
             return []
         if len(ids) > 1:
             raise ValueError(f"several MPC sets {ids}: select one with MPC = in the case "
@@ -250,9 +255,10 @@ def _mpc_cards(model, mpc_id) -> list:
     return out
 
 
-def _rigid_constraints(model, ctx: GatherContext, mpc_id=None) -> list[Constraint]:
+def _rigid_constraints(model, ctx: GatherContext, mpc_id=None,
+                       lone: bool = True) -> list[Constraint]:
     index = {int(g): i for i, g in enumerate(ctx.grid_ids)}
-    cons: list[Constraint] = mpc_rows(_mpc_cards(model, mpc_id), index, model.spoints)
+    cons: list[Constraint] = mpc_rows(_mpc_cards(model, mpc_id, lone), index, model.spoints)
     for e in model.rigid_elements.values():
         if e.type == "RBAR":
             cons += rbar_rows(e, index, ctx.xyz, ctx.beta)
@@ -260,6 +266,8 @@ def _rigid_constraints(model, ctx: GatherContext, mpc_id=None) -> list[Constrain
             cons += rrod_rows(e, index, ctx.xyz, ctx.beta)
         elif e.type == "RBE1":
             cons += rbe1_rows(e, index, ctx.xyz, ctx.beta)
+        elif e.type == "RSPLINE":
+            cons += rspline_rows(e, index, ctx.xyz, ctx.beta)
         elif e.type == "RBE2":
             cons += rbe2_rows(e.eid, e.gn, e.cm, e.Gmi, index, ctx.xyz, ctx.beta)
         elif e.type == "RBE3":
@@ -272,14 +280,15 @@ def _rigid_constraints(model, ctx: GatherContext, mpc_id=None) -> list[Constrain
     return cons
 
 
-def _fixed_dofs(model, ctx: GatherContext, spc_id) -> list[int]:
-    """GRID PS components plus the SPC set's DOFs (full indices)."""
+def _fixed_dofs(model, ctx: GatherContext, spc_id, lone: bool = True) -> list[int]:
+    """GRID PS components plus the SPC set's DOFs (full indices); ``lone`` as
+    :func:`_spc_dofs`."""
     nodes = model.nodes
     fixed = [6 * i + int(c) - 1 for i, g in enumerate(ctx.grid_ids) if g in nodes
              for c in str(nodes[g].ps or "")]
     fixed += [6 * i + c for i, g in enumerate(ctx.grid_ids) if g not in nodes
               for c in range(1, 6)]                     # SPOINT: one scalar DOF
-    return fixed + _spc_dofs(model, ctx.grid_ids, spc_id)
+    return fixed + _spc_dofs(model, ctx.grid_ids, spc_id, lone)
 
 
 def _reduction(nd, cons, fixed, pres, K_all, M_all, autospc: bool):
@@ -308,8 +317,10 @@ def assemble(source, prescribed=(), mass: str | None = None, spc_id: int | None 
     source : BDF path, a :class:`~solver.fe.deck.Deck` or a pyNastran ``BDF`` object.
     prescribed : iterable of (grid id, component) road-input DOFs: kept as inputs, not fixed
         (they may or may not be SPC'd in the BDF).
-    mass : "consistent" | "lumped" | None (PARAM COUPMASS if present, else consistent).
-    spc_id : SPC set to apply; None = the first subcase's SPC, else the only set present.
+    mass : "consistent" | "lumped" | None (Nastran's: consistent if PARAM COUPMASS > 0,
+        else lumped).
+    spc_id : SPC set to apply; None = the first subcase's SPC; a deck whose case control
+        selects none gets none (as Nastran), a bulk-only deck its only set.
     autospc : fix free DOFs with zero stiffness and zero mass (e.g. solid-element grid
         rotations), as Nastran's AUTOSPC; None = PARAM AUTOSPC (default YES).
     progress : tqdm bar over the elements.
@@ -331,6 +342,7 @@ def assemble(source, prescribed=(), mass: str | None = None, spc_id: int | None 
     batches = gather_batches(ctx)
     if deck.case.nsm is not None:   # non-structural mass selected by the case control
         batches += nsm_batches(ctx, deck.case.nsm)
+    batches += weld_batches(ctx, deck.welds)      # CWELD, read from the deck's text
     mats = assemble_matrices(ctx, batches, mass, progress)
     K_all, B_all = mats["K"], mats["B"]
     M_all = (wtmass * mats["M"]).tocsr() if wtmass != 1.0 else mats["M"]
@@ -344,8 +356,9 @@ def assemble(source, prescribed=(), mass: str | None = None, spc_id: int | None 
         B_all = (B_all + dmig_gset(model, case.b2gg, ctx.grid_ids, par.cb2)).tocsr()
     grounded = grounded_scalars(batches)
     del batches
-    cons = _rigid_constraints(model, ctx, deck.case.mpc)
-    fixed = _fixed_dofs(model, ctx, spc_id)
+    lone = not deck.case.present   # bulk-only deck: its only SPC/MPC set applies
+    cons = _rigid_constraints(model, ctx, deck.case.mpc, lone)
+    fixed = _fixed_dofs(model, ctx, spc_id, lone)
     pres = [dof_index(ctx.grid_ids, g, c) for g, c in prescribed]
     red, n_auto = _reduction(nd, cons, fixed, pres, K_all, M_all, autospc)
     Tf, Tp = red.T_f, red.T_p
@@ -368,10 +381,13 @@ def _diag_ttat(T, A):
     return np.asarray(T.multiply(AT).sum(axis=0)).ravel()
 
 
-def _spc_dofs(model, grid_ids, spc_id) -> list[int]:
+def _spc_dofs(model, grid_ids, spc_id, lone: bool = True) -> list[int]:
+    """DOFs of SPC set ``spc_id`` (SPCADD resolved); None = the only set present if ``lone``
+    (a bulk-only deck), else none (a case control that selects no SPC: Nastran applies
+    none)."""
     ids = sorted(model.spcs) + sorted(model.spcadds)
     if spc_id is None:
-        if not ids:
+        if not ids or not lone:
             return []
         if len(set(ids)) > 1:
             raise ValueError(f"several SPC sets {sorted(set(ids))}: give spc_id")

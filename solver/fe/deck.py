@@ -14,8 +14,16 @@ is a one-line :class:`DeckError` naming the card and id.
 
 Case control as Nastran reads it: the first subcase (lowest id, inheriting the global
 level) selects SPC, MPC, METHOD and the DMIG matrices K2GG/M2GG/B2GG; EIGRL (V1, V2, ND)
-or EIGR (F1, F2, ND) of that METHOD gives the default band. PARAMs honoured: WTMASS,
-COUPMASS, AUTOSPC (SOL 103 default YES), GRDPNT; the others are listed as ignored.
+or EIGR (F1, F2, ND) of that METHOD gives the default band. An SPC or MPC set the case
+control does not select is not applied (listed as ignored); a bulk-only file, which has no
+case control to select with, gets its only set. PARAMs honoured: WTMASS, COUPMASS (mass
+lumped unless COUPMASS > 0, as Nastran), AUTOSPC (SOL 103 default YES), GRDPNT, CK2/CM2/CB2;
+the others are listed as ignored.
+
+CWELD and PWELD (:data:`TEXT_CARDS`), which pyNastran 1.3.4 does not parse, are taken out
+of the text before pyNastran reads it (:func:`solver.fe.cardtext.take_cards`: small, large
+and free field with continuations) and kept in :attr:`Deck.welds` for
+:mod:`solver.fe.weld`.
 """
 
 from __future__ import annotations
@@ -28,8 +36,10 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .cardtext import take_cards
+
 __all__ = [
-    "IGNORED_CARDS", "HONOURED_PARAMS", "DeckError", "Deck", "CaseControl", "EigenRequest",
+    "IGNORED_CARDS", "HONOURED_PARAMS", "TEXT_CARDS", "DeckError", "Deck", "CaseControl", "EigenRequest",
     "DeckParams", "deck_from_model", "expand_includes", "read_deck", "ignored_summary",
 ]
 
@@ -60,6 +70,8 @@ IGNORED_CARDS = frozenset(c for v in _IGNORED_BY_KIND.values() for c in v.split(
 # read for the default band, then counted as used
 _EIGEN_CARDS = frozenset(["EIGRL", "EIGR"])
 HONOURED_PARAMS = frozenset(["WTMASS", "COUPMASS", "AUTOSPC", "GRDPNT", "CK2", "CM2", "CB2"])
+#: cards read from the deck's text, not by pyNastran (1.3.4 does not parse them)
+TEXT_CARDS = ("CWELD", "PWELD")
 
 _INCLUDE = re.compile(r"^\s*INCLUDE\s+(?!=)(.*)$", re.IGNORECASE)
 _DECKLIKE = re.compile(r"^\s*(BEGIN\s+BULK|GRID\*?[\s,]+\d)", re.IGNORECASE | re.MULTILINE)
@@ -79,9 +91,12 @@ class EigenRequest:
 
 @dataclass
 class CaseControl:
-    """Selections of the first subcase (global level inherited)."""
+    """Selections of the first subcase (global level inherited). ``present``: the deck has
+    an executive/case control section (a bulk-only file has not): then an SPC or MPC set
+    that the case control does not select is not applied, as in Nastran."""
 
     subcase: int = 0
+    present: bool = False
     spc: int | None = None
     mpc: int | None = None
     method: int | None = None
@@ -116,6 +131,7 @@ class Deck:
     params: DeckParams
     case: CaseControl
     eigen: EigenRequest | None
+    welds: list = field(default_factory=list)   # CWELD/PWELD read from the text (cardtext)
 
 
 # ---------------------------------------------------------------------------- INCLUDE
@@ -245,18 +261,26 @@ def read_deck(path: str | os.PathLike, supported=None) -> Deck:
     text, files = expand_includes(path)
     if _DECKLIKE.search(text) is None:
         raise DeckError(f"{str(path)!r} is not a Nastran deck: no BEGIN BULK and no GRID card")
+    text, welds = take_cards(text, TEXT_CARDS)   # cards pyNastran 1.3.4 cannot parse
     model = _parse(text, path)
-    return deck_from_model(model, supported, path=path, files=files, xref=True)
+    return deck_from_model(model, supported, path=path, files=files, xref=True, text_cards=welds)
 
 
-def deck_from_model(model, supported=None, path=None, files=(), xref: bool = False) -> Deck:
+def deck_from_model(model, supported=None, path=None, files=(), xref: bool = False,
+                    text_cards=()) -> Deck:
     """Classify the cards of a pyNastran ``BDF`` already read (see :func:`read_deck`);
-    ``xref`` cross-references it after the reference checks."""
+    ``xref`` cross-references it after the reference checks; ``text_cards`` the
+    :data:`TEXT_CARDS` read from the deck's text (:func:`solver.fe.cardtext.take_cards`)."""
     if supported is None:
         from .assemble import SUPPORTED_CARDS as supported
     path = Path(path) if path is not None else Path("<model>")
     counts = Counter({k: int(v) for k, v in model.card_count.items() if v})
     counts.pop("ENDDATA", None)
+    bad_text = sorted(set(counts) & set(TEXT_CARDS))
+    if bad_text:
+        raise DeckError(f"{bad_text[0]}: pyNastran does not read this card; give the deck's "
+                        "file (its text is read directly)")
+    counts.update(c.name for c in text_cards)
     if not counts:
         raise DeckError(f"{str(path)!r} is not a Nastran deck: no bulk data cards")
     ignored = {k: v for k, v in counts.items() if k in IGNORED_CARDS}
@@ -274,6 +298,13 @@ def deck_from_model(model, supported=None, path=None, files=(), xref: bool = Fal
             raise DeckError(f"cross-reference failed: {_first_line(exc)}") from exc
     case = _case_control(model)
     eigen = _eigen_request(model, case)
+    if case.present:   # sets the case control does not select are not applied (Nastran)
+        for what, sel, sets in (("SPC", case.spc, set(model.spcs) | set(model.spcadds)),
+                                ("MPC", case.mpc, set(model.mpcs) | set(model.mpcadds))):
+            if sel is None:
+                for sid in sorted(sets):
+                    ignored[f"{what} set {sid} (not selected by {what} = in the case "
+                            "control)"] = what.lower()
     selected = {n for _, n in case.k2gg + case.m2gg + case.b2gg}
     missing = sorted(selected - set(model.dmig))
     if missing:
@@ -292,7 +323,8 @@ def deck_from_model(model, supported=None, path=None, files=(), xref: bool = Fal
     for sid in sorted((set(model.nsms) | set(model.nsmadds)) - used_nsm):
         ignored[f"NSM set {sid} (not selected by NSM = in the case control)"] = "nsm"
     return Deck(model=model, path=path, files=list(files), cards=dict(sorted(counts.items())),
-                ignored=dict(sorted(ignored.items())), params=params, case=case, eigen=eigen)
+                ignored=dict(sorted(ignored.items())), params=params, case=case, eigen=eigen,
+                welds=list(text_cards))
 
 
 def ignored_summary(deck: Deck) -> str | None:
@@ -419,6 +451,9 @@ def _node_ids(e) -> list[int]:
 def _case_control(model) -> CaseControl:
     cc = getattr(model, "case_control_deck", None)
     out = CaseControl()
+    exe = [str(x).strip().upper() for x in getattr(model, "executive_control_lines", [])]
+    out.present = any(x.startswith("SOL") and x != "SOL NONE" for x in exe) or \
+        bool(getattr(cc, "lines", None))
     if cc is None:
         return out
     ids = sorted(k for k in cc.subcases if k > 0)

@@ -22,7 +22,7 @@ if TYPE_CHECKING:  # the registry module imports this one at its end: no import 
 from .laminate import Ply, laminate, q_isotropic, q_orthotropic
 from .scatter import node_dofs
 
-__all__ = ["more_families", "pcomp_laminate"]
+__all__ = ["PATCH_CARDS", "more_families", "pcomp_laminate", "shell_patch"]
 
 
 # --------------------------------------------------------------------------- rods
@@ -263,39 +263,45 @@ def _axial_kernel(X, props, mass):
 
 # --------------------------------------------------------------------------- CFAST
 
-def _patch_index(ctx: GatherContext, pid: int, cache: dict):
-    """(element cards, centroids KD-tree) of the CQUAD4/CTRIA3 of shell property ``pid``."""
+#: shell cards a fastener or weld patch may lie on (3 or 4 grids)
+PATCH_CARDS = ("CQUAD4", "CTRIA3", "CQUADR", "CTRIAR")
+
+
+def _patch_index(ctx: GatherContext, pid: int, cache: dict, what: str):
+    """(element cards, centroids KD-tree) of the 3/4-node shells of property ``pid``."""
     if pid not in cache:
         from scipy.spatial import cKDTree
 
         els = [e for e in ctx.model.elements.values()
-               if e.type in ("CQUAD4", "CTRIA3") and e.pid == pid]
+               if e.type in PATCH_CARDS and e.pid == pid]
         if not els:
-            raise ValueError(f"CFAST: property {pid} has no CQUAD4/CTRIA3 elements")
+            raise ValueError(f"{what}: property {pid} has no CQUAD4/CTRIA3 elements")
         cent = np.array([ctx.xyz[ctx.index(e.nodes, e.type)].mean(axis=0) for e in els])
         cache[pid] = (els, cKDTree(cent))
     return cache[pid]
 
 
-def _patch(ctx: GatherContext, e, kind: str, ident: int, point, cache):
-    """(grid indices, weights, pierce point, normal) of one side of a CFAST."""
+def shell_patch(ctx: GatherContext, what: str, kind: str, ident: int, point, cache):
+    """(grid indices, weights, pierce point, normal, shell card) of one side of a fastener
+    or weld ``what``: the projection of ``point`` on shell element ``ident`` (kind "ELEM")
+    or on the element of shell property ``ident`` that contains it (kind "PROP")."""
     if kind == "ELEM":
         el_card = ctx.model.elements.get(ident)
-        if el_card is None or el_card.type not in ("CQUAD4", "CTRIA3"):
-            raise ValueError(f"CFAST {e.eid}: element {ident} is not a CQUAD4/CTRIA3")
-        idx = ctx.index(el_card.nodes, f"CFAST {e.eid}")
+        if el_card is None or el_card.type not in PATCH_CARDS:
+            raise ValueError(f"{what}: element {ident} is not a CQUAD4/CTRIA3")
+        idx = ctx.index(el_card.nodes, what)
         w, q, nrm, inside = fastener.patch_weights(ctx.xyz[idx], point)
         if not inside:
-            raise ValueError(f"CFAST {e.eid}: the point projects outside element {ident}")
-        return idx, w, q, nrm
-    els, tree = _patch_index(ctx, ident, cache)
+            raise ValueError(f"{what}: the point projects outside element {ident}")
+        return idx, w, q, nrm, el_card
+    els, tree = _patch_index(ctx, ident, cache, what)
     _, near = tree.query(point, k=min(8, len(els)))
     for k in np.atleast_1d(near):
-        idx = ctx.index(els[int(k)].nodes, f"CFAST {e.eid}")
+        idx = ctx.index(els[int(k)].nodes, what)
         w, q, nrm, inside = fastener.patch_weights(ctx.xyz[idx], point)
         if inside:
-            return idx, w, q, nrm
-    raise ValueError(f"CFAST {e.eid}: no element of property {ident} under the point")
+            return idx, w, q, nrm, els[int(k)]
+    raise ValueError(f"{what}: no element of property {ident} under the point")
 
 
 def _gather_cfast(ctx: GatherContext, cards) -> list[ElementBatch]:
@@ -320,8 +326,8 @@ def _gather_cfast(ctx: GatherContext, cards) -> list[ElementBatch]:
             point = ctx.xyz[int(ctx.index(e.gs, f"CFAST {e.eid} GS"))]
         else:
             point = np.array([float(e.xs), float(e.ys), float(e.zs)])
-        ia, wa, qa, na = _patch(ctx, e, kind, e.ida, point, cache)
-        ib, wb, qb, _ = _patch(ctx, e, kind, e.idb, point, cache)
+        ia, wa, qa, na, _ = shell_patch(ctx, f"CFAST {e.eid}", kind, e.ida, point, cache)
+        ib, wb, qb, _, _ = shell_patch(ctx, f"CFAST {e.eid}", kind, e.idb, point, cache)
         if e.ga not in (None, 0):
             qa = ctx.xyz[int(ctx.index(e.ga, f"CFAST {e.eid} GA"))]
         if e.gb not in (None, 0):
@@ -352,6 +358,8 @@ def more_families() -> tuple:
         Family("axial", ("CBUSH1D", "CVISC"), lambda c, e: _gather_axial(c, e, "axial"),
                _axial_kernel, ("PBUSH1D", "PVISC")),
         Family("cfast", ("CFAST",), _gather_cfast, lambda X, p, mass: {"K": p["K"]}, ("PFAST",)),
+        # CWELD: batches come from solver.fe.weld (the cards are read from the deck's text)
+        Family("cweld", (), lambda c, e: [], lambda X, p, mass: {"K": p["K"], "M": p["M"]}),
         Family("celas_s", ("CELAS3", "CELAS4"), lambda c, e: _gather_spoint_scalar(c, e, "celas_s"),
                _scalar_kernel("K")),
         Family("cdamp_s", ("CDAMP3", "CDAMP4"), lambda c, e: _gather_spoint_scalar(c, e, "cdamp_s"),

@@ -101,6 +101,8 @@ def _deck(title: str, spc_sid: int, bulk: list[str]) -> str:
         "CEND",
         f"SPC = {spc_sid}",
         "BEGIN BULK",
+        "$ consistent mass (Nastran's default without this PARAM is lumped)",
+        "PARAM,COUPMASS,1",
     ]
     return "\n".join(head + bulk + ["ENDDATA", ""])
 

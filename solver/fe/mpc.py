@@ -11,6 +11,12 @@ indices in each grid's CD system), eliminated with the RBE2/RBE3 rows by
   the RBE2 of that end; other splits of the independent DOFs are refused with the card id.
 * RROD: the length between GA and GB is rigid; the one dependent translation (CMA or CMB)
   follows ``e·(u_B − u_A) = 0`` with e the unit vector from A to B.
+* RSPLINE: the listed components of the dependent grids follow an elastic beam through
+  the grids (:func:`rspline_rows`): a thin-walled circular tube of diameter
+  D = DBYL · (sum of the segment lengths), Timoshenko (shear area A/2, ν = 0.3), loaded only
+  at its independent grids (blank components; the first and last grid must be
+  independent). E cancels; D/L sets how much shear softens the interpolation. Nastran
+  does not publish its tube's section, so this is our reading of "elastic tube".
 """
 
 from __future__ import annotations
@@ -18,8 +24,9 @@ from __future__ import annotations
 import numpy as np
 
 from .constraints import Constraint, rbe2_rows
+from .elements import beam_matrices
 
-__all__ = ["mpc_rows", "rbar_rows", "rbe1_rows", "rrod_rows"]
+__all__ = ["mpc_rows", "rbar_rows", "rbe1_rows", "rrod_rows", "rspline_rows"]
 
 
 def _slot(index, spoints, g, c, what):
@@ -103,3 +110,67 @@ def rrod_rows(e, index, xyz, beta) -> list[Constraint]:
     rest = [(j, a) for j, a in terms if j != dep and a != 0.0]
     return [Constraint(dep, np.array([j for j, _ in rest]), np.array([-a / a0 for _, a in rest]),
                        f"RROD {e.eid}")]
+
+
+def _cd6(b):
+    out = np.zeros((6, 6))
+    out[:3, :3] = out[3:, 3:] = b
+    return out
+
+
+def rspline_rows(e, index, xyz, beta) -> list[Constraint]:
+    """RSPLINE: each dependent grid's listed components (in its CD) as the static response
+    of the spline tube (see the module docstring) to the six motions of every independent
+    grid (in theirs)."""
+    what = f"RSPLINE {e.eid}"
+    grids = [int(e.independent_nid)] + [int(g) for g in e.dependent_nids]
+    comps = [""] + [str(c or "").strip() for c in e.dependent_components]
+    if comps[-1]:
+        raise ValueError(f"{what}: the last grid {grids[-1]} must be independent (blank "
+                         "component)")
+    for g in grids:
+        if g not in index:
+            raise ValueError(f"{what}: grid {g} is not in the model")
+    idx = np.array([index[g] for g in grids])
+    P = xyz[idx]
+    d = np.diff(P, axis=0)
+    seg = np.linalg.norm(d, axis=1)
+    if np.any(seg <= 0):
+        raise ValueError(f"{what}: two consecutive grids coincide")
+    D = float(e.diameter_ratio if e.diameter_ratio is not None else 0.1) * seg.sum()
+    if not D > 0:
+        raise ValueError(f"{what}: DBYL must be > 0")
+    A, nu = 1.0, 0.3                                # thin tube: A = π D t, t cancels
+    inertia = A * D**2 / 8
+    n = len(grids)
+    # orientation vectors: any direction not along each segment
+    ref = np.eye(3)[np.argmin(np.abs(d / seg[:, None]), axis=1)]
+    K, _ = beam_matrices(P[:-1], P[1:], ref, A, inertia, inertia, 2 * inertia, 1.0,
+                         1.0 / (2 * (1 + nu)), 0.0, 0.0, 0.5, 0.5)
+    Kg = np.zeros((6 * n, 6 * n))
+    for k in range(n - 1):
+        Kg[6 * k:6 * k + 12, 6 * k:6 * k + 12] += K[k]
+    ind = [k for k, c in enumerate(comps) if not c]
+    dep = [k for k, c in enumerate(comps) if c]
+    if not dep:
+        return []
+    di = np.concatenate([np.arange(6 * k, 6 * k + 6) for k in dep])
+    bi = np.concatenate([np.arange(6 * k, 6 * k + 6) for k in ind])
+    try:
+        G = -np.linalg.solve(Kg[np.ix_(di, di)], Kg[np.ix_(di, bi)])   # basic -> basic
+    except np.linalg.LinAlgError as exc:
+        raise ValueError(f"{what}: the spline is singular (collinear grids need at least "
+                         "two independent grids)") from exc
+    Tb = np.zeros((6 * len(ind), 6 * len(ind)))
+    for j, k in enumerate(ind):
+        Tb[6 * j:6 * j + 6, 6 * j:6 * j + 6] = _cd6(beta[idx[k]]).T   # CD -> basic
+    cols = np.concatenate([6 * idx[k] + np.arange(6) for k in ind])
+    rows = []
+    for j, k in enumerate(dep):
+        A6 = _cd6(beta[idx[k]]) @ G[6 * j:6 * j + 6] @ Tb            # CD of k <- CDs
+        for ch in comps[k]:
+            c = int(ch) - 1
+            if not 0 <= c <= 5:
+                raise ValueError(f"{what}: component {ch} of grid {grids[k]}")
+            rows.append(Constraint(6 * idx[k] + c, cols.copy(), A6[c].copy(), what))
+    return rows
