@@ -218,3 +218,48 @@ def test_shear_panel_against_closed_form(tmp_path, skew):
     ref = np.sqrt(k / (2 * m + RHO * t * a * b / 2)) / (2 * np.pi)
     f = np.sqrt(fe.K.toarray()[0, 0] / fe.M.toarray()[0, 0]) / (2 * np.pi)
     assert f == pytest.approx(ref, rel=1e-9)
+
+
+def _large(card: str) -> list[str]:
+    """A free-field card line (with its ',' continuation lines) as HyperMesh writes large
+    field: ``NAME*`` + 4 fields of 16 columns, ``+`` markers in column 73-80 / 1-8."""
+    fields = card.replace("\n", "").split(",")
+    name, data = fields[0], fields[1:]
+    rows = [data[k:k + 4] for k in range(0, len(data), 4)] or [[]]
+    out = []
+    for r, row in enumerate(rows):
+        lead = f"{name + '*':<8}" if r == 0 else f"{'*C' + str(r):<8}"
+        tail = f"*C{r + 1}" if r + 1 < len(rows) else ""
+        out.append(lead + "".join(f"{v:>16}" for v in row) + " " * 16 * (4 - len(row)) + tail)
+    return out
+
+
+def test_vendor_large_field_deck_equals_free_field(tmp_path):
+    """The same mixed deck (CQUAD8, CTRIA6, CQUADR, CTRIAR, CSHEAR) in free field and in HyperMesh-style large field with continuation markers and
+    ``$$`` comments assembles to the same K and M (pyNastran reads both; the families
+    gather every continuation field)."""
+    grids, q8 = _plate("CQUAD8", 2, 1, lambda u, v: (0.4 * u, 0.2 * v))
+    g6, t6 = _plate("CTRIA6", 2, 1, lambda u, v: (0.5 + 0.4 * u, 0.2 * v))
+    grids.update({g + 1000: p for g, p in g6.items()})
+    t6 = [",".join([f[0], str(int(f[1]) + 100), f[2]] + [str(int(g) + 1000) for g in f[3:]])
+          for f in (c.split(",") for c in t6)]
+    cards = q8 + t6 + ["CQUADR,31,1,1,3,13,11", "CTRIAR,32,1,3,5,15",
+                       "CSHEAR,33,2,5,1001,1011,15", "PSHEAR,2,1,0.003"]
+    free = cards
+    large = ["$$ HyperMesh-style large field"]
+    joined = []
+    for c in cards:                      # join ',' continuations to their card first
+        if c.startswith(",") and joined:
+            joined[-1] += c
+        else:
+            joined.append(c)
+    for c in joined:
+        large += _large(c)
+    K = []
+    for name, body in (("free", free), ("large", large)):
+        fe = assemble(_deck(tmp_path / f"{name}.bdf", grids, body, 0.002),
+                      mass="consistent", autospc=False)
+        K.append((fe.K_all.toarray(), fe.M_all.toarray()))
+    assert np.abs(K[0][0]).max() > 0
+    assert np.allclose(K[1][0], K[0][0], rtol=0, atol=1e-12 * np.abs(K[0][0]).max())
+    assert np.allclose(K[1][1], K[0][1], rtol=0, atol=1e-12 * np.abs(K[0][1]).max())
