@@ -121,12 +121,12 @@ def _tapered(u, v):
 FV32 = np.array([44.623, 130.03, 162.70, 246.05, 379.90, 391.44])
 
 
-@pytest.mark.parametrize("kind", ["CQUAD8", "CTRIA6"])
-def test_nafems_fv32_tapered_membrane(tmp_path, kind):
+@pytest.mark.parametrize("kind,tol", [("CQUAD8", 0.015), ("CTRIA6", 0.025)])
+def test_nafems_fv32_tapered_membrane(tmp_path, kind, tol):
     """FV32: trapezoid 10 m long, 5 m wide at the clamped edge, 1 m at the tip, in-plane
     modes (z and bending rotations fixed), 16 × 8 cells, consistent mass. Measured CQUAD8
-    −0.03 … +1.02 % (mode 5 converges from above: +3.97 % at 8 × 4, +0.22 % at 32 × 16),
-    CTRIA6 −0.02 … +0.73 %; tolerance 1.5 %."""
+    (quadratic membrane) −0.04 … +1.00 % (mode 5 converges from above, +0.22 % at 32 × 16 with
+    3 × 3 Gauss); CTRIA6 (CST facets on the half spacing) +0.04 … +1.98 %."""
     grids, cards = _plate(kind, 16, 8, _tapered)
     clamp = sorted(g for g, p in grids.items() if p[0] < 1e-12)
     fe = assemble(_deck(tmp_path / "fv32.bdf", grids, cards, 0.05, ps="345",
@@ -134,7 +134,59 @@ def test_nafems_fv32_tapered_membrane(tmp_path, kind):
     f = solve_modes(fe.K, fe.M, fmax_hz=420.0).freq_hz
     err = f[:6] / FV32 - 1
     print(kind, np.round(err * 100, 2))
-    assert np.all(np.abs(err) < 0.015)
+    assert np.all(np.abs(err) < tol)
+
+
+def _cylinder(path, kind, nc, nl, R=1.0, L=1.0, t=0.002):
+    """A closed circular cylinder (free ends) of nc × nl quadratic cells (CTRIA6: two per
+    cell), the grids on the circle."""
+    N = 2 * nc
+    gid = lambda i, j: 1 + (i % N) + j * N            # noqa: E731
+    lines = ["BEGIN BULK"]
+    for j in range(2 * nl + 1):
+        for i in range(N):
+            a = 2 * np.pi * i / N
+            lines.append(f"GRID,{gid(i, j)},,{float(R * np.cos(a))!r},"
+                         f"{float(R * np.sin(a))!r},{L * j / (2 * nl)!r}")
+    e = 0
+    for j in range(nl):
+        for i in range(nc):
+            a, b = 2 * i, 2 * j
+            c = [gid(a, b), gid(a + 2, b), gid(a + 2, b + 2), gid(a, b + 2)]
+            m = [gid(a + 1, b), gid(a + 2, b + 1), gid(a + 1, b + 2), gid(a, b + 1)]
+            if kind == "CQUAD8":
+                e += 1
+                lines += [f"CQUAD8,{e},1,{c[0]},{c[1]},{c[2]},{c[3]},{m[0]},{m[1]}",
+                          f",{m[2]},{m[3]}"]
+            else:
+                d = gid(a + 1, b + 1)
+                lines += [f"CTRIA6,{e + 1},1,{c[0]},{c[1]},{c[2]},{m[0]},{m[1]},{d}",
+                          f"CTRIA6,{e + 2},1,{c[0]},{c[2]},{c[3]},{d},{m[2]},{m[3]}"]
+                e += 2
+    lines += [f"PSHELL,1,1,{t},1", f"MAT1,1,{E},,{NU},{RHO}", "ENDDATA"]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("kind", ["CQUAD8", "CTRIA6"])
+def test_curved_cylinder_inextensional_ring_modes(tmp_path, kind):
+    """Curved elements must bend without membrane locking: a free closed cylinder R 1 m,
+    L 1 m, t 2 mm, 16 × 2 cells; its lowest pair is Rayleigh's inextensional ring mode n = 2,
+    f² = E t² n² (n² − 1)² / (12 ρ R⁴ (1 − ν²) (n² + 1)) / 4π², and n = 3 is the third pair.
+    Measured: n = 2 +0.14 % (CQUAD8), +0.58 % (CTRIA6); n = 3 +1.68 %, +1.83 %. (A 3 × 3
+    Gauss CQUAD8 membrane, or a quadratic CTRIA6 membrane, locks: +16 … +86 % on a curved
+    panel.)"""
+    fe = assemble(_cylinder(tmp_path / "cyl.bdf", kind, 16, 2), mass="consistent")
+    f = solve_modes(fe.K, fe.M, fmax_hz=6.0).freq_hz
+
+    def ring(n):
+        return np.sqrt(E * 0.002**2 * n**2 * (n**2 - 1) ** 2 /
+                       (12 * RHO * (1 - NU**2) * (n**2 + 1))) / (2 * np.pi)
+
+    assert np.all(f[:6] < 1e-3 * f[6])
+    assert f[6:8] / ring(2) - 1 == pytest.approx([0.0, 0.0], abs=0.01)
+    assert np.all(f[6:8] > ring(2))
+    assert f[10:12] / ring(3) - 1 == pytest.approx([0.0, 0.0], abs=0.025)
 
 
 def _energy_check(fe, grids, u_of, interior, energy):

@@ -2,17 +2,21 @@
 stiffness), CSHEAR (shear panel). Basic system, 6 DOFs per node, SI, vectorised over
 elements like :mod:`solver.fe.elements`.
 
-* **CQUAD8 / CTRIA6**: the membrane is the isoparametric quadratic one (serendipity Q8
-  with 3×3 Gauss, 6-node triangle with a degree-5 rule), curved, strains in the local
-  tangent frame; bending, transverse shear and mass are those of a *macro-element* over
-  all the grids: the CTRIA6 as four DKT triangles on the corner and mid-side grids, the
-  CQUAD8 as a MITC4 on its four mid-side grids plus four DKT triangles at the corners.
-  The plate part is piecewise linear along the edges through the mid-side grid
-  (conforming between CQUAD8 and CTRIA6), free of shear locking and spurious modes, and
-  passes the constant-curvature patch test; its accuracy is that of the linear plates on
-  the grid spacing, not that of an isoparametric quadratic plate (Nastran's). The
-  quadratic membrane passes the constant-strain patch test and represents in-plane
-  bending (linear strain) exactly on straight-sided elements.
+* **CQUAD8 / CTRIA6** are macro-elements over all their grids, built from DKT triangles
+  (Kirchhoff plates: no transverse shear flexibility, thin shells) on the corner and
+  mid-side grids: the CTRIA6 as four CTRIA3 (CST membrane + DKT), the CQUAD8 as four DKT
+  triangles at the corners plus the inner quadrilateral of the mid-side grids (the mean
+  of its two diagonal splits), with the curved isoparametric Q8 membrane (strains in the
+  local tangent frame, 2 × 2 Gauss: 3 × 3 locks the curved membrane). All parts are DKT
+  so that the constant-curvature patch test is passed (a MITC4 inner part fails it: its
+  edge moments do not match the DKT's); the plate is piecewise along the edges through
+  the mid-side grid (the same on both, so they conform). Accuracy: the DKT's on the
+  mid-side grid spacing, not that of Nastran's isoparametric quadratic plates; the CQUAD8
+  membrane represents in-plane bending, the CTRIA6's (CST facets) converges as the CTRIA3's
+  on the half spacing. The CTRIA6 keeps flat facets because its quadratic membrane locks on
+  curved geometry with every rule tried (3, 4, 9 points: +18 … +86 % on a 60° cylindrical
+  panel). The 2 × 2 Q8 membrane has the one non-communicating zero-energy mode of a lone
+  element (a mesh of two or more has none).
 * **CQUADR / CTRIAR** are the CQUAD4 / CTRIA3 kernels plus a drilling stiffness that
   ties the element's mean drilling rotation θz to the membrane's in-plane rotation
   ω = ½(∂v/∂x − ∂u/∂y) at the centroid, energy ½ γ G t A (θz − ω)² with γ = 1 (the
@@ -73,43 +77,24 @@ def _quad8_shape(p):
     return N, dN
 
 
-def _tria6_shape(p):
-    """Quadratic triangle at (r, s) points p (q, 2): N (q, 6), dN/d(r, s) (q, 6, 2)."""
-    L = np.stack([1 - p.sum(axis=1), p[:, 0], p[:, 1]], axis=1)
-    dL = np.array([[-1, -1], [1, 0], [0, 1]], dtype=float)
-    N = np.zeros((p.shape[0], 6))
-    dN = np.zeros((p.shape[0], 6, 2))
-    for a in range(3):
-        N[:, a] = L[:, a] * (2 * L[:, a] - 1)
-        dN[:, a] = (4 * L[:, a] - 1)[:, None] * dL[a]
-    for k, (i, j) in enumerate(((0, 1), (1, 2), (2, 0))):
-        N[:, 3 + k] = 4 * L[:, i] * L[:, j]
-        dN[:, 3 + k] = 4 * (L[:, j, None] * dL[i] + L[:, i, None] * dL[j])
-    return N, dN
-
-
-def _membrane_rule(nn):
-    """Natural points, weights and shape gradients of the quadratic membrane: 3×3 Gauss
-    (CQUAD8), collapsed-square 3×3 on the triangle (CTRIA6)."""
-    x, w = np.polynomial.legendre.leggauss(3)
-    if nn == 8:
-        p = np.array([[a, b] for b in x for a in x])
-        wt = np.array([wa * wb for wb in w for wa in w])
-        return wt, _quad8_shape(p)[1]
-    u, wu = (x + 1) / 2, w / 2
-    p = np.array([[a, b * (1 - a)] for a in u for b in u])
-    wt = np.array([wa * wb * (1 - a) for a, wa in zip(u, wu) for wb in wu])
-    return wt, _tria6_shape(p)[1]
+def _membrane_rule():
+    """Weights and shape gradients of the CQUAD8 membrane rule: 2 × 2 Gauss (reduced: the
+    3 × 3 rule locks the curved element's membrane in inextensional bending — measured
+    +16 … +54 % on a 60° cylindrical panel, 8 × 8 — while 2 × 2 is within 3.3 % there)."""
+    x, w = np.polynomial.legendre.leggauss(2)
+    p = np.array([[a, b] for b in x for a in x])
+    wt = np.array([wa * wb for wb in w for wa in w])
+    return wt, _quad8_shape(p)[1]
 
 
 def quadratic_membrane(X, t, E, nu) -> np.ndarray:
-    """(e, 6nn, 6nn) plane-stress membrane stiffness of curved 8- or 6-node isoparametric
-    shells (translations only): at each point the strains are taken in an orthonormal
-    tangent frame (e1 along ∂x/∂ξ), so the curvature of the element couples its normal
-    motion into the membrane as in a curved shell. X (e, nn, 3) m; t m, E Pa, nu (e,)."""
+    """(e, 48, 48) plane-stress membrane stiffness of curved 8-node isoparametric shells
+    (translations only, :func:`_membrane_rule`): at each point the strains are taken in an
+    orthonormal tangent frame (e1 along ∂x/∂ξ), so the curvature of the element couples its
+    normal motion into the membrane as in a curved shell. X (e, 8, 3) m; t m, E Pa, nu (e,)."""
     X = np.asarray(X, dtype=float)
     e, nn, _ = X.shape
-    wt, dN = _membrane_rule(nn)
+    wt, dN = _membrane_rule()
     t, E, nu = (np.broadcast_to(np.asarray(a, float), (e,)) for a in (t, E, nu))
     f = E * t / (1 - nu**2)
     D = np.zeros((e, 3, 3))
@@ -149,25 +134,31 @@ def _mean_normal(X):
 
 def macro_shell_matrices(parts, X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="consistent",
                          drill: float = 1e-3):
-    """K, M (e, 6nn, 6nn) of the CQUAD8/CTRIA6 over the nn grids X (e, nn, 3) m: the
-    curved quadratic membrane :func:`quadratic_membrane` plus the bending and mass of the
-    weighted DKT triangles ``parts`` (:data:`QUAD8_PARTS`, :data:`TRIA6_PARTS`) with their
-    membrane switched off; a drilling penalty ``drill``·G t A
-    on each grid's rotation about the mean normal less the element mean (as the CQUAD4);
-    ZOFFS ``offset`` (m) along the mean normal. t m, E Pa, nu, rho kg/m³, nsm kg/m² (e,)."""
+    """K, M (e, 6nn, 6nn) of the CQUAD8 (nn = 8) or CTRIA6 (nn = 6) over its grids X
+    (e, nn, 3) m, from the weighted DKT triangles ``parts`` (:data:`QUAD8_PARTS`,
+    :data:`TRIA6_PARTS`): for the CQUAD8 their bending and mass plus the curved quadratic
+    membrane :func:`quadratic_membrane` and a drilling penalty ``drill``·G t A on each grid's
+    rotation about the mean normal less the element mean (as the CQUAD4); for the CTRIA6
+    the whole CTRIA3 (CST membrane + DKT) of each part. ZOFFS ``offset`` (m) along the mean
+    normal. t m, E Pa, nu, rho kg/m³, nsm kg/m² arrays (e,)."""
     X = np.asarray(X, dtype=float)
     e, nn, _ = X.shape
     bc = lambda a: np.broadcast_to(np.asarray(a, float), (e,))
     t, E, nu, rho, nsm, offset = map(bc, (t, E, nu, rho, nsm, offset))
     G = E / (2 * (1 + nu))
-    Db = np.zeros((e, 3, 3))
-    f = E * t**3 / (12 * (1 - nu**2))
-    Db[:, 0, 0] = Db[:, 1, 1] = f
-    Db[:, 0, 1] = Db[:, 1, 0] = f * nu
-    Db[:, 2, 2] = f * (1 - nu) / 2
-    bending = {"A": np.zeros((e, 3, 3)), "B": np.zeros((e, 3, 3)), "D": Db,
-               "mt": rho * t + nsm, "mr": rho * t**3 / 12}
-    K = quadratic_membrane(X, t, E, nu)
+    quad = nn == 8
+    bending = None
+    if quad:
+        Db = np.zeros((e, 3, 3))
+        f = E * t**3 / (12 * (1 - nu**2))
+        Db[:, 0, 0] = Db[:, 1, 1] = f
+        Db[:, 0, 1] = Db[:, 1, 0] = f * nu
+        Db[:, 2, 2] = f * (1 - nu) / 2
+        bending = {"A": np.zeros((e, 3, 3)), "B": np.zeros((e, 3, 3)), "D": Db,
+                   "mt": rho * t + nsm, "mr": rho * t**3 / 12}
+        K = quadratic_membrane(X, t, E, nu)
+    else:
+        K = np.zeros((e, 6 * nn, 6 * nn))
     M = np.zeros((e, 6 * nn, 6 * nn))
     area = np.zeros(e)
     zero = np.zeros(e)
@@ -179,11 +170,12 @@ def macro_shell_matrices(parts, X, t, E, nu, rho, nsm=0.0, offset=0.0, mass="con
         M[:, idx[:, None], idx[None, :]] += weight * Ms
         area += weight * _frame(Xs)[2]
     n = _mean_normal(X)
-    P = (np.eye(nn) - 1.0 / nn)[None, :, None, :, None] * \
-        np.einsum("ei,ej->eij", n, n)[:, None, :, None, :]             # (e, nn, 3, nn, 3)
-    rot = (6 * np.arange(nn)[:, None] + np.arange(3, 6)[None]).ravel()
-    K[:, rot[:, None], rot[None, :]] += (drill * G * t * area)[:, None, None] * \
-        P.reshape(e, 3 * nn, 3 * nn)
+    if quad:      # the parts carry no drilling penalty without their membrane
+        P = (np.eye(nn) - 1.0 / nn)[None, :, None, :, None] * \
+            np.einsum("ei,ej->eij", n, n)[:, None, :, None, :]         # (e, nn, 3, nn, 3)
+        rot = (6 * np.arange(nn)[:, None] + np.arange(3, 6)[None]).ravel()
+        K[:, rot[:, None], rot[None, :]] += (drill * G * t * area)[:, None, None] * \
+            P.reshape(e, 3 * nn, 3 * nn)
     if np.any(offset):
         T = el._offset_blocks(offset[:, None] * n, nn)
         Tt = np.transpose(T, (0, 2, 1))
