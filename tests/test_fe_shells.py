@@ -18,7 +18,8 @@ E, NU, RHO = 200e9, 0.3, 8000.0
 
 
 def _plate(kind, nx, ny, xy, jitter=0.0, seed=0):
-    """Structured nx × ny plate of ``kind`` (CQUAD8, CTRIA6 two per cell, or the 4-node
+    """Structured nx × ny plate of ``kind`` (CQUAD8, CTRIA6 two per cell, "mixed" (the two
+    in a checkerboard), or the 4-node
     CQUAD4/CQUADR/CTRIA3/CTRIAR on the half-step grid) mapped by ``xy(u, v)`` (u, v in
     [0, 1]); interior cell corners moved by ``jitter`` (fraction of a cell, straight edges,
     mid-side grids at the edge middles). Returns ({grid: (x, y)}, [card lines]), grid ids
@@ -52,11 +53,12 @@ def _plate(kind, nx, ny, xy, jitter=0.0, seed=0):
             a, b = 2 * i, 2 * j
             c = [at(a, b), at(a + 2, b), at(a + 2, b + 2), at(a, b + 2)]
             m = [at(a + 1, b), at(a + 2, b + 1), at(a + 1, b + 2), at(a, b + 1)]
-            if kind == "CQUAD8":
+            cell = kind if kind != "mixed" else ("CQUAD8", "CTRIA6")[(i + j) % 2]
+            if cell == "CQUAD8":
                 e += 1
                 cards += [f"CQUAD8,{e},1,{c[0]},{c[1]},{c[2]},{c[3]},{m[0]},{m[1]}",
                           f",{m[2]},{m[3]}"]
-            elif kind == "CTRIA6":
+            elif cell == "CTRIA6":
                 d = at(a + 1, b + 1)
                 cards += [f"CTRIA6,{e + 1},1,{c[0]},{c[1]},{c[2]},{m[0]},{m[1]},{d}",
                           f"CTRIA6,{e + 2},1,{c[0]},{c[2]},{c[3]},{d},{m[2]},{m[3]}"]
@@ -93,12 +95,12 @@ def _square(u, v):
 FV12 = np.array([1.622, 2.360, 2.922, 4.233, 4.233, 7.416])
 
 
-@pytest.mark.parametrize("kind,n,tol", [("CQUAD8", 8, 0.015), ("CTRIA6", 8, 0.007),
+@pytest.mark.parametrize("kind,n,tol", [("CQUAD8", 8, 0.007), ("CTRIA6", 8, 0.007),
                                         ("CQUADR", 16, 0.02), ("CTRIAR", 16, 0.02)])
 def test_nafems_fv12_free_square_plate(tmp_path, kind, n, tol):
     """FV12 modes 4-9, consistent mass. Measured (8 × 8 quadratic cells = 16 × 16 grid
-    spacing): CQUAD8 −0.06 … +1.07 %, CTRIA6 −0.49 … +0.52 % (the DKT plate on the
-    mid-side grid spacing: the same as CTRIA3/CTRIAR on that grid); CQUADR 16 × 16
+    spacing): CQUAD8 −0.44 … +0.49 %, CTRIA6 −0.49 … +0.52 % (CTRIA3 facets on the
+    mid-side grid spacing: the CTRIA6 the same as CTRIA3/CTRIAR on that grid); CQUADR 16 × 16
     +0.14 … +1.43 % (as the CQUAD4: the drilling stiffness does not enter bending);
     tolerances just above the measured errors, CQUADR/CTRIAR at the 2 % of the CQUAD4
     test."""
@@ -121,12 +123,12 @@ def _tapered(u, v):
 FV32 = np.array([44.623, 130.03, 162.70, 246.05, 379.90, 391.44])
 
 
-@pytest.mark.parametrize("kind,tol", [("CQUAD8", 0.015), ("CTRIA6", 0.025)])
+@pytest.mark.parametrize("kind,tol", [("CQUAD8", 0.02), ("CTRIA6", 0.025)])
 def test_nafems_fv32_tapered_membrane(tmp_path, kind, tol):
     """FV32: trapezoid 10 m long, 5 m wide at the clamped edge, 1 m at the tip, in-plane
-    modes (z and bending rotations fixed), 16 × 8 cells, consistent mass. Measured CQUAD8
-    (quadratic membrane) −0.04 … +1.00 % (mode 5 converges from above, +0.22 % at 32 × 16 with
-    3 × 3 Gauss); CTRIA6 (CST facets on the half spacing) +0.04 … +1.98 %."""
+    modes (z and bending rotations fixed), 16 × 8 cells, consistent mass. Measured (CST
+    facets on the half spacing, in-plane bending converging from above) CQUAD8 +0.04 …
+    +1.71 %, CTRIA6 +0.04 … +1.98 %."""
     grids, cards = _plate(kind, 16, 8, _tapered)
     clamp = sorted(g for g, p in grids.items() if p[0] < 1e-12)
     fe = assemble(_deck(tmp_path / "fv32.bdf", grids, cards, 0.05, ps="345",
@@ -173,9 +175,9 @@ def test_curved_cylinder_inextensional_ring_modes(tmp_path, kind):
     """Curved elements must bend without membrane locking: a free closed cylinder R 1 m,
     L 1 m, t 2 mm, 16 × 2 cells; its lowest pair is Rayleigh's inextensional ring mode n = 2,
     f² = E t² n² (n² − 1)² / (12 ρ R⁴ (1 − ν²) (n² + 1)) / 4π², and n = 3 is the third pair.
-    Measured: n = 2 +0.14 % (CQUAD8), +0.58 % (CTRIA6); n = 3 +1.68 %, +1.83 %. (A 3 × 3
-    Gauss CQUAD8 membrane, or a quadratic CTRIA6 membrane, locks: +16 … +86 % on a curved
-    panel.)"""
+    Measured: n = 2 +0.48 % (CQUAD8), +0.58 % (CTRIA6); n = 3 +1.74 %, +1.83 %. (Curved
+    quadratic membranes at full integration, or the CQUAD8's inner quadrilateral as the mean
+    of its two diagonal splits, lock: +16 … +86 % / +58 %.)"""
     fe = assemble(_cylinder(tmp_path / "cyl.bdf", kind, 16, 2), mass="consistent")
     f = solve_modes(fe.K, fe.M, fmax_hz=6.0).freq_hz
 
@@ -200,9 +202,10 @@ def _energy_check(fe, grids, u_of, interior, energy):
     assert 0.5 * u @ f == pytest.approx(energy, rel=1e-9)
 
 
-@pytest.mark.parametrize("kind", ["CQUAD8", "CTRIA6"])
+@pytest.mark.parametrize("kind", ["CQUAD8", "CTRIA6", "mixed"])
 def test_patch_tests_distorted(tmp_path, kind):
-    """2 × 2 cells on a 1.2 m × 0.8 m patch, interior corner moved 30 % of a cell.
+    """2 × 2 cells on a 1.2 m × 0.8 m patch, interior corner moved 30 % of a cell ("mixed":
+    CQUAD8 and CTRIA6 cells in a checkerboard, so their edges meet).
     Membrane: u = G·(x, y) gives zero interior forces and ½ εᵀ A ε · area. Bending:
     w = ½ κ : (x, y)² (rotations r_x = ∂w/∂y, r_y = −∂w/∂x) gives zero interior forces and
     ½ κᵀ D κ · area."""
