@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 from solver.fe.assemble import assemble
 from solver.fe.deck import read_deck
@@ -239,3 +240,73 @@ def test_cweld_in_a_pynastran_model_is_refused(tmp_path):
     model.read_bdf(str(_align_deck(tmp_path / "w.bdf", "free")), xref=False)
     with pytest.raises(DeckError, match="CWELD: pyNastran does not read"):
         assemble(model)
+
+
+# --------------------------------------------------------------------------- CD systems
+
+def _new_families_deck(path, rotated: bool, seed=3):
+    """One element of each family added for issue 11 (CQUAD8, CTRIA6, CQUADR, CTRIAR, CSHEAR,
+    CPENTA15, CWELD ALIGN), each on its own grids; ``rotated``: every grid's CD its own
+    random CORD2R."""
+    rng = np.random.default_rng(seed)
+    quad = [(0, 0), (1, 0), (1, 1), (0, 1), (0.5, 0), (1, 0.5), (0.5, 1), (0, 0.5)]
+    tri = [(0, 0), (1, 0), (0, 1), (0.5, 0), (0.5, 0.5), (0, 0.5)]
+    wedge = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (0, 1, 1),
+             (0.5, 0, 0), (0.5, 0.5, 0), (0, 0.5, 0), (0, 0, 0.5), (1, 0, 0.5), (0, 1, 0.5),
+             (0.5, 0, 1), (0.5, 0.5, 1), (0, 0.5, 1)]
+    lines, gid = ["BEGIN BULK"], [0]
+
+    def grids(local, offset):
+        ids = []
+        for p in local:
+            gid[0] += 1
+            x = [float(v) for v in np.array(list(p) + [0.0] * (3 - len(p))) * 0.2 + offset]
+            cd = ""
+            if rotated:
+                cd = 100 + gid[0]
+                o = rng.standard_normal(3)
+                ax = np.linalg.qr(rng.standard_normal((3, 3)))[0]
+                o, a, b = (v.tolist() for v in (o, o + ax[2], o + ax[0]))
+                lines.append(f"CORD2R,{cd},,{o[0]!r},{o[1]!r},{o[2]!r},{a[0]!r},{a[1]!r},"
+                             f"{a[2]!r}\n,{b[0]!r},{b[1]!r},{b[2]!r}")
+            lines.append(f"GRID,{gid[0]},,{x[0]!r},{x[1]!r},{x[2]!r},{cd}")
+            ids.append(gid[0])
+        return ids
+
+    q = grids(quad, [0, 0, 0])
+    lines += [f"CQUAD8,1,1,{','.join(map(str, q[:6]))}", f",{q[6]},{q[7]}"]
+    t = grids(tri, [1, 0, 0])
+    lines.append(f"CTRIA6,2,1,{','.join(map(str, t))}")
+    r = grids(quad[:4], [2, 0, 0])
+    lines.append(f"CQUADR,3,1,{','.join(map(str, r))}")
+    r = grids(tri[:3], [3, 0, 0])
+    lines.append(f"CTRIAR,4,1,{','.join(map(str, r))}")
+    s = grids(quad[:4], [4, 0, 0])
+    lines.append(f"CSHEAR,5,2,{','.join(map(str, s))}")
+    w = grids(wedge, [5, 0, 0])
+    lines += [f"CPENTA,6,3,{','.join(map(str, w[:6]))}", f",{','.join(map(str, w[6:14]))}",
+              f",{w[14]}"]
+    a = grids([(0, 0, 0), (0.3, 0.2, 0.1)], [6, 0, 0])
+    lines += [f"CWELD,7,4,,ALIGN,{a[0]},{a[1]}", "PWELD,4,1,0.01"]
+    lines += ["PSHELL,1,1,0.004,1", "PSHEAR,2,1,0.002", "PSOLID,3,1",
+              "MAT1,1,2.1e11,,0.3,7850.", "ENDDATA"]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("mass", ["consistent", "lumped"])
+def test_new_families_in_rotated_cd_systems(tmp_path, mass):
+    """K and M of the new families with every grid in its own rotated CD equal Tᵀ K T of the
+    basic deck, T the block diagonal of the CD axes (u_basic = βᵀ u_cd), to 1e-12."""
+    out = []
+    for rotated in (False, True):
+        fe = assemble(_new_families_deck(tmp_path / f"n{rotated}.bdf", rotated), mass=mass,
+                      autospc=False)
+        out.append(fe)
+    b, r = out
+    T = sp.block_diag([blk.T for g in r.beta for blk in (g, g)]).tocsr()
+    for key in ("K_all", "M_all"):
+        A0, A1 = getattr(b, key), getattr(r, key)
+        want = (T.T @ A0 @ T).toarray()
+        assert np.abs(want).max() > 0
+        assert np.abs(A1.toarray() - want).max() <= 1e-12 * np.abs(want).max()
