@@ -138,3 +138,50 @@ def test_a_log_with_no_valid_state_is_an_error(tmp_path, capsys):
     assert main(["replay", str(log), "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert "no valid state" in err and "20 speed samples" in err
+
+
+def test_a_log_whose_clock_jumps_back_is_summarised_per_run(tmp_path, engine):
+    """A bag played twice into one recording: header stamps go back 10 s half-way (log times
+    keep increasing). The replay restarts there and its figures integrate over the two runs of
+    driving, never across the jump: the energy average and VDV from per-run trapezoids of the
+    histories, distance = 10 m/s x the two runs' spans (closed form), time shares summing to 1."""
+    from ride_comfort_node.messages.cdr import typestore
+    from ride_comfort_node.recording.fleet import Layout, band_shares, summary_columns
+    from ride_comfort_node.recording.mcap_sink import McapSink
+    from solver.comfort import vdv_from_sigma
+
+    T = typestore().types
+    t0, v = 1_700_000_000 * 10**9, 10.0
+    log = tmp_path / "looped.mcap"
+    with McapSink(log, psd_period_s=None) as sink:
+        for k in range(400):  # 20 Hz, stamps 0 .. 9.95 s twice
+            stamp = t0 + (k % 200) * 50_000_000
+            hdr = T["std_msgs/msg/Header"](
+                stamp=T["builtin_interfaces/msg/Time"](sec=stamp // 10**9, nanosec=stamp % 10**9),
+                frame_id="base_link")
+            vec = T["geometry_msgs/msg/Vector3"]
+            msg = T["geometry_msgs/msg/TwistStamped"](header=hdr, twist=T["geometry_msgs/msg/Twist"](
+                linear=vec(x=v, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=0.0)))
+            sink.write_input("/vehicle/twist", "geometry_msgs/msg/TwistStamped",
+                             t0 + k * 50_000_000, msg)
+    res = replay(log, speed_topic="/vehicle/twist", engine=engine)
+    t = res.t_s
+    back = np.flatnonzero(np.diff(t) <= 0)
+    assert back.size == 1, "expected exactly one restart where the stamps go back"
+    runs = [slice(0, back[0] + 1), slice(back[0] + 1, t.size)]
+    span = sum(t[r][-1] - t[r][0] for r in runs)
+    assert 19.0 < span < 20.0
+    for seat, s in res.summary.items():
+        av = res.a_v[seat]
+        eq = np.sqrt(sum(np.trapezoid(av[r] ** 2, t[r]) for r in runs) / span)
+        assert np.isclose(s.a_v_eq, eq, rtol=1e-12)
+        for ax, x in res.a_w[seat].items():
+            ref = (vdv_from_sigma(t[runs[0]], x[runs[0]]) ** 4
+                   + vdv_from_sigma(t[runs[1]], x[runs[1]]) ** 4) ** 0.25
+            assert np.isclose(s.vdv[ax], ref, rtol=1e-12)
+        assert 0.0 <= s.t_max_a_v_s <= span
+        shares = band_shares(t, av)
+        assert all(0.0 <= w <= 1.0 for w in shares.values())
+    row = summary_columns(res, Layout.from_engine(engine))
+    assert np.isclose(row["distance_m"], v * span, rtol=1e-9)
+    assert np.isclose(row["mean_speed_mps"], v, rtol=1e-9)

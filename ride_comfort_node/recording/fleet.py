@@ -51,6 +51,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ride_comfort_node.recording.replay import increasing_runs
+
 __all__ = [
     "FleetConfig",
     "FleetError",
@@ -247,22 +249,24 @@ def band_shares(t_s, a_v) -> dict[str, float]:
     av = np.asarray(a_v, dtype=float)
     if av.size == 0:
         return {label: math.nan for label, _, _ in COMFORT_BANDS}
-    if av.size == 1 or t[-1] <= t[0]:
+    # a time reset (t going back, see replay.increasing_runs) adds no interval
+    d = np.clip(np.diff(t), 0.0, None)
+    if av.size == 1 or not np.sum(d) > 0.0:
         w = np.full(av.size, 1.0 / av.size)
     else:
-        d = np.diff(t)
         w = np.zeros(av.size)
         w[:-1] += 0.5 * d
         w[1:] += 0.5 * d
-        w /= t[-1] - t[0]
+        w /= np.sum(d)
     return {label: float(np.sum(w[(av >= lo) & (av < hi)])) for label, lo, hi in COMFORT_BANDS}
 
 
 def summary_columns(res, layout: Layout) -> dict:
     """The figures of one replay result as row columns (see the module docstring)."""
     t, v = res.t_s, res.v_mps
-    span = float(t[-1] - t[0]) if t.size >= 2 else 0.0
-    dist = float(np.trapezoid(v, t)) if t.size >= 2 else 0.0
+    runs = increasing_runs(t)  # integrals over each run, never across a time reset
+    span = sum(float(t[r][-1] - t[r][0]) for r in runs)
+    dist = sum(float(np.trapezoid(v[r], t[r])) for r in runs)
     row = {
         "speed_topic": res.log.speed.topic,
         "accel_topic": res.log.accel.topic if res.log.accel is not None else None,

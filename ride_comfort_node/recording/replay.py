@@ -36,7 +36,8 @@ from solver.comfort import comfort_label, vdv_from_sigma
 from solver.estimator import Metrics
 from solver.road_id import RoadEstimate
 
-__all__ = ["ReplayResult", "SeatSummary", "format_summary", "replay", "road_summary", "summarise"]
+__all__ = ["ReplayResult", "SeatSummary", "format_summary", "increasing_runs", "replay",
+           "road_summary", "summarise"]
 
 
 @dataclass
@@ -45,7 +46,7 @@ class SeatSummary:
 
     max_a_w: dict[str, float]  # axis -> max weighted RMS over time
     max_a_v: float  # max point vibration total value
-    t_max_a_v_s: float  # time of it, s since the first state
+    t_max_a_v_s: float  # time of it, s of driving since the first state
     a_v_eq: float  # energy-averaged a_v: sqrt(mean over time of a_v^2)
     vdv: dict[str, float]  # axis -> Gaussian-expected VDV from the sigma history
     label_max: str  # comfort reaction at max a_v
@@ -112,17 +113,49 @@ def road_summary(road: dict) -> dict:
     }
 
 
-def summarise(t_s, a_w: dict[str, dict[str, np.ndarray]], a_v: dict[str, np.ndarray]) -> dict:
-    """Per-seat SeatSummary from time histories (needs >= 2 states for the time integrals)."""
+def increasing_runs(t_s) -> list[slice]:
+    """Slices of ``t_s`` (s) over which it strictly increases.
+
+    A state history restarts where the pipeline accepted a time reset (the clock went back or
+    repeated): each run is one stretch of driving, and the time integrals of a summary add up
+    over the runs, never across the jump.
+    """
     t = np.asarray(t_s, dtype=float)
+    cut = np.flatnonzero(np.diff(t) <= 0.0) + 1
+    edges = np.concatenate(([0], cut, [t.size]))
+    return [slice(int(i), int(j)) for i, j in zip(edges[:-1], edges[1:]) if j > i]
+
+
+def summarise(t_s, a_w: dict[str, dict[str, np.ndarray]], a_v: dict[str, np.ndarray]) -> dict:
+    """Per-seat :class:`SeatSummary` from time histories.
+
+    Parameters
+    ----------
+    t_s : (T,) state times, s; a time reset splits it into runs (:func:`increasing_runs`).
+    a_w : seat -> axis -> (T,) weighted RMS, m/s^2; a_v : seat -> (T,) point vibration total
+        value, m/s^2.
+
+    The energy average and the VDV integrate over the runs' own spans (a run of one state adds
+    nothing); ``t_max_a_v_s`` is driving time from the first state, the runs laid end to end.
+    """
+    t = np.asarray(t_s, dtype=float)
+    runs = increasing_runs(t)
+    span = sum(float(t[r][-1] - t[r][0]) for r in runs)
+    # driving time of each state: the runs laid end to end
+    elapsed = np.empty_like(t)
+    t_run0 = 0.0
+    for r in runs:
+        elapsed[r] = t_run0 + (t[r] - t[r][0])
+        t_run0 = elapsed[r][-1]
     out = {}
     for seat, axes in a_w.items():
         av = np.asarray(a_v[seat])
         k = int(np.argmax(av)) if av.size else 0
-        if t.size >= 2:
-            span = t[-1] - t[0]
-            eq = float(np.sqrt(np.trapezoid(av**2, t) / span))
-            vdv = {ax: float(vdv_from_sigma(t, np.asarray(x))) for ax, x in axes.items()}
+        if span > 0.0:
+            eq = float(np.sqrt(sum(np.trapezoid(av[r] ** 2, t[r]) for r in runs) / span))
+            vdv = {ax: float(sum(vdv_from_sigma(t[r], np.asarray(x)[r]) ** 4
+                                 for r in runs if r.stop - r.start >= 2) ** 0.25)
+                   for ax, x in axes.items()}
         else:
             eq = float(av[0]) if av.size else math.nan
             vdv = {ax: math.nan for ax in axes}
@@ -130,7 +163,7 @@ def summarise(t_s, a_w: dict[str, dict[str, np.ndarray]], a_v: dict[str, np.ndar
         out[seat] = SeatSummary(
             max_a_w={ax: float(np.max(x)) if len(x) else math.nan for ax, x in axes.items()},
             max_a_v=mx,
-            t_max_a_v_s=float(t[k] - t[0]) if t.size else math.nan,
+            t_max_a_v_s=float(elapsed[k]) if t.size else math.nan,
             a_v_eq=eq,
             vdv=vdv,
             label_max=comfort_label(mx) if math.isfinite(mx) else "",
