@@ -234,3 +234,18 @@ def test_design_check_vehicle_modes(vehicle_modes):
     main = max(tors, key=lambda m: m["score"]["global"])
     assert 20.0 <= main["freq_hz"] <= 35.0
     assert sum(m["label"] == "seat" for m in vehicle_modes) == 2
+
+
+def test_bundled_table_was_built_from_the_bundled_deck():
+    """The default table's provenance names the deck it was built from by SHA-256: that hash
+    (computed here with hashlib) matches the bundled full_vehicle.bdf, so a change of the deck
+    without a rebuild of the table is caught."""
+    import hashlib
+    import json
+
+    root = Path(__file__).resolve().parents[1] / "solver" / "data"
+    with np.load(root / "full_vehicle_table.npz", allow_pickle=False) as z:
+        prov = json.loads(str(z["header"]))["provenance"]
+    deck = hashlib.sha256((root / "fe" / "full_vehicle.bdf").read_bytes()).hexdigest()
+    assert prov["parameters"]["bdf_sha256"] == deck
+    assert prov["parameters"]["source_bdf"] == "full_vehicle.bdf"
