@@ -43,13 +43,14 @@ import numpy as np
 import scipy.signal
 import scipy.stats
 
+from .kernels import BACKENDS
 from .pem import (
+    EvolutionaryEngine,
+    Interval,
     apply_weightings,
     road_inputs,
     spatial_grid,
-    substeps,
     table_response,
-    trapezoid_weights,
 )
 from .road import ISO8608_GD_N0, Road
 from .weighting import Weighting
@@ -189,6 +190,8 @@ class RoadIdConfig:
     n_frequencies : spatial grid of the prediction (log-spaced over the road band).
     max_substep_s : evolutionary sub-step (the speed is constant within one; distances at the
         sub-step ends are exact, so 0.05 s costs no accuracy at ride-comfort accelerations).
+    backend : per-state kernels of the prediction: "auto" (compiled with numba when
+        importable), "numba" or "numpy" (``solver.kernels``; same numbers to rounding).
     """
 
     window_s: float = 20.0
@@ -201,6 +204,7 @@ class RoadIdConfig:
     noise_floor_mps2: float = 1e-3
     n_frequencies: int = 256
     max_substep_s: float = 0.05
+    backend: str = "auto"
 
     def __post_init__(self) -> None:
         for name in ("window_s", "block_s", "min_lo_hz", "min_dof", "max_substep_s"):
@@ -219,6 +223,9 @@ class RoadIdConfig:
             raise ValueError(f"n_frequencies must be in [8, 100000], got {self.n_frequencies!r}")
         if self.band_hz is not None:
             band_filter(*self.band_hz)
+        if self.backend not in ("auto",) + BACKENDS:
+            raise ValueError(f"backend must be one of {('auto',) + BACKENDS}, got "
+                             f"{self.backend!r}")
 
 
 @dataclass(frozen=True)
@@ -257,20 +264,20 @@ class RoadEstimate:
 class UnitRoughnessPredictor:
     """Band-passed variance of one table output for G_d(n0) = 1 m³, state by state (exact).
 
-    The evolutionary pseudo-excitation form of ``solver.pem`` for one output: with
-    P[n, r, j] = Σ_i R_r[0, i]·X[n, i, j] (residues of W_band·H_imu times the road's unit
-    pseudo-excitations), the pseudo responses are ỹ_j(n, t) = Σ_r z[n, r]·P[n, r, j] plus the
-    polynomial terms, where z' = λ_r z + e^{i2πn s(t)} is advanced by exact exponential steps
-    (speed constant within a sub-step of at most ``max_substep_s``) from static equilibrium at
-    the first state. All work is on preallocated (N, r) buffers: no allocation that grows,
-    no loop over frequencies.
+    The evolutionary pseudo-excitation form of ``solver.pem`` for one output, run by the
+    project's :class:`solver.pem.EvolutionaryEngine` (the compiled kernels of
+    ``solver.kernels``, as the estimator): the table's output at the IMU with the band-pass
+    poles appended (``apply_weightings``), on the unit road's pseudo-excitations; the mode
+    states are advanced by exact exponential sub-steps of at most ``max_substep_s`` from the
+    steady state at the first state's speed. All work is on the engine's preallocated
+    buffers: no allocation per state, no loop over frequencies in Python.
 
     ``update`` returns (σ₁², ∫G₁(f)² df): the variance in (m/s²)² per m³ of G_d(n0) and the
     integral of the squared temporal PSD that sets the degrees of freedom.
     """
 
     def __init__(self, table, road: Road, output: str, band: Weighting,
-                 n_frequencies: int = 256, max_substep_s: float = 0.01):
+                 n_frequencies: int = 256, max_substep_s: float = 0.01, backend: str = "auto"):
         meta = {o["name"]: o for o in table.outputs}
         if output not in meta:
             raise RoadIdError(f"imu_output {output!r} is not a table output; the table has "
@@ -284,105 +291,41 @@ class UnitRoughnessPredictor:
         unit = replace(road, gd_n0_m3=1.0)
         n = spatial_grid(unit, int(n_frequencies))
         self.n_cycles_per_m = n
-        # the weighted system in complex pole–residue form (both members of each pair)
-        h = apply_weightings(table_response(table, [output]), [band]).to_pole_residue()
-        x = road_inputs(unit, n, table)  # (N, I, J)
-        self.poles = np.asarray(h.poles, dtype=complex)
-        self._p = np.ascontiguousarray(np.einsum("ri,nij->nrj", h.residues[:, 0, :], x))
-        d = [np.einsum("i,nij->nj", h.direct[k, 0, :], x) for k in range(3)]
-        self._d = {k: d[k] for k in range(3) if np.any(d[k])}  # the polynomial terms present
-        self._omega = 2.0 * np.pi * n  # Ω, rad/m
-        self._q = trapezoid_weights(n)
+        form = apply_weightings(table_response(table, [output]), [band])
+        #: poles of W_band·H_imu, both members of each pair counted
+        self.n_poles = int(2 * form.pair_poles.size + form.real_poles.size)
+        self._engine = EvolutionaryEngine(form, n, road_inputs(unit, n, table), backend)
+        self.backend = self._engine.backend
+        self._engine.warm_up()  # load (or compile) the kernels at start-up
+        self._psd, self._aw2 = self._engine.new_outputs()
+        self._g2 = np.empty(n.size)
+        self._q = self._engine.q
         self.max_substep_s = float(max_substep_s)
-        N, r = n.size, self.poles.size
-        J = x.shape[2]
-        self._z = np.empty((N, r), complex)
-        self._b1 = np.empty((N, r), complex)
-        self._b2 = np.empty((N, r), complex)
-        self._y = np.empty((N, 1, J), complex)
-        self._w = np.empty(N, complex)
-        self._iw = np.empty(N, complex)
-        self._g = np.empty(N)
-        self._elam: dict[float, np.ndarray] = {}
         self.reset()
 
     def reset(self) -> None:
-        """Restart from static equilibrium at the next state."""
-        self._last: tuple[float, float, float | None, float] | None = None
-
-    def _e_lam(self, h_s: float) -> np.ndarray:
-        key = round(h_s, 9)
-        e = self._elam.get(key)
-        if e is None:
-            if len(self._elam) > 64:  # irregular steps: keep the cache bounded
-                self._elam.clear()
-            e = self._elam[key] = np.exp(self.poles * h_s)
-        return e
-
-    def _step(self, s0: float, s1: float, h_s: float) -> None:
-        """Exact step of z' = λz + e^{iΩs(t)} over h_s, s linear from s0 to s1 (m)."""
-        e_lam = self._e_lam(h_s)
-        z, b1, b2, iw = self._z, self._b1, self._b2, self._iw
-        np.multiply(self._omega, 1j * (s1 - s0) / h_s, out=iw)  # iΩv of the sub-step
-        # forced part ∫₀ʰ e^{λ(h−τ)} e^{iΩ(s0 + vτ)} dτ = e^{iΩs0}(e^{iΩvh} − e^{λh})/(iΩv − λ)
-        np.subtract(iw[:, None], self.poles[None, :], out=b2)
-        np.multiply(iw, h_s, out=self._w)
-        np.exp(self._w, out=self._w)
-        np.subtract(self._w[:, None], e_lam[None, :], out=b1)
-        np.divide(b1, b2, out=b1)
-        np.multiply(self._omega, 1j * s0, out=self._w)
-        np.exp(self._w, out=self._w)
-        np.multiply(b1, self._w[:, None], out=b1)
-        np.multiply(z, e_lam[None, :], out=z)
-        np.add(z, b1, out=z)
+        """Restart from the steady state at the next state's speed."""
+        self._state = None
+        self._last: tuple[float, float, float | None] | None = None
 
     def update(self, t_s: float, v_mps: float, a_mps2: float | None = None):
         """Advance to the state (t s, v m/s[, a m/s²]); returns (σ₁², ∫G₁(f)² df)."""
         t, v = float(t_s), float(v_mps)
-        if self._last is None:
+        eng = self._engine
+        if self._state is None:
             # steady state at the current speed on the road at s = 0 (static when v = 0)
-            np.multiply(self._omega, 1j * v, out=self._iw)
-            np.subtract(self._iw[:, None], self.poles[None, :], out=self._z)
-            np.divide(1.0, self._z, out=self._z)
-            s = 0.0
+            self._state = eng.start(v)
         else:
-            t0, v0, a0, s0 = self._last
-            if a0 is not None and a_mps2 is not None:
-                tt, ss, _ = substeps(t0, t, v0, v, self.max_substep_s, a0, a_mps2)
-                for k in range(tt.size - 1):  # sub-steps of one state (1-3 typically)
-                    self._step(s0 + ss[k], s0 + ss[k + 1], tt[k + 1] - tt[k])
-                s = s0 + float(ss[-1])
-            else:
-                # speed linear between the states: the same sub-steps as solver.pem.substeps
-                # in plain floats (exact distances of a linear speed)
-                dt = t - t0
-                m = max(1, math.ceil(dt / self.max_substep_s - 1e-9))
-                h = dt / m
-                s_k = s0
-                for k in range(m):
-                    va, vb = v0 + (v - v0) * k / m, v0 + (v - v0) * (k + 1) / m
-                    s_next = s_k + 0.5 * (va + vb) * h
-                    self._step(s_k, s_next, h)
-                    s_k = s_next
-                s = s_k
-        self._last = (t, v, a_mps2, s)
-        a = 0.0 if a_mps2 is None else float(a_mps2)
-        np.matmul(self._z[:, None, :], self._p, out=self._y)  # (N, 1, J)
-        y = self._y[:, 0, :]
-        w = self._w
-        np.multiply(self._omega, 1j * s, out=w)
-        np.exp(w, out=w)
-        iwv = 1j * self._omega * v
-        # polynomial terms on u = X·w, u' = iΩv·u, u'' = (iΩa + (iΩv)²)·u
-        for k, dk in self._d.items():
-            factor = (1.0, iwv, iwv * iwv + 1j * self._omega * a)[k]
-            y += dk * (factor * w)[:, None]
-        g = self._g
-        np.sum(y.real**2 + y.imag**2, axis=1, out=g)
-        var = float(g @ self._q)
+            t0, v0, a0 = self._last
+            given = (a0, a_mps2) if a0 is not None and a_mps2 is not None else (None, None)
+            eng.advance(self._state, Interval(t0, t, v0, v, *given), self.max_substep_s)
+        self._last = (t, v, a_mps2)
+        eng.evaluate(self._state, v, 0.0 if a_mps2 is None else float(a_mps2),
+                     self._psd, self._aw2)
+        g = self._psd[0]
+        np.multiply(g, g, out=self._g2)
         # ∫G(f)² df = ∫G(n)² dn / v (G(f) = G(n)/v, df = v dn); at rest no new content arrives
-        sq = float((g * g) @ self._q) / max(v, 1e-3)
-        return var, sq
+        return float(self._aw2[0]), float(self._g2 @ self._q) / max(v, 1e-3)
 
 
 class _Biquads:
@@ -458,7 +401,8 @@ class RoadIdentifier:
         self.band = band_filter(*self.band_hz)
         self.predictor = UnitRoughnessPredictor(self._table, self.road, self.imu_output,
                                                 self.band, self.config.n_frequencies,
-                                                self.config.max_substep_s)
+                                                self.config.max_substep_s,
+                                                self.config.backend)
 
     # -- lifecycle -------------------------------------------------------------------------
     def reset(self) -> None:

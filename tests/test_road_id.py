@@ -8,6 +8,7 @@ and removed as an IMU driver would deliver them.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -192,3 +193,48 @@ def test_scaled_metrics_equal_the_estimator_run_at_the_identified_level(car):
             assert s.a_w[seat][ax] == pytest.approx(m_g.a_w[seat][ax], rel=1e-12)
     np.testing.assert_allclose(s.psd, m_g.psd, rtol=1e-12)
     assert s.road is est and m_a.road is None
+
+
+@pytest.mark.parametrize("name", ["7dof", "fe"])
+def test_unit_prediction_at_steady_speed_equals_the_frf_quadrature(car, name):
+    """σ₁² and ∫G₁(f)²df of the prediction (the estimator's evolutionary engine and compiled
+    kernels) at a steady 18 m/s equal the quadrature of |W_band(i2πvn) H(i2πvn) X(n)|² on the
+    same grid, H from the table's own FRF evaluator and W from the band filter's response."""
+    from solver.pem import trapezoid_weights
+    from solver.table import default_table_path, load
+
+    table = car[1] if name == "7dof" else load(default_table_path())
+    road = Road.from_class("C")
+    rid = RoadIdentifier(table, road)
+    p = rid.predictor
+    v = 18.0
+    for k in range(40):  # steady state from the start; stays there at constant speed
+        var, sq = p.update(0.1 * k, v)
+    n = p.n_cycles_per_m
+    unit = dataclasses.replace(road, gd_n0_m3=1.0)
+    x = unit.pseudo_excitations(n, table.wheelbase_m, table.track_m)  # (N, 4, 2)
+    i_out = [o["name"] for o in table.outputs].index(rid.imu_output)
+    h = table.frf(v * n)[:, i_out, :] * rid.band.freqresp(v * n)[:, None]  # (N, 4)
+    g = (np.abs(np.einsum("ni,nij->nj", h, x)) ** 2).sum(axis=1)
+    q = trapezoid_weights(n)
+    assert var == pytest.approx(g @ q, rel=1e-10)
+    assert sq == pytest.approx((g * g) @ q / v, rel=1e-10)
+
+
+def test_unit_prediction_backends_agree_under_speed_changes(car):
+    """The compiled and numpy kernels give the same σ₁², ∫G₁²df over a drive with braking,
+    a stop and a start, with and without accelerations (1e-12 of each quantity's peak: near
+    standstill both are small and their relative rounding larger)."""
+    _, table = car
+    t = np.linspace(0.0, 12.0, 121)
+    v = np.clip(15.0 * np.cos(2 * np.pi * t / 10.0), 0.0, None)
+    a = np.gradient(v, t)
+    out = []
+    for backend in ("numba", "numpy"):
+        p = RoadIdentifier(table, Road.from_class("B"),
+                           config=RoadIdConfig(backend=backend)).predictor
+        assert p.backend == backend
+        out.append(np.array([p.update(t[k], v[k], a[k] if k > 60 else None)
+                             for k in range(t.size)]))
+    peak = np.abs(out[1]).max(axis=0)
+    assert np.all(np.abs(out[0] - out[1]) <= 1e-12 * peak), np.abs(out[0] - out[1]).max(axis=0) / peak

@@ -62,7 +62,7 @@ def case_road_id(cfg: BenchConfig, ctx: dict) -> list[dict]:
                 baseline_median_s=base["median_s"],
                 ratio_to_baseline=st["median_s"] / base["median_s"],
                 params={"imu_output": rid.imu_output, "n_frequencies": 256,
-                        "poles_incl_band_pass": int(rid.predictor.poles.size),
+                        "poles_incl_band_pass": rid.predictor.n_poles,
                         "state_interval_s": dt, "band_hz": list(rid.band_hz),
                         "estimator_outputs": list(est.output_names)},
                 metrics={"states_per_s": 1.0 / st["median_s"]}))
