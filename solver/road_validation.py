@@ -1,6 +1,12 @@
 """Road identification against the Monte Carlo reference: the larger study behind
 ``ride-comfort validate road-id`` (the unit tests run a short, coarse version).
 
+Two vehicles (``vehicle``): the 7-DOF car (its full state space integrated; the identifier
+runs on its reduced table, IMU output ``body_cg.z``) and the flexible FE vehicle (the
+4,296-DOF bundled BDF reduced to its modes up to the table's f_max, all of them integrated;
+the identifier runs on the bundled pole-residue table, which keeps the modes in its band
+plus a static residual; IMU output ``driver_seat_floor.z``, the table having no body output).
+
 For each ISO class and speed history, ``n_seeds`` independent drives of the full model are
 simulated (``solver.montecarlo.simulate_time_series``: road realisation + time integration,
 never the estimator's output); the IMU signal gets gravity and white sensor noise, is
@@ -15,16 +21,28 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import scipy.stats
 
+from .fe.reduce import file_sha256, model_from_bdf
+from .modal import build_table
+from .models import LinearModel, load_model
 from .montecarlo import simulate_time_series
 from .profile import SpeedProfile
 from .road import ISO8608_GD_N0, Road
-from .road_id import G_MPS2, RoadIdConfig, RoadIdentifier, vertical_acceleration
+from .road_id import G_MPS2, RoadIdConfig, RoadIdentifier, default_imu_output, vertical_acceleration
+from .table import default_table_path, load
 
-__all__ = ["CaseResult", "change_delays", "run_case", "speed_profile", "study"]
+__all__ = ["VEHICLES", "CaseResult", "Vehicle", "change_delays", "fe_vehicle_model", "run_case",
+           "speed_profile", "study", "vehicle"]
+
+#: vehicles of the study: the lumped 7-DOF car and the bundled flexible FE vehicle
+VEHICLES = ("7dof", "fe")
+
+#: the BDF the bundled table was built from (``solver.table.default_table_path``)
+FE_VEHICLE_BDF = Path(__file__).resolve().parent / "data" / "fe" / "full_vehicle.bdf"
 
 _DEFAULT = RoadIdConfig()
 
@@ -58,6 +76,45 @@ class CaseResult:
                 "mean_dof": self.mean_dof}
 
 
+@dataclass(frozen=True)
+class Vehicle:
+    """What one study needs of a vehicle: the full model the Monte Carlo integrates, the
+    table the identifier runs on, and the table output at the IMU."""
+
+    name: str
+    model: LinearModel
+    table: object
+    imu_output: str
+
+
+def fe_vehicle_model(table) -> LinearModel:
+    """The modal model of the bundled FE vehicle, rebuilt from its BDF with the settings the
+    bundled ``table`` records (f_max, added modal damping): all its modes up to f_max, not the
+    table's band-limited reduction. Raises ValueError when the BDF is not the one the table
+    was built from or its modes differ from the table's record."""
+    params = table.provenance.get("parameters", {})
+    if params.get("bdf_sha256") != file_sha256(FE_VEHICLE_BDF):
+        raise ValueError(f"the table was not built from {FE_VEHICLE_BDF.name} (sha256 differs)")
+    model, _, _ = model_from_bdf(FE_VEHICLE_BDF, fmax_hz=float(params["fmax_hz"]),
+                                 modal_damping_ratio=float(params["modal_damping_ratio"]))
+    got, want = np.array(model.params["modes_hz"]), np.array(params["modes_hz"])
+    if got.shape != want.shape or not np.allclose(got, want, rtol=1e-6):
+        raise ValueError(f"{FE_VEHICLE_BDF.name}: modes differ from the table's record")
+    return model
+
+
+def vehicle(kind: str) -> Vehicle:
+    """The study's vehicle ``kind`` (one of ``VEHICLES``)."""
+    if kind == "7dof":
+        model = load_model("full_car_7dof")
+        return Vehicle("full_car_7dof", model, build_table(model), "body_cg.z")
+    if kind == "fe":
+        table = load(default_table_path())
+        return Vehicle(f"full_vehicle FE ({table.provenance['parameters']['fe_info']['n_dof_free']:,}"
+                       " DOF)", fe_vehicle_model(table), table, default_imu_output(table))
+    raise ValueError(f"vehicle must be one of {VEHICLES}, got {kind!r}")
+
+
 def speed_profile(kind: str, duration_s: float) -> SpeedProfile:
     """"steady": 20 m/s; "varying": 15 ± 8 m/s sine of period 12 s (7-23 m/s)."""
     t = np.linspace(0.0, duration_s, int(duration_s * 4) + 1)
@@ -69,11 +126,13 @@ def speed_profile(kind: str, duration_s: float) -> SpeedProfile:
 
 
 def _identify(table, ts, i, rng, noise, state_every, config, track=None):
+    """The identifier over realisation i of ``ts`` (its one output is the table's IMU output)
+    with gravity and white sensor noise added as an IMU would deliver them."""
     a = ts.y[i, :, 0]
     f = np.zeros((a.size, 3))
     f[:, 2] = a + G_MPS2 + noise * rng.normal(size=a.size)
     az = vertical_acceleration(f)
-    rid = RoadIdentifier(table, Road.from_class("A"), config=config)
+    rid = RoadIdentifier(table, Road.from_class("A"), ts.names[0], config=config)
     for k in range(a.size):
         if k % state_every == 0:
             rid.on_state(ts.t_s[k], ts.v_mps[k])
@@ -109,7 +168,8 @@ def run_case(model, table, road_class: str, speed: str, n: int, t_eval_s: float 
 
 def change_delays(model, table, n: int, before: str = "B", after: str = "D",
                   v_mps: float = 20.0, change_s: float = 20.0, seed: int = 100,
-                  imu_hz: float = 100.0, config: RoadIdConfig = _DEFAULT) -> np.ndarray:
+                  imu_hz: float = 100.0, config: RoadIdConfig = _DEFAULT,
+                  output: str = "body_cg.z") -> np.ndarray:
     """Delay (s) after a class change until the identified class is the new one for good
     (inf when it never settles) over n drives at constant speed."""
     dur = change_s + 2.5 * config.window_s
@@ -117,7 +177,7 @@ def change_delays(model, table, n: int, before: str = "B", after: str = "D",
     x_c = change_s * v_mps
     factor = ISO8608_GD_N0[after] / ISO8608_GD_N0[before]
     ts = simulate_time_series(model, Road.from_class(before), prof, n, dt_s=1 / (4 * imu_hz),
-                              seed=seed, outputs=["body_cg.z"], every=4,
+                              seed=seed, outputs=[output], every=4,
                               roughness_scale=lambda x: np.where(x < x_c, 1.0, factor))
     rng = np.random.default_rng(seed + 7)
     out = np.empty(n)
@@ -133,20 +193,18 @@ def change_delays(model, table, n: int, before: str = "B", after: str = "D",
 
 
 def study(classes="ABCDE", speeds=("steady", "varying"), n: int = 100, t_eval_s: float = 20.0,
-          n_change: int = 20, seed: int = 0, model_name: str = "full_car_7dof") -> dict:
-    """The full study (see the module docstring); returns a JSON-ready dict."""
-    from .modal import build_table
-    from .models import load_model
-
-    model = load_model(model_name)
-    table = build_table(model)
+          n_change: int = 20, seed: int = 0, vehicle_kind: str = "7dof") -> dict:
+    """The full study (see the module docstring) for one of ``VEHICLES``; a JSON-ready dict."""
+    car = vehicle(vehicle_kind)
     t0 = time.perf_counter()
-    rows = [run_case(model, table, c, s, n, t_eval_s, seed=seed + 31 * k + j).row()
+    rows = [run_case(car.model, car.table, c, s, n, t_eval_s, seed=seed + 31 * k + j,
+                     output=car.imu_output).row()
             for k, c in enumerate(classes) for j, s in enumerate(speeds)]
-    delays = change_delays(model, table, n_change, seed=seed + 1000)
+    delays = change_delays(car.model, car.table, n_change, seed=seed + 1000,
+                           output=car.imu_output)
     window = RoadIdConfig().window_s
-    return {"model": model_name, "imu_output": "body_cg.z", "window_s": window,
-            "cases": rows,
+    return {"model": car.name, "vehicle": vehicle_kind, "imu_output": car.imu_output,
+            "window_s": window, "cases": rows,
             "class_change": {"from": "B", "to": "D", "n": n_change,
                              "delay_s": [float(d) for d in delays],
                              "max_delay_s": float(np.max(delays)),

@@ -27,6 +27,11 @@ def register(sub) -> None:
     p.add_argument("--json", metavar="FILE", help="write the summary as JSON")
     p.add_argument("--drives", type=int, default=100,
                    help="road-id: Monte Carlo drives per class and speed history (default 100)")
+    p.add_argument("--vehicle", choices=["7dof", "fe"], default="7dof",
+                   help="road-id: the vehicle of the Monte Carlo drives: 7dof (the lumped car, "
+                        "IMU body_cg.z) or fe (the bundled flexible FE vehicle, its full modal "
+                        "model integrated, the identifier on its bundled table; IMU "
+                        "driver_seat_floor.z); default 7dof")
     p.add_argument("--drive-log",
                    help="road-id: replay this log with --road auto and draw the identified "
                         "G_d(n0) along it (road_id.png in --out) instead of the study")
@@ -65,7 +70,8 @@ def _road_id(args) -> int:
 
     if args.drives < 2:
         raise ValueError(f"--drives must be >= 2, got {args.drives}")
-    res = study(n=args.drives, n_change=max(2, args.drives // 5), seed=args.seed)
+    res = study(n=args.drives, n_change=max(2, args.drives // 5), seed=args.seed,
+                vehicle_kind=args.vehicle)
     print(f"road identification, {res['model']} ({res['imu_output']}), Monte Carlo drives of "
           f"20 s, window {res['window_s']:g} s; at 20 s:")
     print(f"{'class':5s} {'speed':8s} {'right class':>11s} {'x1.5':>6s} {'covered':>8s} "
