@@ -45,8 +45,9 @@ def test_bad_samples_never_raise_and_clean_ones_match_estimator(table):
     for (_i, m), (t, v) in zip(kept, [(0.0, 10.0), (0.02, 11.0), (0.03, 0.0), (0.05, 13.0)]):
         _same(m, ref.update(t, v, None))
     c = pipe.policy.counters
-    assert (c["non_finite"], c["negative_speed"], c["duplicate_stamp"], c["time_backwards"],
-            c["negative_speed_repaired"], c["implausible_speed"]) == (2, 1, 1, 1, 1, 1)
+    assert (c["non_finite"], c["invalid_stamp"], c["negative_speed"], c["duplicate_stamp"],
+            c["time_backwards"], c["negative_speed_repaired"],
+            c["implausible_speed"]) == (1, 1, 1, 1, 1, 1, 1)
     assert pipe.stats.processed == 4 and pipe.stats.received["speed"] == len(samples)
 
 

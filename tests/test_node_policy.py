@@ -13,12 +13,13 @@ def _policy(**kw):
     return InputPolicy(PolicyConfig(**kw))
 
 
-@pytest.mark.parametrize("t, v", [(math.nan, 1.0), (0.0, math.nan), (0.0, math.inf),
-                                  (math.inf, 1.0), (0.0, -math.inf)])
-def test_non_finite_rejected(t, v):
+@pytest.mark.parametrize("t, v, why", [(math.nan, 1.0, "invalid_stamp"), (0.0, math.nan, "non_finite"),
+                                       (0.0, math.inf, "non_finite"), (math.inf, 1.0, "invalid_stamp"),
+                                       (0.0, -math.inf, "non_finite")])
+def test_non_finite_rejected(t, v, why):
     p = _policy()
     d = p.check_speed(t, v)
-    assert d.action == "reject" and d.reason == "non_finite" and p.counters["non_finite"] == 1
+    assert d.action == "reject" and d.reason == why and dict(p.counters) == {why: 1}
 
 
 def test_negative_speed_reject_or_repair():

@@ -45,7 +45,10 @@ def test_e2e_matches_offline_estimator(tmp_path):
     params = {"speed_topic": "/veh/speed", "speed_type": "geometry_msgs/msg/TwistStamped",
               "accel_topic": "/veh/accel", "accel_type": "geometry_msgs/msg/AccelStamped",
               "method": "evolutionary", "n_frequencies": 64, "qos_reliability": "reliable",
-              "qos_depth": 1000, "psd_rate_hz": 20.0, "speed_noise_mps": 0.0}
+              "qos_depth": 1000, "psd_rate_hz": 20.0, "speed_noise_mps": 0.0,
+              # stamps of a synthetic clock (t = 100 s), not the node's: the tolerance rule
+              # itself is tested in tests/test_stamps_ros.py
+              "stamp_tolerance_s": 1e10}
     node = start_node(domain, params, log_path=str(tmp_path / "node.log"))
     ros = RosTestContext(domain)
     try:

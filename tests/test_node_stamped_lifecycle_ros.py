@@ -59,7 +59,9 @@ def test_stamped_a_w_a_v_and_psd_carry_the_state_time_and_the_seat(tmp_path):
 
     params = {"speed_topic": "/veh/speed", "speed_type": "geometry_msgs/msg/TwistStamped",
               "n_frequencies": 48, "qos_reliability": "reliable", "qos_depth": 1000,
-              "psd_rate_hz": 20.0, "speed_noise_mps": 0.0}
+              "psd_rate_hz": 20.0, "speed_noise_mps": 0.0,
+              # stamps of a synthetic clock, not the node's (tests/test_stamps_ros.py tests the rule)
+              "stamp_tolerance_s": 1e10}
     domain = new_domain()
     node = start_node(domain, params, log_path=str(tmp_path / "node.log"))
     ros = RosTestContext(domain)

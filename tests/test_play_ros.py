@@ -33,7 +33,8 @@ def test_play_into_the_node_matches_offline_replay(tmp_path):
     off = replay(log, params=NodeParams(**params).validate())
     n = off.t_s.size
     domain = new_domain()
-    node = start_node(domain, params, log_path=str(tmp_path / "node.log"))
+    # the log's 2024 stamps are judged against the node's clock: the node runs on play's /clock
+    node = start_node(domain, params | {"use_sim_time": True}, log_path=str(tmp_path / "node.log"))
     ros = RosTestContext(domain)
     player = None
     try:

@@ -21,7 +21,9 @@ def test_equal_log_times_keep_the_file_order(tmp_path):
 
     with McapSink(path, psd_period_s=None) as sink:
         for k in range(40):
-            log_ns = 10**9 * (1 + k // 4)  # header stamps 0.1 s apart, log times 4 by 4 equal
+            # header stamps 0.1 s apart, log times 4 by 4 equal (a /clock tick every 0.4 s: the
+            # stamps stay within the stamp tolerance of the log's clock)
+            log_ns = 10**9 + 400_000_000 * (k // 4)
             v, a = 10.0 + 0.05 * k, float(k % 7) - 3.0
             sink.write_input("/accel", "geometry_msgs/msg/AccelStamped", log_ns,
                              {"header": header(k), "accel": {"linear": vec(a), "angular": vec(0.0)}})

@@ -172,7 +172,9 @@ def test_node_publishes_the_identified_road_over_dds(tmp_path, short_log):
               "accel_topic": "/imu/data", "accel_type": "sensor_msgs/msg/Imu",
               "road_class": "auto", "table_path": "full_car_7dof", "n_frequencies": 64,
               "imu_gravity_compensation": "orientation", "qos_reliability": "reliable",
-              "qos_depth": 1000, "output_qos_depth": 1000}
+              "qos_depth": 1000, "output_qos_depth": 1000,
+              # the log's 2024 stamps are judged against the node's clock: play it on /clock
+              "use_sim_time": True}
     domain = new_domain()
     node = start_node(domain, params, log_path=str(tmp_path / "node.log"))
     ros = RosTestContext(domain)
@@ -185,7 +187,8 @@ def test_node_publishes_the_identified_road_over_dds(tmp_path, short_log):
                               30.0), (tmp_path / "node.log").read_text()
         ros.spin(1.0)
         player = subprocess.Popen(
-            [sys.executable, "-m", "ride_comfort_node.cli", "play", str(log), "--rate", "4"],
+            [sys.executable, "-m", "ride_comfort_node.cli", "play", str(log), "--rate", "4",
+             "--clock"],
             env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         assert ros.spin_until(lambda: player.poll() is not None, 90.0)
         ros.spin(1.5)

@@ -153,4 +153,29 @@ def case_latency(cfg: BenchConfig, ctx: dict) -> list[dict]:
                              target_p99_s=5e-3 if rate == 100 else None))
         except Exception as exc:  # noqa: BLE001
             out.append(unavailable(name, describe_error(exc), "error"))
+    if not cfg.quick and cfg.wants(FLOOD_CASE):
+        out.append(_flood_latency(measure_latency, cfg))
     return out
+
+
+#: overload: a 2.5 kHz speed flood from a process of its own (issue 16, target p99 <= 100 ms)
+FLOOD_CASE = "latency/flood2500Hz"
+
+
+def _flood_latency(measure_latency, cfg: BenchConfig) -> dict:
+    """Input-to-output latency of the states the node evaluates under a 2.5 kHz flood (it
+    evaluates the newest state only; the skipped ones are counted, not timed)."""
+    try:
+        r = measure_latency(2500.0, cfg.latency_duration_s, publisher_process=True)
+    except Exception as exc:  # noqa: BLE001
+        return unavailable(FLOOD_CASE, describe_error(exc), "error")
+    if r.received == 0:
+        return unavailable(FLOOD_CASE, f"no metric received of {r.published} published", "error")
+    node = r.settings.get("node", {})
+    return entry(FLOOD_CASE, median_s=r.p50_s, p99_s=r.p99_s, repeats=r.received,
+                 params={"rate_hz": 2500.0, "duration_s": r.duration_s,
+                         **{k: str(v) for k, v in r.settings.items()}},
+                 metrics={"published": r.published, "evaluated": r.received, "max_s": r.max_s,
+                          "skipped": float(node.get("dropped.overload_skipped", "nan")),
+                          "diagnostics_max_gap_s": r.settings.get("diagnostics_max_gap_s")},
+                 target_p99_s=0.1)

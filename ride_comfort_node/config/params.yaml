@@ -65,6 +65,8 @@
     max_gap_s: 1.0              # longer gap: estimator reset
     backwards_reset_s: 1.0      # jump back in time by more than this: reset (bag loop)
     min_interval_s: 0.0         # >0: drop states closer than this (burst decimation)
+    stamp_tolerance_s: 5.0      # reject stamps further than this from the node's clock
+                                # (system time, or /clock with use_sim_time): stamp_far
     # --- outputs and diagnostics ----------------------------------------------------------------
     psd_rate_hz: 1.0            # ~/<seat>/psd and psd_stamped rate; 0.0 = off
     publish_unstamped: true     # also the std_msgs Float64 a_w/x|y|z|total and Float64MultiArray
@@ -72,6 +74,7 @@
     diagnostics_rate_hz: 1.0
     stale_timeout_s: 1.0        # WARN when no valid speed for this long
     max_lag_s: 0.1              # WARN when receive time - stamp exceeds this (falling behind)
+    out_of_order_warn_fraction: 0.25  # WARN when more states of a period are out_of_order
     # --- recording (start-up only) ------------------------------------------------------------
     record_mcap: ""             # ROS 2 MCAP of inputs, metrics, PSD, metadata; "" = off.
                                 # Finalised at Ctrl-C/SIGTERM; readable up to its last chunk

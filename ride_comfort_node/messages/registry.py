@@ -110,10 +110,18 @@ def message_class(type_name: str):
 
 
 def stamp_seconds(header) -> float | None:
-    """Header stamp in seconds, or None when the stamp is zero (unset by the driver)."""
+    """Header stamp in seconds, or None when the stamp is zero (unset by the driver).
+
+    A stamp whose ``nanosec`` is outside [0, 1e9) is not a time (builtin_interfaces/Time
+    keeps the fraction below one second; 4294967295 is an unset uint32 seen in the wild): it
+    decodes as NaN, which the input policy rejects and counts as ``invalid_stamp``
+    (`ride_comfort_node.online.policy`) instead of reading it as up to 4.3 s later.
+    """
     sec, nsec = int(header.stamp.sec), int(header.stamp.nanosec)
     if sec == 0 and nsec == 0:
         return None
+    if not 0 <= nsec < 1_000_000_000:
+        return math.nan
     return sec + nsec * 1e-9
 
 

@@ -56,16 +56,17 @@ class BatchStates:
         return int(self.t_s.size)
 
 
-def _accepted(pipe: Pipeline, sp, t, x):
-    """Policy per stream: (action (K,), value (K,), counters)."""
+def _accepted(pipe: Pipeline, sp, t_s, x, now):
+    """Clock mapping and policy per stream: (times (K,), action (K,), value (K,), counters).
+    The speed first: its accepted samples are the reference of the acceleration's mapping."""
+    t = np.array(t_s, dtype=float)
     action = np.empty(t.size, dtype=np.int8)
     value = np.empty(t.size)
-    counters: Counter = Counter()
-    for stream, mask in (("speed", sp), ("accel", ~sp)):
-        act, val, cnt = decide_stream(pipe.policy.config, stream, t[mask], x[mask])
-        action[mask], value[mask] = act, val
-        counters.update(cnt)
-    return action, value, counters
+    cfg = pipe.policy.config
+    action[sp], value[sp], counters = decide_stream(cfg, "speed", t[sp], x[sp], now[sp])
+    t = accel_times(pipe.clocks, sp, t, now, observed=~sp | (action != REJECT))
+    action[~sp], value[~sp], cnt = decide_stream(cfg, "accel", t[~sp], x[~sp], now[~sp])
+    return t, action, value, counters + cnt
 
 
 def _candidates(pipe: Pipeline, sp, t, action, value):
@@ -125,8 +126,8 @@ def pipeline_states(pipe: Pipeline, is_speed, t_s, value, now_s) -> BatchStates:
     time, as the node takes them), s; value (K,) m/s or m/s^2; now_s (K,) receive times, s.
     """
     sp = np.asarray(is_speed, dtype=bool)
-    t = accel_times(pipe.clocks, sp, t_s, now_s)
-    action, val, counters = _accepted(pipe, sp, t, np.asarray(value, dtype=float))
+    t, action, val, counters = _accepted(pipe, sp, t_s, np.asarray(value, dtype=float),
+                                         np.asarray(now_s, dtype=float))
     pos, st, sv, sa, reset = _candidates(pipe, sp, t, action, val)
     processed, restart, dropped, burst = _bookkeeping(pipe, st, sv, sa, reset)
     n_sp = int(sp.sum())

@@ -8,11 +8,20 @@ beside wall time) the two lags differ by the clock offset. `ClockCheck` estimate
 ``tolerance_s``, reports the inputs as mixed and maps the acceleration onto the speed's clock
 (its times shifted by the offset), so the fusion sees acceleration samples at the right speed
 samples instead of discarding all of them as older than ``accel_timeout_s``.
+
+The speed is the reference: its lags are recorded only for samples the input policy accepted
+(within ``stamp_tolerance_s`` of the node's clock, `ride_comfort_node.online.policy`), so a
+stray speed stamp never moves it. The acceleration's lags are recorded for every sample (a
+second clock must be seen before its samples can be accepted); the policy then judges the
+mapped times against the node's clock. A single far-stamped acceleration sample does not move
+the median; a majority of the last ``window`` acceleration samples on another clock is a second
+clock, reported as mixed clocks and mapped.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections import deque
 from dataclasses import dataclass, field
 from statistics import median
@@ -51,8 +60,11 @@ class ClockCheck:
         self._lags = {"speed": deque(maxlen=self.window), "accel": deque(maxlen=self.window)}
 
     def observe(self, stream: str, t_s: float, now_s: float) -> None:
-        """Record a sample of `stream` ("speed"/"accel") timed `t_s`, received at `now_s`."""
-        self._lags[stream].append(now_s - t_s)
+        """Record a sample of `stream` ("speed"/"accel") timed `t_s`, received at `now_s`
+        (a non-finite lag, an invalid stamp, is not recorded)."""
+        lag = now_s - t_s
+        if math.isfinite(lag):
+            self._lags[stream].append(lag)
 
     def offset_s(self) -> float | None:
         """Acceleration lag minus speed lag (s): how far the acceleration's clock is behind
@@ -72,26 +84,31 @@ class ClockCheck:
         return t_s + self.offset_s() if self.mixed() else t_s
 
 
-def accel_times(check: ClockCheck, is_speed, t_s, now_s) -> np.ndarray:
+def accel_times(check: ClockCheck, is_speed, t_s, now_s, observed=None) -> np.ndarray:
     """The batch form of `ClockCheck.observe` + `ClockCheck.accel_time` over a whole stream in
     receive order, from a fresh check with the settings of `check`: the sample times (K,), s,
     acceleration samples mapped onto the speed's clock as the pipeline maps them one by one.
+    `observed` (K,) bool: the speed samples the pipeline records (those the policy accepted;
+    default all); every acceleration sample is recorded.
 
     A median lies within its window, so no offset can exceed the largest difference between
     any acceleration lag and any speed lag: when that is within ``tolerance_s`` no time moves.
     Otherwise the samples go through a fresh check one by one.
     """
     sp = np.asarray(is_speed, dtype=bool)
+    obs = np.ones(sp.shape, dtype=bool) if observed is None else np.asarray(observed, dtype=bool)
     t = np.array(t_s, dtype=float)
     lag = np.asarray(now_s, dtype=float) - t
-    if not sp.any() or sp.all():
+    if not (sp & obs).any() or sp.all():
         return t
-    ls, la = lag[sp], lag[~sp]
+    ls, la = lag[sp & obs], lag[~sp]
     bound = max(abs(la.max() - ls.min()), abs(la.min() - ls.max()))
     if bound <= check.tolerance_s:  # False for NaN: then one by one
         return t
     fresh = dataclasses.replace(check)
     for k in range(t.size):
+        if sp[k] and not obs[k]:
+            continue
         stream = "speed" if sp[k] else "accel"
         fresh.observe(stream, float(t[k]), float(now_s[k]))
         if not sp[k]:

@@ -12,15 +12,22 @@ a ``diagnostic_msgs/DiagnosticArray``. Statuses and their levels:
     ERROR: a publisher of another type is on an input topic (its messages never arrive), or
     more than half of the samples received since the last report were rejected (implausible).
     WARN: no valid speed yet or none for ``stale_timeout_s`` (stale); acceleration topic
-    configured but silent or stale; some samples rejected since the last report; mixed
+    configured but silent or stale; some samples rejected since the last report (those
+    stamped more than ``stamp_tolerance_s`` from the node's clock, ``policy.stamp_far``, and
+    those with an invalid stamp, ``policy.invalid_stamp``, named in the message); mixed
     clocks (the acceleration's times are offset from the speed's by more than the
     tolerance of `ride_comfort_node.online.clocks.ClockCheck`; value ``accel_clock_offset_s``).
 ``ride_comfort: estimator``
-    values: table source and provenance, method, grid size, states processed, dropped
-    counts, estimator time per state (p50/p99/max, ms), input lag receive-stamp (p50, ms),
-    CPU utilisation of the estimator since the last report.
+    values: table source and provenance, method, grid size, states fused (``states``) and
+    processed, dropped counts (``dropped.overload_skipped``: states replaced by a newer one
+    while the estimator was busy, `ride_comfort_node.online.pipeline`), estimator time per
+    state (p50/p99/max, ms), the per-state cost the parameter check uses (``cost_ms_per_state``,
+    `ride_comfort_node.online.cost`), input lag receive-stamp (p50, ms), CPU utilisation of
+    the estimator since the last report.
     ERROR: no estimator (table missing or corrupt; the message gives the reason).
-    WARN: falling behind: lag p50 above ``max_lag_s`` or utilisation above 0.8.
+    WARN: falling behind: lag p50 above ``max_lag_s``, utilisation above 0.8, or states
+    skipped since the last report (newest state evaluated); more than
+    ``out_of_order_warn_fraction`` of the period's states dropped as ``out_of_order``.
 ``ride_comfort: <seat>``
     values: ISO 2631-1 comfort label, a_w per axis and a_v (m/s^2), state time and speed.
     OK once metrics exist, STALE before.
@@ -74,6 +81,8 @@ class Snapshot:
     seats: tuple = ()
     last_metrics: object = None  # solver.estimator.Metrics
     wrong_types: list = field(default_factory=list)  # "topic: type" strings
+    out_of_order_warn_fraction: float = 0.25
+    cost_s_per_state: float = math.nan  # the cost model's figure for the running estimator
 
 
 def _fmt(x: float, scale: float = 1.0) -> str:
@@ -88,6 +97,9 @@ class DiagnosticsBuilder:
         self._prev_rejected = 0
         self._prev_now: float | None = None
         self._prev_proc_total = 0.0
+        self._prev_dropped: Counter = Counter()
+        self._prev_states = 0
+        self._prev_stamp: Counter = Counter()
 
     def build(self, snap: Snapshot) -> list[Status]:
         """All statuses for `snap` (see the module docstring)."""
@@ -135,6 +147,7 @@ class DiagnosticsBuilder:
         elif n_rej > 0:
             level = max(level, WARN)
             msgs.append(f"{n_rej} samples rejected")
+        msgs += self._stamp_messages(counters, p.policy.config.stamp_tolerance_s)
         last = st.last_valid_speed_s
         if last is None:
             level = max(level, WARN)
@@ -159,6 +172,37 @@ class DiagnosticsBuilder:
                 msgs.append(f"acceleration stale for {snap.now_s - last_a:.3g} s; using speed only")
         return Status(level, "ride_comfort: inputs", "; ".join(msgs) or "ok", values)
 
+    def _stamp_messages(self, counters: Counter, tolerance_s: float) -> list[str]:
+        """Why samples were rejected for their stamps since the last report."""
+        prev = self._prev_stamp
+        now = Counter({k: counters[k] for k in ("stamp_far", "invalid_stamp")})
+        self._prev_stamp = now
+        out = []
+        if now["stamp_far"] > prev["stamp_far"]:
+            out.append(f"{now['stamp_far'] - prev['stamp_far']} samples stamped more than "
+                       f"{tolerance_s:g} s from the node's clock (stamp_far)")
+        if now["invalid_stamp"] > prev["invalid_stamp"]:
+            out.append(f"{now['invalid_stamp'] - prev['invalid_stamp']} samples with an "
+                       "invalid stamp (invalid_stamp)")
+        return out
+
+    def _states(self, snap: Snapshot) -> list[str]:
+        """WARN messages about the states of this period: skipped (overload), out of order."""
+        st = snap.pipeline.stats
+        dropped = Counter(st.dropped)
+        n_states = st.states - self._prev_states
+        skipped = dropped["overload_skipped"] - self._prev_dropped["overload_skipped"]
+        ooo = dropped["out_of_order"] - self._prev_dropped["out_of_order"]
+        self._prev_dropped, self._prev_states = dropped, st.states
+        msgs = []
+        if skipped > 0:
+            msgs.append(f"falling behind: {skipped} of {n_states} states skipped (newest "
+                        "evaluated)")
+        if n_states > 0 and ooo > snap.out_of_order_warn_fraction * n_states:
+            msgs.append(f"{ooo} of {n_states} states dropped as out_of_order (stamps of the two "
+                        "inputs disagree?)")
+        return msgs
+
     def _estimator(self, snap: Snapshot) -> Status:
         st = snap.pipeline.stats
         proc = list(st.proc_s)
@@ -166,7 +210,8 @@ class DiagnosticsBuilder:
         values = {
             "table_source": snap.table_source or "(none)",
             "method": snap.method, "n_frequencies": str(snap.n_frequencies),
-            "processed": str(st.processed),
+            "states": str(st.states), "processed": str(st.processed),
+            "cost_ms_per_state": _fmt(snap.cost_s_per_state, 1e3),
             "proc_ms_p50": _fmt(percentile(proc, 50), 1e3),
             "proc_ms_p99": _fmt(percentile(proc, 99), 1e3),
             "proc_ms_max": _fmt(max(proc) if proc else math.nan, 1e3),
@@ -182,6 +227,7 @@ class DiagnosticsBuilder:
             util = (total - self._prev_proc_total) / (snap.now_s - self._prev_now)
         self._prev_proc_total = total
         values["utilisation"] = _fmt(util)
+        state_msgs = self._states(snap)
         if snap.engine_error:
             return Status(ERROR, "ride_comfort: estimator", snap.engine_error, values)
         msgs, level = [], OK
@@ -190,6 +236,9 @@ class DiagnosticsBuilder:
         if math.isfinite(util) and util > 0.8:
             level = WARN
             msgs.append(f"falling behind: estimator busy {util:.0%} of the time")
+        if state_msgs:
+            level = WARN
+            msgs += state_msgs
         return Status(level, "ride_comfort: estimator", "; ".join(msgs) or "ok", values)
 
     def _seats(self, snap: Snapshot) -> list[Status]:
@@ -231,4 +280,5 @@ def _road(road) -> Status:
 
 
 _REJECTS = frozenset({"non_finite", "negative_speed", "implausible_speed", "implausible_accel",
-                      "time_backwards", "duplicate_stamp", "burst"})
+                      "time_backwards", "duplicate_stamp", "burst", "invalid_stamp",
+                      "stamp_far"})

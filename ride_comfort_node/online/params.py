@@ -91,6 +91,9 @@ class NodeParams:
     max_gap_s: float = 1.0  # a longer gap between states resets the estimator
     backwards_reset_s: float = 1.0  # a jump back in time by more than this resets (bag loop, sim restart)
     min_interval_s: float = 0.0  # bursts: states closer than this to the last one are dropped
+    # a stamp further than this from the node's clock (system time, /clock with use_sim_time;
+    # the log time in replay) is rejected and counted as stamp_far (policy.py)
+    stamp_tolerance_s: float = 5.0
     # --- outputs and diagnostics -----------------------------------------------------------
     psd_rate_hz: float = 1.0  # 0 = no PSD output
     # True: also the unstamped std_msgs outputs (Float64 a_w/x|y|z|total, Float64MultiArray
@@ -99,6 +102,9 @@ class NodeParams:
     diagnostics_rate_hz: float = 1.0
     stale_timeout_s: float = 1.0  # WARN when no valid speed for this long
     max_lag_s: float = 0.1  # WARN when receive time - stamp exceeds this (falling behind)
+    # WARN when more than this fraction of the states of a diagnostics period were dropped as
+    # out_of_order (fusion_trigger any on interleaved inputs drops ~10 % normally)
+    out_of_order_warn_fraction: float = 0.25
     # --- recording (start-up only) -----------------------------------------------------------
     record_mcap: str = ""  # ROS 2 MCAP file of inputs, metrics, PSD and metadata; "" = off
     rerun: str = ""  # "" = off | save (rerun_path .rrd) | spawn | connect (rerun_url) | serve
@@ -156,6 +162,9 @@ class NodeParams:
         _range("max_gap_s", self.max_gap_s, 0.0, 3600.0)
         _range("backwards_reset_s", self.backwards_reset_s, 0.0, 3600.0)
         _range("min_interval_s", self.min_interval_s, 0.0, 3600.0, lo_open=False)
+        _range("stamp_tolerance_s", self.stamp_tolerance_s, 0.0, 1e10)
+        _range("out_of_order_warn_fraction", self.out_of_order_warn_fraction, 0.0, 1.0,
+               lo_open=False)
         _range("psd_rate_hz", self.psd_rate_hz, 0.0, 1000.0, lo_open=False)
         _range("diagnostics_rate_hz", self.diagnostics_rate_hz, 0.0, 100.0)
         _range("stale_timeout_s", self.stale_timeout_s, 0.0, 3600.0)
@@ -189,7 +198,7 @@ class NodeParams:
             max_speed_mps=self.max_speed_mps, max_accel_mps2=self.max_accel_mps2,
             negative_speed_tolerance_mps=self.negative_speed_tolerance_mps,
             max_gap_s=self.max_gap_s, backwards_reset_s=self.backwards_reset_s,
-            min_interval_s=self.min_interval_s,
+            min_interval_s=self.min_interval_s, stamp_tolerance_s=self.stamp_tolerance_s,
         )
 
     def fusion_filter(self) -> SpeedAccelFilter:

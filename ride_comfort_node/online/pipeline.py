@@ -11,6 +11,20 @@ numbers. `Pipeline.from_params` is the one constructor from `NodeParams`, used b
 States reach the estimator in strictly increasing time: a state not after the last
 processed one is dropped and counted as ``out_of_order`` (it can happen only between the two
 inputs, each of which the policy already keeps monotonic).
+
+Newest state only (overload)
+----------------------------
+Each call is two halves: the input half (`offer_speed` / `offer_accel`: policy, clock check,
+fusion; cheap, every sample) leaves the fused state in a one-slot queue, and the estimator half
+(`evaluate_pending`) evaluates the state in the slot. `on_speed` / `on_accel` run both halves
+at once (the replay, the tests: every state evaluated). The node runs the estimator half in
+its own thread (`ride_comfort_node.ros.node`): when the estimator falls behind the input, a
+new state replaces the one waiting in the slot, so the newest state is evaluated next, the
+fusion has still seen every sample, and each replaced state is counted as
+``dropped.overload_skipped`` (never silently). A reset asked for by a replaced state is kept
+for the state that replaces it. ``stats.states`` counts the states put in the slot, and
+``states = processed + pending + dropped (overload_skipped, out_of_order, estimator_rejected,
+no_estimator) + policy.burst``.
 """
 
 from __future__ import annotations
@@ -27,7 +41,7 @@ from ride_comfort_node.online.params import FUSION_TRIGGERS, NodeParams
 from ride_comfort_node.online.policy import InputPolicy, PolicyConfig
 from solver.road_id import scaled_metrics
 
-__all__ = ["Pipeline", "PipelineStats", "RateMeter", "percentile"]
+__all__ = ["PendingState", "Pipeline", "PipelineStats", "RateMeter", "percentile"]
 
 
 @dataclass
@@ -73,6 +87,20 @@ class PipelineStats:
     proc_total_s: float = 0.0  # estimator time summed over all states
     unreadable: Counter = field(default_factory=Counter)  # "speed"/"accel" -> messages not decoded
     record_errors: int = 0  # writes to a recording sink that failed (the node keeps running)
+    states: int = 0  # fused states handed to the estimator's one-slot queue
+
+
+@dataclass(frozen=True)
+class PendingState:
+    """A fused state waiting for the estimator: time (s), speed (m/s), acceleration (m/s^2 or
+    None), the receive time of the sample that made it (s, node clock), and whether the
+    estimator's history must restart before it (a time reset or a gap)."""
+
+    t_s: float
+    v_mps: float
+    a_mps2: float | None
+    now_s: float
+    reset: bool = False
 
 
 class Pipeline:
@@ -113,6 +141,7 @@ class Pipeline:
         self.rates = {"speed": RateMeter(), "accel": RateMeter()}
         self.clocks = ClockCheck()
         self._last_state_s: float | None = None
+        self._pending: PendingState | None = None
 
     @classmethod
     def from_params(cls, params: NodeParams, estimator=None,
@@ -127,13 +156,21 @@ class Pipeline:
         self.road = road
         self._road_gd = None if road is None else float(road.road.gd_n0_m3)
 
-    def on_imu_vertical(self, t_s: float, a_z_mps2: float) -> None:
+    def on_imu_vertical(self, t_s: float, a_z_mps2: float, now_s: float | None = None) -> None:
         """Take the IMU's vertical acceleration (gravity removed, m/s²) for the road
-        identification; ignored without one. Non-finite values are counted and dropped."""
+        identification; ignored without one. Non-finite values are counted and dropped, and so
+        are stamps the policy's stamp rules refuse (``imu_vertical_invalid_stamp``,
+        ``imu_vertical_stamp_far``; `now_s` the receive time on the node's clock, None: no
+        clock check); the time is mapped onto the speed's clock as the acceleration's is."""
         if self.road is None:
             return
         self.stats.received["imu_vertical"] += 1
-        if not (math.isfinite(t_s) and math.isfinite(a_z_mps2)):
+        t_s = self.clocks.accel_time(t_s) if math.isfinite(t_s) else t_s
+        why = self.policy.check_stamp(t_s, now_s)
+        if why is not None:
+            self.stats.dropped[f"imu_vertical_{why}"] += 1
+            return
+        if not math.isfinite(a_z_mps2):
             self.stats.dropped["imu_vertical_nonfinite"] += 1
             return
         self.road.on_imu(t_s, a_z_mps2)
@@ -159,6 +196,7 @@ class Pipeline:
         """Swap the estimator (parameters changed); the transient history restarts."""
         self.estimator = estimator
         self._last_state_s = None
+        self._pending = None  # a state fused for the old estimator (not counted: not skipped)
 
     def reset(self) -> None:
         """Restart the estimator's and the fusion's history (after a time reset or a gap)."""
@@ -168,40 +206,86 @@ class Pipeline:
             self.road.reset()
         self.fusion.reset()
         self._last_state_s = None
+        self._pending = None
 
     def on_speed(self, t_s: float, v_mps: float, now_s: float):
-        """Process a speed sample; returns Metrics or None."""
-        self.stats.received["speed"] += 1
-        self.rates["speed"].add(now_s)
-        self.clocks.observe("speed", t_s, now_s)
-        d = self.policy.check_speed(t_s, v_mps)
-        if not d.ok:
-            return None
-        self.stats.last_valid_speed_s = now_s
-        if d.action == "reset":
-            self.reset()
-        state = self.fusion.on_speed(float(t_s), d.value)
-        return self._evaluate(state, now_s)
+        """Process a speed sample and evaluate its state; returns Metrics or None."""
+        self.offer_speed(t_s, v_mps, now_s)
+        return self.evaluate_pending()
 
     def on_accel(self, t_s: float, a_mps2: float, now_s: float):
         """Process an acceleration sample; returns Metrics (trigger "any") or None."""
+        self.offer_accel(t_s, a_mps2, now_s)
+        return self.evaluate_pending()
+
+    def offer_speed(self, t_s: float, v_mps: float, now_s: float) -> bool:
+        """The input half for a speed sample (stamp `t_s` s, `v_mps` m/s, received at `now_s`
+        s on the node's clock): policy, fusion, the state into the slot. True when it made a
+        state."""
+        self.stats.received["speed"] += 1
+        self.rates["speed"].add(now_s)
+        d = self.policy.check_speed(t_s, v_mps, now_s)
+        if not d.ok:
+            return False
+        self.clocks.observe("speed", t_s, now_s)  # the reference clock: accepted samples only
+        self.stats.last_valid_speed_s = now_s
+        reset = d.action == "reset"
+        if reset:  # the estimator restarts with the state (`evaluate_pending`)
+            self.fusion.reset()
+            if self.road is not None:
+                self.road.reset()
+        return self._offer(self.fusion.on_speed(float(t_s), d.value), now_s, reset)
+
+    def offer_accel(self, t_s: float, a_mps2: float, now_s: float) -> bool:
+        """The input half for an acceleration sample; True when it made a state (trigger
+        "any")."""
         self.stats.received["accel"] += 1
         self.rates["accel"].add(now_s)
         self.clocks.observe("accel", t_s, now_s)
         t_s = self.clocks.accel_time(t_s)  # on the speed's clock when the two differ
-        d = self.policy.check_accel(t_s, a_mps2)
+        d = self.policy.check_accel(t_s, a_mps2, now_s)
         if not d.ok:
-            return None
+            return False
         if d.action == "reset":
             # an acceleration gap only invalidates the held acceleration, not the speed history
             self.fusion.forget_accel()
         state = self.fusion.on_accel(float(t_s), d.value)
-        if self.trigger != "any" or state is None:
-            return None
-        return self._evaluate(state, now_s)
+        if self.trigger != "any":
+            return False
+        return self._offer(state, now_s, False)
 
-    def _evaluate(self, state, now_s: float):
+    def _offer(self, state, now_s: float, reset: bool) -> bool:
+        """Put a fused state into the one-slot queue; a state still waiting there is replaced
+        (counted as ``overload_skipped``), its reset carried over."""
+        if state is None:
+            return False
+        if self._pending is not None:
+            self.stats.dropped["overload_skipped"] += 1
+            reset = reset or self._pending.reset
         t, v, a = state
+        self._pending = PendingState(t, v, a, now_s, reset)
+        self.stats.states += 1
+        return True
+
+    @property
+    def pending(self) -> bool:
+        """True when a state waits for the estimator."""
+        return self._pending is not None
+
+    def evaluate_pending(self):
+        """The estimator half: evaluate the state waiting in the slot (None when there is
+        none, or when it is dropped and counted); returns Metrics or None."""
+        p, self._pending = self._pending, None
+        if p is None:
+            return None
+        if p.reset:
+            if self.estimator is not None:
+                self.estimator.reset()
+            self._last_state_s = None
+        return self._evaluate(p)
+
+    def _evaluate(self, p: PendingState):
+        t, v, a = p.t_s, p.v_mps, p.a_mps2
         if self.estimator is None:
             self.stats.dropped["no_estimator"] += 1
             return None
@@ -222,7 +306,7 @@ class Pipeline:
         dt = self.clock() - t0
         self.stats.proc_s.append(dt)
         self.stats.proc_total_s += dt
-        self.stats.lag_s.append(now_s - t)
+        self.stats.lag_s.append(p.now_s - t)
         self.stats.processed += 1
         self._last_state_s = t
         return metrics

@@ -5,12 +5,20 @@ Each incoming sample goes through `InputPolicy.check_speed` / `check_accel`, whi
 value), ``"reset"`` (accept, but restart the estimator first) or ``"reject"``; ``reason``
 names the rule. Every decision other than a plain accept increments ``counters[reason]``.
 
-Rules, in order (per topic; times in s, speeds m/s, accelerations m/s^2):
+Rules, in order (per topic; times in s, speeds m/s, accelerations m/s^2; ``now`` is the
+node's clock when the sample was received, see "The node's clock" below):
 
 =====================  ===========================================  ==================
 reason                 condition                                    action
 =====================  ===========================================  ==================
-non_finite             stamp or value NaN/inf                       reject
+invalid_stamp          stamp NaN/inf (a header stamp with nanosec   reject
+                       outside [0, 1e9) decodes as NaN, see
+                       `ride_comfort_node.messages.registry.
+                       stamp_seconds`)
+non_finite             value NaN/inf                                reject
+stamp_far              abs(stamp - now) > stamp_tolerance_s         reject (never
+                                                                    becomes the
+                                                                    reference time)
 negative_speed         v < -negative_speed_tolerance_mps            reject (reversing is
                                                                     out of scope of the
                                                                     spatial method)
@@ -30,10 +38,26 @@ burst                  stamp - last processed < min_interval_s      reject (deci
 
 The burst rule is applied by the caller to processed states (`InputPolicy.check_burst`),
 since a state may come from either input. A rejected sample does not move the topic's
-"previous stamp"; a reset or accepted one does.
+"previous stamp"; a reset or accepted one does. The value rules come before the time rules,
+and ``stamp_far`` before every rule that compares a stamp with the previous one: a sample
+stamped in 2038 among 2026 stamps is rejected without touching the stream's history, so the
+next good sample is judged against the last good one (no reset, no freeze).
+
+The node's clock
+----------------
+``now`` is the time the caller received the sample on the clock its stamps should follow:
+the node passes its ROS clock (system time, or ``/clock`` with ``use_sim_time``: a log played
+with ``ride-comfort play --clock`` is then judged against the log's own time), the offline
+replay passes each message's log time (the recorder's receive time), so a replayed log is
+judged against its own clock, whatever year it was recorded in, and gives the node's numbers.
+A ``now`` of exactly 0 is a simulated clock that has not started (``use_sim_time`` before the
+first ``/clock`` message): stamps cannot be judged then and are not, each such sample counted
+as ``stamp_unchecked`` (not a rejection). ``now=None`` (the default of `check_speed` /
+`check_accel`) skips the rule without counting (offline checks of the other rules).
 
 `decide_stream` is the batch form (the replay): the decisions on a whole stream at once, the
-same as `check_speed` / `check_accel` sample by sample.
+same as `check_speed` / `check_accel` sample by sample (the stamp rules included, `now_s`
+the log times).
 """
 
 from __future__ import annotations
@@ -72,6 +96,7 @@ class PolicyConfig:
     max_gap_s: float = 1.0
     backwards_reset_s: float = 1.0
     min_interval_s: float = 0.0
+    stamp_tolerance_s: float = 5.0
 
 
 @dataclass
@@ -105,12 +130,31 @@ class InputPolicy:
             return "large_gap"
         return None
 
-    def _decide(self, stream: str, t_s: float, value: float, value_rule) -> Decision:
-        if not (math.isfinite(t_s) and math.isfinite(value)):
+    def _clock(self, t_s: float, now_s: float | None) -> str | None:
+        """Check `t_s` against the node's clock `now_s`: None (ok), "stamp_unchecked" (ok, a
+        simulated clock not started) or "stamp_far"."""
+        if now_s is None:
+            return None
+        if now_s == 0.0:  # a simulated clock not started yet: nothing to judge against
+            return "stamp_unchecked"
+        if abs(t_s - now_s) > self.config.stamp_tolerance_s:
+            return "stamp_far"
+        return None
+
+    def _decide(self, stream: str, t_s: float, value: float, now_s: float | None,
+                value_rule) -> Decision:
+        if not math.isfinite(t_s):
+            return self._count(Decision("reject", value, "invalid_stamp"))
+        if not math.isfinite(value):
             return self._count(Decision("reject", value, "non_finite"))
         bad = value_rule(value)
         if bad is not None and bad.action == "reject":
             return self._count(bad)
+        clock = self._clock(t_s, now_s)
+        if clock == "stamp_far":
+            return self._count(Decision("reject", value, clock))
+        if clock is not None:
+            self.counters[clock] += 1
         why = self._time(stream, t_s)
         if why in ("duplicate_stamp", "time_backwards"):
             return self._count(Decision("reject", value, why))
@@ -140,13 +184,24 @@ class InputPolicy:
             return Decision("reject", a, "implausible_accel")
         return None
 
-    def check_speed(self, t_s: float, v_mps: float) -> Decision:
-        """Decide on a speed sample (stamp `t_s` s, speed `v_mps` m/s)."""
-        return self._decide("speed", float(t_s), float(v_mps), self._speed_rule)
+    def check_speed(self, t_s: float, v_mps: float, now_s: float | None = None) -> Decision:
+        """Decide on a speed sample (stamp `t_s` s, speed `v_mps` m/s, received at `now_s` s
+        on the node's clock; None: no clock check)."""
+        return self._decide("speed", float(t_s), float(v_mps), now_s, self._speed_rule)
 
-    def check_accel(self, t_s: float, a_mps2: float) -> Decision:
-        """Decide on an acceleration sample (stamp `t_s` s, `a_mps2` m/s^2)."""
-        return self._decide("accel", float(t_s), float(a_mps2), self._accel_rule)
+    def check_accel(self, t_s: float, a_mps2: float, now_s: float | None = None) -> Decision:
+        """Decide on an acceleration sample (stamp `t_s` s, `a_mps2` m/s^2, received at
+        `now_s` s on the node's clock; None: no clock check)."""
+        return self._decide("accel", float(t_s), float(a_mps2), now_s, self._accel_rule)
+
+    def check_stamp(self, t_s: float, now_s: float | None) -> str | None:
+        """The stamp rules alone, not counted (for the IMU's vertical axis, whose message is
+        counted by `check_accel`): None when `t_s` may be used, else "invalid_stamp" or
+        "stamp_far"."""
+        if not math.isfinite(t_s):
+            return "invalid_stamp"
+        why = self._clock(t_s, now_s)
+        return why if why == "stamp_far" else None
 
     def check_burst(self, t_s: float) -> bool:
         """True if a state at `t_s` may be processed (records it); False counts a "burst"."""
@@ -168,19 +223,28 @@ REJECT, ACCEPT, REPAIR, RESET = 0, 1, 2, 3
 _CODES = {"reject": REJECT, "accept": ACCEPT, "repair": REPAIR, "reset": RESET}
 
 
-def decide_stream(config: PolicyConfig, stream: str, t_s, x) -> tuple[np.ndarray, np.ndarray,
-                                                                       Counter]:
+def decide_stream(config: PolicyConfig, stream: str, t_s, x,
+                  now_s=None) -> tuple[np.ndarray, np.ndarray, Counter]:
     """The decisions of a fresh `InputPolicy` on a whole stream ("speed" or "accel"): stamps
     `t_s` (K,) s and values `x` (K,) in arrival order, as K calls of `check_speed` /
-    `check_accel` give them. Returns ``(action, value, counters)``: action (K,) codes
-    `REJECT` / `ACCEPT` / `REPAIR` / `RESET`, the (possibly repaired) values, and the counts.
+    `check_accel` give them (`now_s` (K,) the receive times on the node's clock, the log
+    times in the replay; None: no clock check). Returns ``(action, value, counters)``: action
+    (K,) codes `REJECT` / `ACCEPT` / `REPAIR` / `RESET`, the (possibly repaired) values, and
+    the counts.
 
-    Vectorised when the stamps left after the value rules strictly increase (then no sample
-    is a duplicate or goes back, and resets are the large gaps); otherwise every sample goes
-    through the per-sample rule.
+    Vectorised when every stamp is finite and within the tolerance of a started clock, and the
+    stamps left after the value rules strictly increase (then no sample is a duplicate or goes
+    back, and resets are the large gaps); otherwise every sample goes through the per-sample
+    rule.
     """
     t, v = np.asarray(t_s, dtype=float), np.asarray(x, dtype=float)
     c = config
+    now = None if now_s is None else np.asarray(now_s, dtype=float)
+    if not np.isfinite(t).all():
+        return _decide_each(config, stream, t, v, now)
+    if now is not None and ((now == 0.0).any()
+                            or (np.abs(t - now) > c.stamp_tolerance_s).any()):
+        return _decide_each(config, stream, t, v, now)
     finite = np.isfinite(t) & np.isfinite(v)
     with np.errstate(invalid="ignore"):
         if stream == "speed":
@@ -196,7 +260,7 @@ def decide_stream(config: PolicyConfig, stream: str, t_s, x) -> tuple[np.ndarray
     idx = np.flatnonzero(kept)
     step = np.diff(t[idx])
     if not np.all(step > 0.0):
-        return _decide_each(config, stream, t, v)
+        return _decide_each(config, stream, t, v, now)
     gap = np.zeros(v.shape, dtype=bool)
     gap[idx[1:]] = step > c.max_gap_s
     action = np.full(v.shape, REJECT, dtype=np.int8)
@@ -210,13 +274,14 @@ def decide_stream(config: PolicyConfig, stream: str, t_s, x) -> tuple[np.ndarray
                                                                 if n})
 
 
-def _decide_each(config: PolicyConfig, stream: str, t, v):
+def _decide_each(config: PolicyConfig, stream: str, t, v, now=None):
     """`decide_stream` sample by sample through the per-sample rule."""
     policy = InputPolicy(config)
     check = policy.check_speed if stream == "speed" else policy.check_accel
     action = np.empty(v.shape, dtype=np.int8)
     value = np.empty(v.shape)
-    for k, (tk, vk) in enumerate(zip(t.tolist(), v.tolist())):
-        d = check(tk, vk)
+    nows = [None] * v.size if now is None else now.tolist()
+    for k, (tk, vk, nk) in enumerate(zip(t.tolist(), v.tolist(), nows)):
+        d = check(tk, vk, nk)
         action[k], value[k] = _CODES[d.action], d.value
     return action, value, policy.counters

@@ -480,7 +480,7 @@ def _run_per_message(pipe: Pipeline, inputs: _Inputs, use_stamp: bool, sinks, ba
             m = pipe.on_speed(t, values[pos], now)
         else:
             if vertical is not None:
-                pipe.on_imu_vertical(t, vertical[inputs.index[j]])
+                pipe.on_imu_vertical(t, vertical[inputs.index[j]], now)
             m = pipe.on_accel(t, values[pos], now)
         t_pipe += clock() - c1
         if m is not None:

@@ -43,6 +43,17 @@ stays. Topic/type/QoS parameters are read-only.
 ``publish_unstamped`` false leaves out the std_msgs Float64 and Float64MultiArray outputs (the
 stamped ones are always published).
 
+Threads (overload): the executor thread runs the input callbacks (decode, policy, fusion: every
+sample, cheap), the timers (diagnostics, PSD) and the parameter and lifecycle services; the
+estimator runs in a thread of its own that evaluates the newest fused state
+(`ride_comfort_node.online.pipeline`, states replaced while it was busy counted as
+``dropped.overload_skipped``). One lock keeps the pipeline, the publishers and the recording
+consistent between the two; the executor thread waits for it at most one state's evaluation,
+so diagnostics stay on time and services answer while the input floods. Engine parameter
+changes are checked against the input period before the new estimator is built
+(`ride_comfort_node.online.cost`): a change that would make a state cost more than the input
+period (and more than now) is refused with the figures.
+
 Managed (lifecycle) node, `ManagedRideComfortNode` (``ride-comfort node --managed``): it starts
 unconfigured with its parameters declared and nothing else; ``configure`` validates the
 parameters and loads the table (either failing: the transition fails with the reason in the
@@ -58,6 +69,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
+import threading
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -84,6 +96,7 @@ from ride_comfort_node.messages.registry import (
     speed_input,
 )
 from ride_comfort_node.online import diagnostics as diag
+from ride_comfort_node.online.cost import CostModel, check_grid, check_measured, state_budget_s
 from ride_comfort_node.online.engine import build_estimator
 from ride_comfort_node.online.params import ESTIMATOR_KEYS, READ_ONLY, NodeParams, defaults
 from ride_comfort_node.online.pipeline import Pipeline
@@ -156,6 +169,7 @@ class _RideComfortCore:
     #: True once a managed node has been shut down (ends `main`'s loop)
     finalized = False
     _mcap = _rerun = None
+    _worker = None
 
     def _declare_parameters(self, read_only: frozenset) -> None:
         self._names = frozenset(defaults())
@@ -166,7 +180,11 @@ class _RideComfortCore:
             if name == "outputs":  # [] would be typed as a byte array; [""] means "all seats"
                 value = value or [""]
             self.declare_parameter(name, value, desc)
-        self._pending, self._pending_engine = None, None
+        self._pending, self._pending_engine, self._pending_cost = None, None, None
+        self._cost: CostModel | None = None
+        # one lock for the pipeline, publishers and recording, shared by the executor thread and
+        # the estimator's thread (see the module docstring)
+        self._cond = threading.Condition(threading.Lock())
         # overrides (params file, --ros-args -p) of names the node does not declare would be
         # dropped by rclpy without a word: name them
         unknown = sorted(n for n in self._parameter_overrides if not self.has_parameter(n))
@@ -201,6 +219,7 @@ class _RideComfortCore:
         self._state_pub = self._publisher(Float64MultiArray, topics.state_topic(_PREFIX), out_qos)
         self._diag_pub = self._publisher(DiagnosticArray, topics.DIAGNOSTICS_TOPIC, 10)
         self._load_engine(engine)
+        self._start_worker()
         self._mcap, self._rerun = self._open_recording()
         in_qos = (QoSProfile(depth=p.qos_depth, reliability=ReliabilityPolicy.RELIABLE)
                   if p.qos_reliability == "reliable" else
@@ -227,8 +246,41 @@ class _RideComfortCore:
                 f"[{p.speed_type}], accel {accel}; input QoS {p.qos_reliability} depth "
                 f"{in_qos.depth}; outputs under {_PREFIX}")
 
+    def _start_worker(self) -> None:
+        self._stopping = False
+        self._worker = threading.Thread(target=self._evaluate_loop, name="ride_comfort_estimator",
+                                        daemon=True)
+        self._worker.start()
+
+    def stop_worker(self) -> None:
+        """End the estimator's thread (a state waiting for it is not evaluated)."""
+        if self._worker is None:
+            return
+        with self._cond:
+            self._stopping = True
+            self._cond.notify_all()
+        self._worker.join(timeout=10.0)
+        self._worker = None
+
+    def _evaluate_loop(self) -> None:
+        """The estimator's thread: evaluate the newest fused state and publish its metrics."""
+        while True:
+            with self._cond:
+                while not (self._stopping or self.pipeline.pending):
+                    self._cond.wait()
+                if self._stopping:
+                    return
+                try:
+                    self._publish_metrics(self.pipeline.evaluate_pending())
+                except Exception as exc:  # noqa: BLE001 - this thread must not die silently
+                    if not self.context.ok():  # SIGTERM while publishing: a normal stop
+                        return
+                    self.get_logger().error(f"state evaluation failed: {type(exc).__name__}: "
+                                            f"{exc}", throttle_duration_sec=5.0)
+
     def _stop(self) -> None:
         """Release what `_start` created (managed node: cleanup and shutdown)."""
+        self.stop_worker()
         self.close_recording()
         for t in self._rc_timers:
             self.destroy_timer(t)
@@ -247,13 +299,14 @@ class _RideComfortCore:
         self.destroy_publisher(pub)
 
     # --- engine and publishers --------------------------------------------------------------
-    def _load_engine(self, engine=None) -> None:
+    def _load_engine(self, engine=None, cost: CostModel | None = None) -> None:
         try:
             self.engine = engine if engine is not None else build_estimator(self.params)
             self.engine_error = ""
         except Exception as exc:  # noqa: BLE001 - any table failure must leave the node running
             self.engine, self.engine_error = None, f"no estimator: {type(exc).__name__}: {exc}"
             self.get_logger().error(self.engine_error)
+        self._cost = cost if cost is not None or self.engine is None else self._measure(self.engine)
         self.pipeline.set_estimator(self.engine.estimator if self.engine else None)
         self.pipeline.set_road(self.engine.road_id if self.engine else None)
         self.last_metrics = None
@@ -352,8 +405,24 @@ class _RideComfortCore:
                                                   self._publish_psd, clock=steady))
 
     # --- parameters ---------------------------------------------------------------------------
+    def _measure(self, engine, budget_s: float | None = None) -> CostModel | None:
+        """The per-state cost of `engine`'s estimator (None when it cannot be timed)."""
+        try:
+            return CostModel.measure(engine.estimator, len(engine.estimator.n_cycles_per_m),
+                                     min(budget_s or 0.01, 1.0))
+        except Exception as exc:  # noqa: BLE001 - no cost figure: the checks are skipped
+            self.get_logger().warning(f"per-state cost not measured: {type(exc).__name__}: {exc}")
+            return None
+
+    def _budget_s(self, params: NodeParams) -> float:
+        """Time per state the input leaves (`ride_comfort_node.online.cost.state_budget_s`)."""
+        now = self.get_clock().now().nanoseconds * 1e-9
+        with self._cond:
+            rates = {k: r.rate_hz(now) for k, r in self.pipeline.rates.items()}
+        return state_budget_s(rates["speed"], rates["accel"], params.fusion_trigger)
+
     def _validate_params(self, changes) -> SetParametersResult:
-        self._pending_engine = None
+        self._pending_engine = self._pending_cost = None
         if self.params is None:  # managed, unconfigured: `configure` validates the whole set
             return SetParametersResult(successful=True)
         try:
@@ -363,23 +432,37 @@ class _RideComfortCore:
                 raise ValueError(f"{fixed} can only change while unconfigured (cleanup first)")
             self._pending = self.params.replace(ours)
             if set(ours) & ESTIMATOR_KEYS:
-                # build the new engine now, so that a bad table or output name is rejected
-                # with its reason and the running engine stays in place
-                self._pending_engine = build_estimator(self._pending)
+                self._pending_engine, self._pending_cost = self._checked_engine(self._pending)
         except Exception as exc:  # noqa: BLE001 - any failure is a rejection with its reason
             return SetParametersResult(successful=False, reason=f"{type(exc).__name__}: {exc}")
         return SetParametersResult(successful=True)
 
+    def _checked_engine(self, params: NodeParams):
+        """Build the engine of `params` within the cost budget, or raise ValueError: the grid
+        is checked by the cost model before building, the built estimator by measuring it."""
+        budget, running = self._budget_s(params), self._cost
+        if running is not None:
+            check_grid(running, params.n_frequencies, budget)
+        # built now (outside the lock: the inputs keep flowing), so that a bad table or output
+        # name is rejected with its reason and the running engine stays in place
+        engine = build_estimator(params)
+        cost = self._measure(engine, budget)
+        if cost is not None and running is not None:
+            check_measured(cost, budget, running,
+                           f"the new estimator ({params.method}, {params.n_frequencies} frequencies)")
+        return engine, cost
+
     def _apply_params(self, changes) -> None:
         if self.params is None:
             return
-        old, self.params = self.params, self._pending
-        self.pipeline.configure(self.params)
-        if self._pending_engine is not None:
-            self._load_engine(self._pending_engine)
-        if (old.psd_rate_hz, old.diagnostics_rate_hz) != (self.params.psd_rate_hz,
-                                                         self.params.diagnostics_rate_hz):
-            self._make_timers()
+        with self._cond:
+            old, self.params = self.params, self._pending
+            self.pipeline.configure(self.params)
+            if self._pending_engine is not None:
+                self._load_engine(self._pending_engine, self._pending_cost)
+            if (old.psd_rate_hz, old.diagnostics_rate_hz) != (self.params.psd_rate_hz,
+                                                             self.params.diagnostics_rate_hz):
+                self._make_timers()
 
     # --- inputs ---------------------------------------------------------------------------------
     def _sample(self, stream: str, spec, msg):
@@ -396,27 +479,29 @@ class _RideComfortCore:
         if not self._active:
             self._ignored_inactive += 1
             return
-        self._record_input(self.params.speed_topic, self._speed_in.name, msg)
-        got = self._sample("speed", self._speed_in, msg)
-        if got is not None:
-            self._publish_metrics(self.pipeline.on_speed(*got))
+        with self._cond:
+            self._record_input(self.params.speed_topic, self._speed_in.name, msg)
+            got = self._sample("speed", self._speed_in, msg)
+            if got is not None and self.pipeline.offer_speed(*got):
+                self._cond.notify()  # the estimator's thread evaluates the newest state
 
     def _on_accel(self, msg) -> None:
         if not self._active:
             self._ignored_inactive += 1
             return
-        self._record_input(self.params.accel_topic, self._accel_in.name, msg)
-        if self.pipeline.road is not None:  # road_class auto: the IMU's vertical axis too
-            try:
-                stamp, a_z = imu_vertical(msg, self.params.imu_gravity_compensation)
-                now = self.get_clock().now().nanoseconds * 1e-9
-                self.pipeline.on_imu_vertical(sample_time(stamp, now, self.params.use_header_stamp),
-                                              a_z)
-            except (ValueError, AttributeError, TypeError):
-                self.pipeline.count_unreadable("imu_vertical")
-        got = self._sample("accel", self._accel_in, msg)
-        if got is not None:
-            self._publish_metrics(self.pipeline.on_accel(*got))
+        with self._cond:
+            self._record_input(self.params.accel_topic, self._accel_in.name, msg)
+            if self.pipeline.road is not None:  # road_class auto: the IMU's vertical axis too
+                try:
+                    stamp, a_z = imu_vertical(msg, self.params.imu_gravity_compensation)
+                    now = self.get_clock().now().nanoseconds * 1e-9
+                    self.pipeline.on_imu_vertical(
+                        sample_time(stamp, now, self.params.use_header_stamp), a_z, now)
+                except (ValueError, AttributeError, TypeError):
+                    self.pipeline.count_unreadable("imu_vertical")
+            got = self._sample("accel", self._accel_in, msg)
+            if got is not None and self.pipeline.offer_accel(*got):
+                self._cond.notify()
 
     # --- outputs --------------------------------------------------------------------------------
     def _publish_metrics(self, m) -> None:
@@ -462,6 +547,10 @@ class _RideComfortCore:
             self.get_logger().error(f"recording failed: {exc}", throttle_duration_sec=5.0)
 
     def _publish_psd(self) -> None:
+        with self._cond:
+            self._publish_psd_locked()
+
+    def _publish_psd_locked(self) -> None:
         m = self.last_metrics
         if m is None or m is self._psd_sent or self.engine is None or m.psd is None:
             return
@@ -488,6 +577,11 @@ class _RideComfortCore:
         return out
 
     def _publish_diagnostics(self) -> None:
+        wrong = self._wrong_types()  # a graph query: outside the lock
+        with self._cond:
+            self._publish_diagnostics_locked(wrong)
+
+    def _publish_diagnostics_locked(self, wrong_types: list[str]) -> None:
         p, e = self.params, self.engine
         snap = diag.Snapshot(
             now_s=self.get_clock().now().nanoseconds * 1e-9, pipeline=self.pipeline,
@@ -497,7 +591,9 @@ class _RideComfortCore:
             stale_timeout_s=p.stale_timeout_s, max_lag_s=p.max_lag_s, engine_error=self.engine_error,
             table_source=e.table_source if e else "", provenance=e.provenance if e else {},
             method=p.method, n_frequencies=p.n_frequencies, seats=e.estimator.seats if e else (),
-            last_metrics=self.last_metrics, wrong_types=self._wrong_types())
+            last_metrics=self.last_metrics, wrong_types=wrong_types,
+            out_of_order_warn_fraction=p.out_of_order_warn_fraction,
+            cost_s_per_state=self._cost.s_per_state if self._cost else math.nan)
         msg = diagnostics_msg(self.diag.build(snap), self.get_clock().now().to_msg())
         self._diag_pub.publish(msg)
         if self._mcap is not None:  # rclpy's own CDR: its `byte` fields do not convert field-wise
@@ -625,6 +721,7 @@ def main(args: list[str] | None = None, managed: bool = False) -> int:
         if context.ok():
             raise
     finally:
+        node.stop_worker()
         node.close_recording()  # a normal stop always finalises the recording
         executor.shutdown()
         node.destroy_node()
