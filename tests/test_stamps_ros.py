@@ -8,7 +8,8 @@ state at its own stamp (before: the 2038 Imu froze the output for 8 s, a 1970/20
 taken as a reset and published), with the acceleration in use throughout, and the diagnostics
 must count each bad stamp under its own name. A second test runs the node on /clock: the
 tolerance is then relative to the simulated clock (a wall-clock stamp is the far one), and a
-replay of a log on its own clock is in tests/test_stamp_policy.py. Domain ids 60-61.
+replay of a log on its own clock is in tests/test_stamp_policy.py. A third test checks the
+out_of_order WARN. Domain ids 60-62.
 """
 
 from __future__ import annotations
@@ -173,3 +174,52 @@ def test_under_use_sim_time_the_tolerance_follows_clock(tmp_path):
         ros.close()
         stop_process(node)
 
+
+
+def test_out_of_order_states_beyond_the_fraction_turn_diagnostics_warn(tmp_path):
+    """fusion_trigger any with the Imu stamped 0.3 s ahead of the speed (within the stamp
+    tolerance): each speed state falls at the time of the Imu state before it, about half the
+    states are dropped as out_of_order, and the estimator status says so (before: OK)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import TwistStamped
+    from sensor_msgs.msg import Imu
+
+    domain = 62
+    node = start_node(domain, {"speed_topic": "/oo/speed",
+                               "speed_type": "geometry_msgs/msg/TwistStamped",
+                               "accel_topic": "/oo/imu", "accel_type": "sensor_msgs/msg/Imu",
+                               "fusion_trigger": "any", "n_frequencies": 32,
+                               "qos_reliability": "reliable", "qos_depth": 1000,
+                               "output_qos_depth": 1000, "diagnostics_rate_hz": 2.0},
+                      log_path=str(tmp_path / "node.log"))
+    ros = RosTestContext(domain)
+    try:
+        diags = ros.collect(DiagnosticArray, "/diagnostics")
+        speed = ros.node.create_publisher(TwistStamped, "/oo/speed", _reliable())
+        imu = ros.node.create_publisher(Imu, "/oo/imu", _reliable())
+        assert ros.spin_until(lambda: speed.get_subscription_count() > 0
+                              and imu.get_subscription_count() > 0 and diags, 30.0)
+        ros.spin(0.5)
+        for _ in range(100):
+            ns = time.time_ns()
+            a = Imu()
+            _stamp(a, *divmod(ns + 300_000_000, 1_000_000_000))
+            a.linear_acceleration.x, a.orientation.w = 0.2, 1.0
+            imu.publish(a)
+            s = TwistStamped()
+            _stamp(s, *divmod(ns, 1_000_000_000))
+            s.twist.linear.x = 10.0
+            speed.publish(s)
+            ros.spin(0.02)
+        ros.spin(1.5)
+
+        def estimator(d):
+            return diag_values(d, "ride_comfort: estimator")
+
+        warned = [estimator(d) for d in diags if "out_of_order" in estimator(d)[1]]
+        assert warned and all(w[0] == 1 for w in warned), [estimator(d)[1] for d in diags]
+        vals = estimator(diags[-1])[2]
+        assert int(vals["dropped.out_of_order"]) > 0.25 * int(vals["states"]), vals
+    finally:
+        ros.close()
+        stop_process(node)

@@ -24,7 +24,9 @@ fusion has still seen every sample, and each replaced state is counted as
 ``dropped.overload_skipped`` (never silently). A reset asked for by a replaced state is kept
 for the state that replaces it. ``stats.states`` counts the states put in the slot, and
 ``states = processed + pending + dropped (overload_skipped, out_of_order, estimator_rejected,
-no_estimator) + policy.burst``.
+estimator_changed, no_estimator) + policy.burst``. The estimator half is itself three steps
+(`take_pending`, `compute`, `finish`): only `compute` runs the estimator, and it touches no
+state the input half uses, so the node runs it without its lock.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ from ride_comfort_node.online.params import FUSION_TRIGGERS, NodeParams
 from ride_comfort_node.online.policy import InputPolicy, PolicyConfig
 from solver.road_id import scaled_metrics
 
-__all__ = ["PendingState", "Pipeline", "PipelineStats", "RateMeter", "percentile"]
+__all__ = ["EstimatorJob", "PendingState", "Pipeline", "PipelineStats", "RateMeter", "percentile"]
 
 
 @dataclass
@@ -103,6 +105,16 @@ class PendingState:
     reset: bool = False
 
 
+@dataclass(frozen=True)
+class EstimatorJob:
+    """A state taken for the estimator (`Pipeline.take_pending`), with the estimator it is
+    for and that estimator's generation (a swap in between discards the result)."""
+
+    state: PendingState
+    estimator: object
+    generation: int
+
+
 class Pipeline:
     """Policy, fusion and estimator chained; see the module docstring.
 
@@ -142,6 +154,7 @@ class Pipeline:
         self.clocks = ClockCheck()
         self._last_state_s: float | None = None
         self._pending: PendingState | None = None
+        self._generation = 0  # +1 at every estimator swap
 
     @classmethod
     def from_params(cls, params: NodeParams, estimator=None,
@@ -195,6 +208,7 @@ class Pipeline:
     def set_estimator(self, estimator) -> None:
         """Swap the estimator (parameters changed); the transient history restarts."""
         self.estimator = estimator
+        self._generation += 1
         self._last_state_s = None
         self._pending = None  # a state fused for the old estimator (not counted: not skipped)
 
@@ -207,6 +221,7 @@ class Pipeline:
         self.fusion.reset()
         self._last_state_s = None
         self._pending = None
+        self._generation += 1
 
     def on_speed(self, t_s: float, v_mps: float, now_s: float):
         """Process a speed sample and evaluate its state; returns Metrics or None."""
@@ -274,7 +289,16 @@ class Pipeline:
 
     def evaluate_pending(self):
         """The estimator half: evaluate the state waiting in the slot (None when there is
-        none, or when it is dropped and counted); returns Metrics or None."""
+        none, or when it is dropped and counted); returns Metrics or None. The three steps
+        `take_pending`, `compute`, `finish` in one call."""
+        job = self.take_pending()
+        if job is None:
+            return None
+        return self.finish(job, *self.compute(job))
+
+    def take_pending(self) -> EstimatorJob | None:
+        """Take the waiting state for the estimator: its reset applied, the out-of-order and
+        burst rules checked (dropped and counted: None)."""
         p, self._pending = self._pending, None
         if p is None:
             return None
@@ -282,33 +306,49 @@ class Pipeline:
             if self.estimator is not None:
                 self.estimator.reset()
             self._last_state_s = None
-        return self._evaluate(p)
-
-    def _evaluate(self, p: PendingState):
-        t, v, a = p.t_s, p.v_mps, p.a_mps2
         if self.estimator is None:
             self.stats.dropped["no_estimator"] += 1
             return None
-        if self._last_state_s is not None and t <= self._last_state_s:
+        if self._last_state_s is not None and p.t_s <= self._last_state_s:
             self.stats.dropped["out_of_order"] += 1
             return None
-        if not self.policy.check_burst(t):  # counted by the policy as "burst"
+        if not self.policy.check_burst(p.t_s):  # counted by the policy as "burst"
             return None
+        return EstimatorJob(p, self.estimator, self._generation)
+
+    def compute(self, job: EstimatorJob) -> tuple[object, float]:
+        """Run the estimator on the job's state: ``(Metrics or None when it refused the
+        state, seconds it took)``. Touches nothing but the job's estimator, so the node runs
+        it without holding the lock the input half takes."""
+        p = job.state
         t0 = self.clock()
         try:
-            metrics = self.estimator.update(t, v, a)
+            metrics = job.estimator.update(p.t_s, p.v_mps, p.a_mps2)
         except ValueError:
+            metrics = None
+        return metrics, self.clock() - t0
+
+    def finish(self, job: EstimatorJob, metrics, dt_s: float):
+        """Count the computed state, feed the road identification, return the Metrics (None:
+        refused by the estimator, or computed by an estimator swapped meanwhile, counted as
+        ``estimator_rejected`` / ``estimator_changed``)."""
+        p = job.state
+        if metrics is None:
             self.stats.dropped["estimator_rejected"] += 1
             return None
+        if job.generation != self._generation:
+            self.stats.dropped["estimator_changed"] += 1
+            return None
         if self.road is not None:
-            self.road.on_state(t, v, a)
+            t0 = self.clock()
+            self.road.on_state(p.t_s, p.v_mps, p.a_mps2)
             metrics = scaled_metrics(metrics, self.road.estimate, self._road_gd)
-        dt = self.clock() - t0
-        self.stats.proc_s.append(dt)
-        self.stats.proc_total_s += dt
-        self.stats.lag_s.append(p.now_s - t)
+            dt_s += self.clock() - t0
+        self.stats.proc_s.append(dt_s)
+        self.stats.proc_total_s += dt_s
+        self.stats.lag_s.append(p.now_s - p.t_s)
         self.stats.processed += 1
-        self._last_state_s = t
+        self._last_state_s = p.t_s
         return metrics
 
 

@@ -48,8 +48,9 @@ sample, cheap), the timers (diagnostics, PSD) and the parameter and lifecycle se
 estimator runs in a thread of its own that evaluates the newest fused state
 (`ride_comfort_node.online.pipeline`, states replaced while it was busy counted as
 ``dropped.overload_skipped``). One lock keeps the pipeline, the publishers and the recording
-consistent between the two; the executor thread waits for it at most one state's evaluation,
-so diagnostics stay on time and services answer while the input floods. Engine parameter
+consistent between the two; the estimator itself runs outside it (`Pipeline.compute`), so the
+executor thread never waits for an evaluation: inputs keep reaching the fusion, diagnostics
+stay on time and services answer while the input floods. Engine parameter
 changes are checked against the input period before the new estimator is built
 (`ride_comfort_node.online.cost`): a change that would make a state cost more than the input
 period (and more than now) is refused with the figures.
@@ -247,7 +248,7 @@ class _RideComfortCore:
                 f"{in_qos.depth}; outputs under {_PREFIX}")
 
     def _start_worker(self) -> None:
-        self._stopping = False
+        self._stopping, self._worker_idle = False, False
         self._worker = threading.Thread(target=self._evaluate_loop, name="ride_comfort_estimator",
                                         daemon=True)
         self._worker.start()
@@ -263,20 +264,37 @@ class _RideComfortCore:
         self._worker = None
 
     def _evaluate_loop(self) -> None:
-        """The estimator's thread: evaluate the newest fused state and publish its metrics."""
+        """The estimator's thread: take the newest fused state, run the estimator on it
+        without the lock (the inputs keep flowing), then count and publish under the lock."""
         while True:
             with self._cond:
+                self._worker_idle = True
                 while not (self._stopping or self.pipeline.pending):
                     self._cond.wait()
+                self._worker_idle = False
                 if self._stopping:
                     return
-                try:
-                    self._publish_metrics(self.pipeline.evaluate_pending())
-                except Exception as exc:  # noqa: BLE001 - this thread must not die silently
-                    if not self.context.ok():  # SIGTERM while publishing: a normal stop
-                        return
-                    self.get_logger().error(f"state evaluation failed: {type(exc).__name__}: "
-                                            f"{exc}", throttle_duration_sec=5.0)
+                job = self.pipeline.take_pending()
+                self._cond.notify_all()  # an input callback may wait for this hand-over
+            if job is None:
+                continue
+            try:
+                result = self.pipeline.compute(job)
+                with self._cond:
+                    self._publish_metrics(self.pipeline.finish(job, *result))
+            except Exception as exc:  # noqa: BLE001 - this thread must not die silently
+                if not self.context.ok():  # SIGTERM while publishing: a normal stop
+                    return
+                self.get_logger().error(f"state evaluation failed: {type(exc).__name__}: "
+                                        f"{exc}", throttle_duration_sec=5.0)
+
+    def _hand_over(self) -> None:
+        """A state was offered (lock held): wake the estimator's thread and, when it was idle,
+        wait until it has taken the state (at most 2 ms), so that two samples arriving
+        together do not replace each other while the estimator is not behind at all."""
+        self._cond.notify_all()
+        if self._worker_idle:
+            self._cond.wait_for(lambda: not self.pipeline.pending, timeout=0.002)
 
     def _stop(self) -> None:
         """Release what `_start` created (managed node: cleanup and shutdown)."""
@@ -483,7 +501,7 @@ class _RideComfortCore:
             self._record_input(self.params.speed_topic, self._speed_in.name, msg)
             got = self._sample("speed", self._speed_in, msg)
             if got is not None and self.pipeline.offer_speed(*got):
-                self._cond.notify()  # the estimator's thread evaluates the newest state
+                self._hand_over()  # the estimator's thread evaluates the newest state
 
     def _on_accel(self, msg) -> None:
         if not self._active:
@@ -501,7 +519,7 @@ class _RideComfortCore:
                     self.pipeline.count_unreadable("imu_vertical")
             got = self._sample("accel", self._accel_in, msg)
             if got is not None and self.pipeline.offer_accel(*got):
-                self._cond.notify()
+                self._hand_over()
 
     # --- outputs --------------------------------------------------------------------------------
     def _publish_metrics(self, m) -> None:
@@ -696,6 +714,9 @@ def main(args: list[str] | None = None, managed: bool = False) -> int:
 
     `managed`: run `ManagedRideComfortNode` (until Ctrl-C/SIGTERM or its ``shutdown``
     transition) instead of `RideComfortNode`."""
+    # the estimator's thread holds the GIL between its waits; hand it to the input callbacks
+    # every 0.5 ms instead of 5 ms, so that a burst of input does not wait behind it
+    sys.setswitchinterval(0.0005)
     context = rclpy.Context()
     # rclpy installs its SIGINT/SIGTERM handlers only for the default context unless asked
     rclpy.init(args=["ride-comfort-node", *(args or [])], context=context,
