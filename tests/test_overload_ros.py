@@ -121,7 +121,7 @@ def test_a_heavy_grid_is_refused_with_a_reason_while_the_input_floods(tmp_path):
     try:
         states = ros.collect(Float64MultiArray, "/ride_comfort/state")
         assert ros.spin_until(lambda: ros.node.count_publishers("/ride_comfort/state") > 0, 40.0)
-        flood = _flood(domain, 2500.0, 12.0)
+        flood = _flood(domain, 2500.0, 20.0)
         assert ros.spin_until(lambda: len(states) > 100, 40.0), (tmp_path / "node.log").read_text()
         ros.spin(1.0)  # a full rate window of input
         t0 = time.monotonic()

@@ -79,6 +79,10 @@ def _note(e: dict) -> str:
                 f"simulation {m['simulate_s']:.1f} s (writer process busy {m['write_s']:.1f} s)"
                 + (f"; target < {e['target_s']:g} s: {'met' if e['meets_target'] else 'NOT met'}"
                    if "target_s" in e else ""))
+    if g == "latency" and "skipped" in m:  # the overload flood: the newest state only
+        return (f"evaluated {m['evaluated']}/{m['published']} (newest state only; skipped "
+                f"{m['skipped']:.0f}), max {fmt_s(m['max_s'])}, diagnostics max gap "
+                f"{m['diagnostics_max_gap_s']:.2f} s")
     if g == "latency":
         return (f"received {m['received']}/{m['published']}, drops "
                 f"{m['drop_fraction']:.2%}, max {fmt_s(m['max_s'])}")

@@ -69,6 +69,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import sys
 import threading
 
@@ -753,7 +754,17 @@ def main(args: list[str] | None = None, managed: bool = False) -> int:
 def console_main() -> None:
     """The ``ride_comfort_node`` executable (``ros2 run ride_comfort_node ride_comfort_node``,
     the launch files): ``--managed`` before ``--ros-args`` runs the lifecycle node; the other
-    process arguments go to rclpy."""
+    process arguments go to rclpy.
+
+    Without ``OPENBLAS_NUM_THREADS`` in the environment the process first restarts itself with
+    it set to 1: the estimator's matrix products are small, and OpenBLAS's own threads beside
+    the node's two on a busy 2-core machine made one state of the bundled table cost ~40 ms
+    instead of 0.2 ms (measured); OpenBLAS reads the variable once, when numpy is loaded,
+    which importing this module has done. (``ride-comfort node`` sets it before numpy loads.)
+    """
+    if "OPENBLAS_NUM_THREADS" not in os.environ:
+        env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+        os.execve(sys.executable, [sys.executable, "-m", __spec__.name, *sys.argv[1:]], env)
     argv = sys.argv[1:]
     cut = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
     managed = "--managed" in argv[:cut]

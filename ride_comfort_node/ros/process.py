@@ -18,10 +18,13 @@ NODE_MODULE = "ride_comfort_node.ros.node"
 
 
 def ros_env(domain_id: int) -> dict[str, str]:
-    """Environment for an isolated child: own domain id, UDPv4 only (no shared memory)."""
+    """Environment for an isolated child: own domain id, UDPv4 only (no shared memory), one
+    BLAS thread unless set."""
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(int(domain_id))
     env["FASTDDS_BUILTIN_TRANSPORTS"] = "UDPv4"
+    # the node's matrix products are small: one BLAS thread (see ros.node.console_main)
+    env.setdefault("OPENBLAS_NUM_THREADS", "1")
     env.setdefault("RCUTILS_LOGGING_BUFFERED_STREAM", "0")
     return env
 
