@@ -133,3 +133,33 @@ def test_mixed_clocks_are_detected_and_the_acceleration_is_used(table):
         Snapshot(now_s=t0 + 2.0, pipeline=same, speed_topic="/v", speed_type="x",
                  accel_topic="/imu", accel_type="y"))[0]
     assert "mixed" not in same_inputs.message
+
+
+@pytest.mark.parametrize("newest_only", [True, False])
+def test_states_offered_faster_than_evaluated(newest_only):
+    """The estimator half runs after three input halves (the node's estimator thread busy):
+    newest only evaluates the last state and counts two skipped, keeping the first one's reset;
+    otherwise all three are evaluated in order. The fusion sees every sample either way."""
+    class Est:
+        def __init__(self):
+            self.states, self.resets = [], 0
+
+        def update(self, t, v, a):
+            self.states.append((t, v))
+            return t
+
+        def reset(self):
+            self.resets += 1
+
+    est = Est()
+    pipe = Pipeline(est)
+    pipe.newest_state_only = newest_only
+    assert pipe.on_speed(0.0, 10.0, 0.0) == 0.0
+    for k, t in enumerate([5.0, 5.1, 5.2]):  # 5.0: a large gap, a reset
+        assert pipe.offer_speed(t, 11.0 + k, t)
+    while pipe.pending:
+        pipe.evaluate_pending()
+    want = [(5.2, 13.0)] if newest_only else [(5.0, 11.0), (5.1, 12.0), (5.2, 13.0)]
+    assert est.states[1:] == want and est.resets == 1
+    assert pipe.stats.dropped.get("overload_skipped", 0) == (2 if newest_only else 0)
+    assert pipe.stats.states == 4 and pipe.stats.received["speed"] == 4

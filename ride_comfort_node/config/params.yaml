@@ -58,6 +58,8 @@
     speed_noise_mps: 0.05       # speed measurement std; 0.0 = take speed samples as exact
     accel_noise_mps2: 0.5       # acceleration error std (bias-like between speed samples)
     accel_timeout_s: 0.2        # older acceleration is not used
+    newest_state_only: true     # falling behind: evaluate the newest state, count the skipped
+                                # ones; false: every state in order (latency grows)
     # --- input policy (see ride_comfort_node.online.policy) ------------------------------------
     max_speed_mps: 100.0
     max_accel_mps2: 30.0

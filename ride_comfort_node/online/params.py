@@ -84,6 +84,10 @@ class NodeParams:
     speed_noise_mps: float = 0.05  # speed measurement standard deviation
     accel_noise_mps2: float = 0.5  # acceleration noise standard deviation (process noise)
     accel_timeout_s: float = 0.2  # older acceleration samples are not used
+    # True: when the estimator falls behind, the newest state is evaluated and the skipped ones
+    # are counted (dropped.overload_skipped); False: every state is evaluated in order (a
+    # recording that must hold every state; the latency grows under overload)
+    newest_state_only: bool = True
     # --- policy ---------------------------------------------------------------------------
     max_speed_mps: float = 100.0
     max_accel_mps2: float = 30.0
@@ -163,6 +167,8 @@ class NodeParams:
         _range("backwards_reset_s", self.backwards_reset_s, 0.0, 3600.0)
         _range("min_interval_s", self.min_interval_s, 0.0, 3600.0, lo_open=False)
         _range("stamp_tolerance_s", self.stamp_tolerance_s, 0.0, 1e10)
+        if not isinstance(self.newest_state_only, bool):
+            raise ValueError(f"newest_state_only must be true or false, got {self.newest_state_only!r}")
         _range("out_of_order_warn_fraction", self.out_of_order_warn_fraction, 0.0, 1.0,
                lo_open=False)
         _range("psd_rate_hz", self.psd_rate_hz, 0.0, 1000.0, lo_open=False)

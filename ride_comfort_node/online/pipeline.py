@@ -22,7 +22,9 @@ its own thread (`ride_comfort_node.ros.node`): when the estimator falls behind t
 new state replaces the one waiting in the slot, so the newest state is evaluated next, the
 fusion has still seen every sample, and each replaced state is counted as
 ``dropped.overload_skipped`` (never silently). A reset asked for by a replaced state is kept
-for the state that replaces it. ``stats.states`` counts the states put in the slot, and
+for the state that replaces it. With ``newest_state_only`` false (`NodeParams`) the slot is a
+queue instead: every state is evaluated, in order, and the latency grows under overload (for a
+recording that must hold every state, as `ride-comfort demo` makes). ``stats.states`` counts the states put in the slot, and
 ``states = processed + pending + dropped (overload_skipped, out_of_order, estimator_rejected,
 estimator_changed, no_estimator) + policy.burst``. The estimator half is itself three steps
 (`take_pending`, `compute`, `finish`): only `compute` runs the estimator, and it touches no
@@ -153,7 +155,8 @@ class Pipeline:
         self.rates = {"speed": RateMeter(), "accel": RateMeter()}
         self.clocks = ClockCheck()
         self._last_state_s: float | None = None
-        self._pending: PendingState | None = None
+        self._pending: deque[PendingState] = deque()
+        self.newest_state_only = True  # False: every state waits its turn (`from_params`)
         self._generation = 0  # +1 at every estimator swap
 
     @classmethod
@@ -161,8 +164,10 @@ class Pipeline:
                     clock: Callable[[], float] = time.perf_counter, road=None) -> Pipeline:
         """The chain the node and the replay run for `params` (policy, fusion, trigger; the
         road identification `road` of the engine for ``road_class: auto``)."""
-        return cls(estimator, params.policy_config(), params.fusion_filter(),
+        pipe = cls(estimator, params.policy_config(), params.fusion_filter(),
                    params.fusion_trigger, clock, road)
+        pipe.newest_state_only = params.newest_state_only
+        return pipe
 
     def set_road(self, road) -> None:
         """Swap the road identification (None: the configured road only)."""
@@ -196,6 +201,7 @@ class Pipeline:
         self.fusion.configure(params.speed_noise_mps, params.accel_noise_mps2,
                               params.accel_timeout_s)
         self.trigger = params.fusion_trigger
+        self.newest_state_only = params.newest_state_only
 
     def count_unreadable(self, stream: str) -> None:
         """Count a message of `stream` ("speed"/"accel") that could not be decoded."""
@@ -210,7 +216,7 @@ class Pipeline:
         self.estimator = estimator
         self._generation += 1
         self._last_state_s = None
-        self._pending = None  # a state fused for the old estimator (not counted: not skipped)
+        self._pending.clear()  # states fused for the old estimator (not counted: not skipped)
 
     def reset(self) -> None:
         """Restart the estimator's and the fusion's history (after a time reset or a gap)."""
@@ -220,7 +226,7 @@ class Pipeline:
             self.road.reset()
         self.fusion.reset()
         self._last_state_s = None
-        self._pending = None
+        self._pending.clear()
         self._generation += 1
 
     def on_speed(self, t_s: float, v_mps: float, now_s: float):
@@ -274,18 +280,18 @@ class Pipeline:
         (counted as ``overload_skipped``), its reset carried over."""
         if state is None:
             return False
-        if self._pending is not None:
+        if self._pending and self.newest_state_only:
             self.stats.dropped["overload_skipped"] += 1
-            reset = reset or self._pending.reset
+            reset = reset or self._pending.pop().reset
         t, v, a = state
-        self._pending = PendingState(t, v, a, now_s, reset)
+        self._pending.append(PendingState(t, v, a, now_s, reset))
         self.stats.states += 1
         return True
 
     @property
     def pending(self) -> bool:
         """True when a state waits for the estimator."""
-        return self._pending is not None
+        return bool(self._pending)
 
     def evaluate_pending(self):
         """The estimator half: evaluate the state waiting in the slot (None when there is
@@ -299,9 +305,9 @@ class Pipeline:
     def take_pending(self) -> EstimatorJob | None:
         """Take the waiting state for the estimator: its reset applied, the out-of-order and
         burst rules checked (dropped and counted: None)."""
-        p, self._pending = self._pending, None
-        if p is None:
+        if not self._pending:
             return None
+        p = self._pending.popleft()
         if p.reset:
             if self.estimator is not None:
                 self.estimator.reset()

@@ -48,7 +48,10 @@ def demo(log_path, out_dir, *, rate: float = 1.0, road_class: str = "A",
               "record_mcap": str(rec), "rerun": "save", "rerun_path": str(rrd),
               # as ROS users replay bags: play publishes the log's own time on /clock and the
               # node runs on it, so header stamps, receive times and /clock share one clock
-              "use_sim_time": True}
+              "use_sim_time": True,
+              # the recording is compared with the offline replay: every state, even if the
+              # node falls behind the played log on a busy machine
+              "newest_state_only": False}
     if log.accel is not None:
         params |= {"accel_topic": log.accel.topic, "accel_type": log.accel.msgtype}
     domain = domain_for(int(time.time()) % 97)

@@ -291,11 +291,12 @@ class _RideComfortCore:
 
     def _hand_over(self) -> None:
         """A state was offered (lock held): wake the estimator's thread and, when it was idle,
-        wait until it has taken the state (at most 2 ms), so that two samples arriving
-        together do not replace each other while the estimator is not behind at all."""
+        wait until it has taken the state (at most 20 ms: a busy machine can take that long to
+        schedule it), so that two samples arriving together do not replace each other while the
+        estimator is not behind at all."""
         self._cond.notify_all()
         if self._worker_idle:
-            self._cond.wait_for(lambda: not self.pipeline.pending, timeout=0.002)
+            self._cond.wait_for(lambda: not self.pipeline.pending, timeout=0.02)
 
     def _stop(self) -> None:
         """Release what `_start` created (managed node: cleanup and shutdown)."""

@@ -75,7 +75,9 @@ def demo_sumo(out_dir, settings: ScenarioSettings, *, ego: str | None = None, ra
               "accel_topic": IMU_TOPIC, "accel_type": "sensor_msgs/msg/Imu",
               "use_sim_time": True, "road_class": road_class, "method": method,
               "qos_reliability": "reliable", "qos_depth": NODE_QUEUE_DEPTH,
-              "record_mcap": str(rec), "rerun": "save", "rerun_path": str(rrd)}
+              "record_mcap": str(rec), "rerun": "save", "rerun_path": str(rrd),
+              # the recording is compared with the offline replay: every state (ros.demo)
+              "newest_state_only": False}
     domain = domain_for(int(time.time()) % 97)
     node = start_node(domain, params, log_path=str(out / "node.log"))
     try:
