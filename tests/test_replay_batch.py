@@ -133,7 +133,9 @@ def _stream(rng, n: int, mixed: bool, ordered: bool = False):
     t[1:][dup[1:]] = t[:-1][dup[1:]]  # a stamp repeated (also across the two inputs)
     back = (fault > 0.08) & (fault < 0.10)
     t[back] -= rng.uniform(0.0, 0.5, back.sum())  # slightly back in time
-    t[(fault > 0.10) & (fault < 0.105)] -= 5.0  # a time reset
+    # a time reset (within stamp_tolerance_s of the clock: further is stamp_far, also drawn)
+    t[(fault > 0.10) & (fault < 0.104)] -= 3.0
+    t[(fault > 0.104) & (fault < 0.105)] += 3600.0  # a stamp an hour from the clock
     gap = np.flatnonzero((fault > 0.105) & (fault < 0.11))
     for k in gap:  # a gap in both inputs
         t[k:] += 2.0
@@ -168,7 +170,8 @@ def test_random_damaged_streams_batch_equals_pipeline(seed, table):
     assert states.policy == pipe.policy.counters
     # every rule fired somewhere in these streams
     rules = {"non_finite", "large_gap", "negative_speed_repaired", "negative_speed"}
-    assert (rules | (set() if ordered else {"duplicate_stamp", "time_backwards", "time_reset"})
+    assert (rules | (set() if ordered else {"duplicate_stamp", "time_backwards", "time_reset",
+                                            "stamp_far"})
             ) <= set(states.policy)
     assert states.restart.sum() > 3
     est.reset()

@@ -218,3 +218,22 @@ def test_replay_judges_stamps_against_the_log_time(tmp_path):
     np.testing.assert_allclose(res.t_s, t_good, rtol=0, atol=1e-9)
     assert res.stats["policy"] == {"stamp_far": 1}
     assert math.isfinite(float(res.a_v[next(iter(res.a_v))][-1]))
+
+
+@pytest.mark.parametrize("stream", ["speed", "accel"])
+def test_the_batch_policy_applies_the_stamp_rules_as_the_per_sample_one(stream):
+    """policy.decide_stream (the replay's batch form) on increasing stamps with one far: the
+    same decisions and counts as InputPolicy (the vectorised path must see the far stamp)."""
+    from ride_comfort_node.online.policy import ACCEPT, REJECT, decide_stream
+
+    t = NOW0 + 0.02 * np.arange(50)
+    now = t + 0.001
+    t[-1] += 3600.0  # the last: the stamps still increase (the vectorised path)
+    x = np.full(50, 5.0)
+    action, _, counts = decide_stream(PolicyConfig(), stream, t, x, now)
+    p = InputPolicy(PolicyConfig())
+    check = p.check_speed if stream == "speed" else p.check_accel
+    ref = [check(tk, xk, nk) for tk, xk, nk in zip(t, x, now)]
+    assert [a == REJECT for a in action] == [not d.ok for d in ref]
+    assert counts == p.counters == {"stamp_far": 1}
+    assert action[0] == ACCEPT and action[-1] == REJECT
