@@ -372,15 +372,7 @@ def _nb_contract(h_t, xr, xi, widx, w2, q, ybuf, psd, aw2):
                     yi[n] += ar * bi[n] + ai * br[n]
             for n in range(nn):
                 g[n] += yr[n] * yr[n] + yi[n] * yi[n]
-        k = widx[o]
-        if k >= 0:
-            wk = w2[k]
-            for n in range(nn):
-                g[n] *= wk[n]
-        acc = 0.0
-        for n in range(nn):
-            acc += q[n] * g[n]
-        aw2[o] = acc
+    _nb_weigh_sum(widx, w2, q, psd, aw2)
 
 
 @_jit

@@ -131,54 +131,23 @@ def simulate(
     dx_m : spatial step of the realised road, m; elevations between grid points are linearly
         interpolated (attenuates power at n by ≈ (π n dx)²/3: 1 % at 2.83 cycles/m, dx 0.02).
     """
-    names = [r.name for r in model.responses] if outputs is None else list(outputs)
-    model = model.select(names)
-    wlist = [
-        get_weighting(r.weighting) if weighted and r.quantity == "acceleration" and r.weighting
-        else None
-        for r in model.responses
-    ]
-    A, B, Bd, C, D, Dd = _cascade(model.state_space(), wlist)
-    t_end = float(profile.t_s[-1] - profile.t_s[0])
-    steps = int(np.ceil(t_end / dt_s - 1e-9))
-    t = profile.t_s[0] + dt_s * np.arange(steps + 1)
-    v = np.interp(t, profile.t_s, profile.v_mps)
-    if v.max() * road.n_max * dt_s > 0.2:
-        raise ValueError(f"dt_s = {dt_s} s does not resolve v·n_max = {v.max() * road.n_max:.1f} Hz")
-    s = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * dt_s)])
-    at = np.clip(np.rint((profile.t_s - profile.t_s[0]) / dt_s).astype(int), 0, steps)
-
-    pos = model.input_positions_m[:, 0]
-    lag = pos.max() - pos  # distance of each contact behind the leading axle, m
-    side = np.where(model.input_positions_m[:, 1] > 0, 0, 1)  # left track 0, right 1
-    # a record several times longer than the travelled path resolves low n finely (dn = 1/length)
-    span = s[-1] + lag.max() + 2 * dx_m
-    length = max(4.0 * span, 400.0)
-    Phi, G, Gd = _foh(A, B, Bd, dt_s)
-    step = np.hstack([Phi, G - Gd / dt_s, Gd / dt_s])  # acts on [x_k; u_k; u_{k+1}]
-    K = np.asarray(model.dense()[2])
-    Fk = model.input_matrices()[0]
+    drive = _drive(model, road, profile, dt_s, outputs, weighted, dx_m)
+    at = np.clip(np.rint((profile.t_s - profile.t_s[0]) / dt_s).astype(int), 0, drive.steps)
     rng = np.random.default_rng(seed)
-
-    sum2 = np.zeros((at.size, len(names)))
+    n_out = len(drive.names)
+    sum2 = np.zeros((at.size, n_out))
     sum4 = np.zeros_like(sum2)
-    done = 0
-    while done < n_samples:
-        b = min(batch, n_samples - done)
-        _x_grid, q = realise_tracks(road, length, dx_m, model.track_m, b, rng)
-        pos_m = s[None, :] - lag[:, None] + lag.max() + dx_m  # (4, steps+1), ≥ 0 on the grid
-        u = _sample(q, side, pos_m, dx_m)  # (b, 4, steps+1)
-        y2 = _integrate(step, C, D, Dd, K, Fk, u, dt_s, at, A.shape[0]) ** 2
+    for y in _batches(drive, road, at, n_samples, batch, rng):
+        y2 = y**2
         sum2 += y2.sum(axis=0)
         sum4 += (y2**2).sum(axis=0)
-        done += b
     mean2 = sum2 / n_samples
     var2 = np.maximum(sum4 / n_samples - mean2**2, 0.0) / max(n_samples - 1, 1)
     sigma = np.sqrt(mean2)
     with np.errstate(divide="ignore", invalid="ignore"):
         rel = np.where(mean2 > 0, 0.5 * np.sqrt(var2) / mean2, 0.0)
-    return MonteCarloResult(profile.t_s.copy(), tuple(names), tuple(w is not None for w in wlist),
-                            sigma, rel, n_samples, dt_s, seed)
+    return MonteCarloResult(profile.t_s.copy(), drive.names, drive.weighted, sigma, rel,
+                            n_samples, dt_s, seed)
 
 
 @dataclass
@@ -238,8 +207,65 @@ def simulate_time_series(
         the leading axle's start) giving the factor on G_d: the elevations are multiplied by
         its square root, so a step in it is a change of road class along the drive.
     """
-    from .weighting import weighting as get_weighting
+    every = int(every)
+    if every < 1:
+        raise ValueError(f"every must be an integer >= 1, got {every}")
+    drive = _drive(model, road, profile, dt_s, outputs, weighted, dx_m)
+    at = np.arange(0, drive.steps + 1, every)
+    rng = np.random.default_rng(seed)
+    s, lag = drive.s_m, drive.lag_m
+    amp = None
+    if roughness_scale is not None:
+        x_road = s[None, :] - lag[:, None]  # road coordinate under each contact, m
+        factor = np.asarray(roughness_scale(np.maximum(x_road, 0.0)), dtype=float)
+        if factor.shape != x_road.shape or not np.all(np.isfinite(factor) & (factor > 0)):
+            raise ValueError("roughness_scale must return finite factors > 0, one per position")
+        amp = np.sqrt(factor)
+    ys = list(_batches(drive, road, at, n_samples, 250, rng, amp))
+    gd_front = road.gd_n0_m3 * (np.ones(s.size) if amp is None else factor[int(np.argmin(lag))])
+    return TimeSeries(drive.t_s[at], drive.v_mps[at], s[at], drive.names,
+                      np.concatenate(ys, axis=0), gd_front[at], dt_s, seed)
 
+
+@dataclass
+class _Drive:
+    """One drive of the full model, set up for the first-order-hold integration.
+
+    ``names``/``weighted`` per response; the cascaded output matrices C, D, Dd; ``step`` the
+    exact FOH step acting on [x_k; u_k; u_{k+1}]; K and Fk for the static start; t_s, v_mps,
+    s_m (steps+1,) on the integration grid; ``lag_m`` (4,) each contact behind the leading
+    axle, m; ``side`` (4,) its track (left 0, right 1); ``pos_m`` (4, steps+1) its position on
+    the realised record, m; ``length_m`` the record length, m; ``dx_m`` its spatial step, m.
+    """
+
+    names: tuple[str, ...]
+    weighted: tuple[bool, ...]
+    C: np.ndarray
+    D: np.ndarray
+    Dd: np.ndarray
+    step: np.ndarray
+    K: np.ndarray
+    Fk: np.ndarray
+    n_state: int
+    dt_s: float
+    t_s: np.ndarray
+    v_mps: np.ndarray
+    s_m: np.ndarray
+    lag_m: np.ndarray
+    side: np.ndarray
+    pos_m: np.ndarray
+    length_m: float
+    dx_m: float
+    track_m: float
+
+    @property
+    def steps(self) -> int:
+        """Number of integration steps."""
+        return self.t_s.size - 1
+
+
+def _drive(model, road, profile: SpeedProfile, dt_s, outputs, weighted, dx_m) -> _Drive:
+    """Set up the integration of ``model`` along ``profile`` (shared by both simulations)."""
     names = [r.name for r in model.responses] if outputs is None else list(outputs)
     model = model.select(names)
     wlist = [
@@ -248,9 +274,6 @@ def simulate_time_series(
         for r in model.responses
     ]
     A, B, Bd, C, D, Dd = _cascade(model.state_space(), wlist)
-    every = int(every)
-    if every < 1:
-        raise ValueError(f"every must be an integer >= 1, got {every}")
     t_end = float(profile.t_s[-1] - profile.t_s[0])
     steps = int(np.ceil(t_end / dt_s - 1e-9))
     t = profile.t_s[0] + dt_s * np.arange(steps + 1)
@@ -258,38 +281,33 @@ def simulate_time_series(
     if v.max() * road.n_max * dt_s > 0.2:
         raise ValueError(f"dt_s = {dt_s} s does not resolve v·n_max = {v.max() * road.n_max:.1f} Hz")
     s = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * dt_s)])
-    at = np.arange(0, steps + 1, every)
     pos = model.input_positions_m[:, 0]
-    lag = pos.max() - pos
-    side = np.where(model.input_positions_m[:, 1] > 0, 0, 1)
+    lag = pos.max() - pos  # distance of each contact behind the leading axle, m
+    side = np.where(model.input_positions_m[:, 1] > 0, 0, 1)  # left track 0, right 1
+    # a record several times longer than the travelled path resolves low n finely (dn = 1/length)
     span = s[-1] + lag.max() + 2 * dx_m
     length = max(4.0 * span, 400.0)
     Phi, G, Gd = _foh(A, B, Bd, dt_s)
-    step = np.hstack([Phi, G - Gd / dt_s, Gd / dt_s])
-    K = np.asarray(model.dense()[2])
-    Fk = model.input_matrices()[0]
-    rng = np.random.default_rng(seed)
-    pos_m = s[None, :] - lag[:, None] + lag.max() + dx_m
-    scale = np.ones(s.size) if roughness_scale is None else None
-    if roughness_scale is not None:
-        x_road = s[None, :] - lag[:, None]  # road coordinate under each contact, m
-        factor = np.asarray(roughness_scale(np.maximum(x_road, 0.0)), dtype=float)
-        if factor.shape != x_road.shape or not np.all(np.isfinite(factor) & (factor > 0)):
-            raise ValueError("roughness_scale must return finite factors > 0, one per position")
-        amp = np.sqrt(factor)
-    ys = []
+    step = np.hstack([Phi, G - Gd / dt_s, Gd / dt_s])  # acts on [x_k; u_k; u_{k+1}]
+    pos_m = s[None, :] - lag[:, None] + lag.max() + dx_m  # (4, steps+1), ≥ 0 on the grid
+    return _Drive(tuple(names), tuple(w is not None for w in wlist), C, D, Dd, step,
+                  np.asarray(model.dense()[2]), model.input_matrices()[0], A.shape[0], dt_s,
+                  t, v, s, lag, side, pos_m, length, dx_m, model.track_m)
+
+
+def _batches(drive: _Drive, road, at, n_samples: int, batch: int, rng, amp=None):
+    """Outputs (b, len(at), O) of successive batches of at most ``batch`` realisations, ``amp``
+    (4, steps+1) an optional factor on the sampled elevations."""
     done = 0
     while done < n_samples:
-        b = min(250, n_samples - done)
-        _x_grid, q = realise_tracks(road, length, dx_m, model.track_m, b, rng)
-        u = _sample(q, side, pos_m, dx_m)
-        if roughness_scale is not None:
+        b = min(batch, n_samples - done)
+        _x_grid, q = realise_tracks(road, drive.length_m, drive.dx_m, drive.track_m, b, rng)
+        u = _sample(q, drive.side, drive.pos_m, drive.dx_m)  # (b, 4, steps+1)
+        if amp is not None:
             u *= amp[None]
-        ys.append(_integrate(step, C, D, Dd, K, Fk, u, dt_s, at, A.shape[0]))
+        yield _integrate(drive.step, drive.C, drive.D, drive.Dd, drive.K, drive.Fk, u,
+                         drive.dt_s, at, drive.n_state)
         done += b
-    gd_front = road.gd_n0_m3 * (scale if scale is not None else factor[int(np.argmin(lag))])
-    return TimeSeries(t[at], v[at], s[at], tuple(names), np.concatenate(ys, axis=0),
-                      gd_front[at], dt_s, seed)
 
 
 def _sample(q, side, pos_m, dx_m):

@@ -20,6 +20,8 @@ from scipy.integrate import quad
 
 from solver import kernels, pem
 from solver.estimator import Estimator, EstimatorConfig
+from solver.modal import build_table
+from solver.models import load_model
 from solver.road import Road
 from solver.table import default_table_path, load
 
@@ -60,7 +62,6 @@ def test_compiled_kernel_equals_numpy_path(table, method):
 
 @numba_only
 def test_compiled_kernel_equals_numpy_path_for_a_tabulated_table():
-    from solver.models import load_model
     from solver.table import TabulatedTable
 
     sub = load_model("full_car_7dof").select(["driver_seat.z", "driver_seat.x"])
@@ -76,6 +77,23 @@ def test_compiled_kernel_equals_numpy_path_for_a_tabulated_table():
     np.testing.assert_allclose(got["numba"], got["numpy"], rtol=1e-12,
                                atol=1e-12 * got["numpy"].max())
 
+
+
+@numba_only
+@pytest.mark.parametrize("method", pem.METHODS)
+def test_compiled_kernel_equals_numpy_path_for_one_road_input(method):
+    """The general contraction (any input count; the four-wheel one is unrolled apart): a
+    quarter car's weighted body acceleration, numba vs numpy along the same drive."""
+    quarter = build_table(load_model("quarter_car"))
+    t, v, a = _drive()
+    psd = {}
+    for backend in ("numba", "numpy"):
+        est = Estimator(quarter, Road.from_class("B"),
+                        EstimatorConfig(method, 64, outputs=("body.z",), backend=backend))
+        psd[backend] = np.stack([est.update(*s).psd for s in zip(t, v, a)])
+    assert np.all(psd["numpy"][20:100].sum(axis=-1) > 0)
+    np.testing.assert_allclose(psd["numba"], psd["numpy"], rtol=1e-12,
+                               atol=1e-12 * psd["numpy"].max())
 
 def test_quasi_stationary_weighting_is_exact_near_standstill(table):
     """At 1 mm/s all of f = v·n lies below 3 mHz, deep in the high-pass of Wk/Wd."""

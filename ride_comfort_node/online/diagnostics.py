@@ -85,6 +85,15 @@ class Snapshot:
     cost_s_per_state: float = math.nan  # the cost model's figure for the running estimator
 
 
+def _silence(snap: Snapshot, last_s: float | None, missing: str, stale: str) -> str:
+    """The problem of an input last seen at ``last_s`` (s, node clock; None: never): ``missing``,
+    ``stale`` formatted with its ``age`` when older than ``snap.stale_timeout_s``, or ""."""
+    if last_s is None:
+        return missing
+    age = snap.now_s - last_s
+    return stale.format(age=age) if age > snap.stale_timeout_s else ""
+
+
 def _fmt(x: float, scale: float = 1.0) -> str:
     return "nan" if x is None or not math.isfinite(x) else f"{x * scale:.6g}"
 
@@ -148,13 +157,11 @@ class DiagnosticsBuilder:
             level = max(level, WARN)
             msgs.append(f"{n_rej} samples rejected")
         msgs += self._stamp_messages(counters, p.policy.config.stamp_tolerance_s)
-        last = st.last_valid_speed_s
-        if last is None:
+        problem = _silence(snap, st.last_valid_speed_s, f"waiting for speed on {snap.speed_topic}",
+                           "speed stale for {age:.3g} s")
+        if problem:
             level = max(level, WARN)
-            msgs.append(f"waiting for speed on {snap.speed_topic}")
-        elif snap.now_s - last > snap.stale_timeout_s:
-            level = max(level, WARN)
-            msgs.append(f"speed stale for {snap.now_s - last:.3g} s")
+            msgs.append(problem)
         offset = p.clocks.offset_s()
         if offset is not None:
             values["accel_clock_offset_s"] = _fmt(offset)
@@ -162,14 +169,12 @@ class DiagnosticsBuilder:
             level = max(level, WARN)
             msgs.append(f"mixed clocks: acceleration times are {offset:.6g} s behind the "
                         "speed's; acceleration mapped onto the speed's clock")
-        if snap.accel_topic:
-            last_a = p.rates["accel"].last_s
-            if last_a is None:
-                level = max(level, WARN)
-                msgs.append(f"no acceleration on {snap.accel_topic}; using speed only")
-            elif snap.now_s - last_a > snap.stale_timeout_s:
-                level = max(level, WARN)
-                msgs.append(f"acceleration stale for {snap.now_s - last_a:.3g} s; using speed only")
+        problem = snap.accel_topic and _silence(
+            snap, p.rates["accel"].last_s, f"no acceleration on {snap.accel_topic}; using speed only",
+            "acceleration stale for {age:.3g} s; using speed only")
+        if problem:
+            level = max(level, WARN)
+            msgs.append(problem)
         return Status(level, "ride_comfort: inputs", "; ".join(msgs) or "ok", values)
 
     def _stamp_messages(self, counters: Counter, tolerance_s: float) -> list[str]:

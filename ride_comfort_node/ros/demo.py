@@ -18,7 +18,7 @@ from ride_comfort_node.recording.drivelog import read_drive_log
 from ride_comfort_node.recording.report import read_recording, write_report
 from ride_comfort_node.ros.process import domain_for, ros_env, start_node, stop_process
 
-__all__ = ["DemoResult", "demo"]
+__all__ = ["DemoResult", "demo", "report_recorded_run"]
 
 
 @dataclass
@@ -71,10 +71,39 @@ def demo(log_path, out_dir, *, rate: float = 1.0, road_class: str = "A",
     finally:
         progress("stopping the node (it finalises its MCAP and Rerun recordings)")
         code = stop_process(node)  # SIGTERM: the node finalises its recording
+    figures, max_a_v, states = report_recorded_run(code, rec, out, progress)
+    return DemoResult(rec, rrd, figures, max_a_v, states, code)
+
+
+def report_recorded_run(code: int, rec: Path, out: Path,
+                        progress: Callable[[str], None] = lambda line: None
+                        ) -> tuple[list, dict[str, float], int]:
+    """After the node of a demo has stopped: its recording's figures and the report.
+
+    Parameters
+    ----------
+    code : int
+        The node's exit code (anything but 0 is an error naming ``out/node.log``).
+    rec : Path
+        The MCAP file the node recorded.
+    out : Path
+        The demo's folder; the report's PNG figures are written there.
+    progress : callable
+        Receives one line before the report is written.
+
+    Returns
+    -------
+    figures : list
+        The report's figure files.
+    max_a_v : dict
+        Largest a_v per seat in the recording, m/s².
+    states : int
+        Number of states recorded (the longest seat's a_w series).
+    """
     if code != 0 or not rec.exists():
         raise RuntimeError(f"the node exited with {code}; its log: {out / 'node.log'}")
     r = read_recording(rec)
     max_a_v = {s: float(axes["total"][1].max()) for s, axes in r.a_w.items() if "total" in axes}
     states = max((axes["total"][1].size for axes in r.a_w.values() if "total" in axes), default=0)
     progress(f"writing the report into {out}")
-    return DemoResult(rec, rrd, write_report(rec, out), max_a_v, states, code)
+    return write_report(rec, out), max_a_v, states

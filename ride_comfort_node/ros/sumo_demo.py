@@ -14,7 +14,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from ride_comfort_node.recording.report import read_recording, write_report
+from ride_comfort_node.ros.demo import report_recorded_run
 from ride_comfort_node.ros.process import domain_for, ros_env, start_node, stop_process
 from ride_comfort_node.sim.scenario import ScenarioSettings
 
@@ -89,9 +89,5 @@ def demo_sumo(out_dir, settings: ScenarioSettings, *, ego: str | None = None, ra
         _wait_until_quiet(rec)  # a node that fell behind works through its queue
     finally:
         code = stop_process(node)  # SIGTERM: the node finalises its recording
-    if code != 0 or not rec.exists():
-        raise RuntimeError(f"the node exited with {code}; its log: {out / 'node.log'}")
-    r = read_recording(rec)
-    max_a_v = {s: float(axes["total"][1].max()) for s, axes in r.a_w.items() if "total" in axes}
-    states = max((axes["total"][1].size for axes in r.a_w.values() if "total" in axes), default=0)
-    return SumoDemoResult(rec, rrd, write_report(rec, out), max_a_v, states, live.stdout)
+    figures, max_a_v, states = report_recorded_run(code, rec, out)
+    return SumoDemoResult(rec, rrd, figures, max_a_v, states, live.stdout)
