@@ -10,10 +10,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ride_comfort_node.recording.road_drive import bundled_road_change
+
 
 def main(argv: list[str] | None = None) -> int:
-    from ride_comfort_node.recording.road_drive import bundled_road_change
-
     argv = sys.argv[1:] if argv is None else argv
     out = Path(argv[0]) if argv else Path(__file__).resolve().parents[1] / "bags" / \
         "road_change_imu.mcap"

@@ -200,6 +200,7 @@ class RealForm:
         Cost: the basis (one reciprocal per pair and frequency, compiled) and one real
         (O·I × m) @ (m × 2F) product.
         """
+        # lazy: kernels imports numba (~0.3 s), which loading or inspecting a table does not need
         from .kernels import real_basis
 
         w = 2.0 * np.pi * np.asarray(f_hz, dtype=float).reshape(-1)

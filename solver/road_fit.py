@@ -41,6 +41,7 @@ import scipy.signal
 import scipy.stats
 
 from .road import ISO8608_GD_N0, N0_CYCLES_PER_M, AmmonBormann, Independent, Isotropic, Road
+from .road_id import class_of
 
 __all__ = [
     "ProfileError",
@@ -475,8 +476,6 @@ def fit_profile(profile: TwoTrackProfile, segment_m: float | None = None, band=N
         coh, coh_se, note = _fit_coherence(n_band, rho_band, track)
         if note:
             notes.append(note)
-    from .road_id import class_of
-
     sha = hashlib.sha256(Path(profile.source).read_bytes()).hexdigest() if (
         profile.source and Path(profile.source).is_file()) else ""
     n_seg = 1 + (n_pts - nperseg) // (nperseg - nperseg // 2)

@@ -14,6 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..online.engine import build_estimator
+from ..online.params import NodeParams
+from ..recording.fleet import FleetConfig, run_fleet
+from ..recording.replay import replay
+from ..sim.cycles import simulated_fleet
+from .timing import entry, unavailable
+
 __all__ = ["case_fleet"]
 
 
@@ -35,10 +42,6 @@ def _sumo_fleet(folder: Path, n: int, duration_s: float) -> list[Path] | None:
 
 def case_fleet(cfg, ctx: dict) -> list[dict]:
     """1000 logs (quick: 40) on a LocalCluster of 1 and 2 workers, and replayed directly."""
-    from ..recording.fleet import FleetConfig, run_fleet
-    from ..sim.cycles import simulated_fleet
-    from .timing import entry, unavailable
-
     try:
         import distributed  # noqa: F401
     except ImportError as exc:
@@ -115,10 +118,6 @@ def case_fleet(cfg, ctx: dict) -> list[dict]:
 
 def _direct(logs) -> float:
     """Wall time of replaying the logs one after another in this process (one engine)."""
-    from ..online.engine import build_estimator
-    from ..online.params import NodeParams
-    from ..recording.replay import replay
-
     p = NodeParams().validate()
     engine = build_estimator(p)
     # engine built and its kernels warmed up before the clock starts, as the fleet's workers
@@ -132,10 +131,6 @@ def _direct(logs) -> float:
 
 def _urban_replay() -> float | None:
     """Median wall time of a replay of the bundled urban stop-and-go log (3 runs)."""
-    from ..online.engine import build_estimator
-    from ..online.params import NodeParams
-    from ..recording.replay import replay
-
     log = Path("bags") / "urban_stop_and_go"  # relative to the working directory (the repository)
     if not log.exists():
         return None

@@ -8,6 +8,7 @@ import numpy as np
 from ride_comfort_node.bench.config import BenchConfig
 from ride_comfort_node.bench.tables import seven_dof_table
 from ride_comfort_node.bench.timing import describe_error, entry, stats, time_calls, unavailable
+from solver import table as table_mod
 from solver.estimator import Estimator, EstimatorConfig
 from solver.road import Road
 from solver.road_id import RoadIdConfig, RoadIdentifier
@@ -18,8 +19,6 @@ __all__ = ["case_road_id"]
 def _tables(ctx: dict):
     out = [("7dof", seven_dof_table())]
     try:
-        from solver import table as table_mod
-
         out.append(("full-vehicle", table_mod.load(table_mod.default_table_path())))
     except (OSError, ValueError, KeyError) as exc:
         ctx.setdefault("notes", []).append(f"bundled table not loaded: {exc}")

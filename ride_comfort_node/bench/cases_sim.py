@@ -11,6 +11,9 @@ from __future__ import annotations
 import tempfile
 import time
 
+from ride_comfort_node.sim.fleet import write_fleet
+from ride_comfort_node.sim.scenario import ScenarioSettings
+
 from .config import BenchConfig
 from .timing import describe_error, entry, unavailable
 
@@ -32,9 +35,6 @@ def case_sim(cfg: BenchConfig, ctx: dict) -> list[dict]:
         import sumo  # noqa: F401
     except ImportError as exc:
         return [unavailable(name, f"SUMO not installed (the sim extra): {exc}")]
-    from ride_comfort_node.sim.fleet import write_fleet
-    from ride_comfort_node.sim.scenario import ScenarioSettings
-
     spec = _QUICK if cfg.quick else FLEET_SCENARIO
     try:
         with tempfile.TemporaryDirectory(prefix="rc-bench-sim-") as tmp:

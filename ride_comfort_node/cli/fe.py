@@ -17,6 +17,7 @@ from solver.fe.assemble import assemble
 from solver.fe.deck import ignored_summary, read_deck
 from solver.fe.op2_import import table_from_op2
 from solver.fe.sol103 import requested_band, solve_requested_modes
+from solver.fe.stages import StageLog
 from solver.fe.weight import weight_summary
 
 __all__ = ["register", "run"]
@@ -89,8 +90,6 @@ def run(args) -> int:
         return 0
     if args.fe_command == "modes":
         return _modes(args)
-    from solver.fe.stages import StageLog
-
     log = StageLog()
     limit = None if args.max_memory is None else args.max_memory * 2**30
     table = rd.table_from_bdf(args.bdf, decl=args.decl, fmax_hz=args.fmax,

@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 
 from ride_comfort_node.cli.options import add_method, add_n_frequencies, add_road
+from ride_comfort_node.recording.fleet import FleetConfig, FleetError, expand_logs, run_fleet
+from ride_comfort_node.recording.fleet_report import fleet_report
 
 
 def register(sub) -> None:
@@ -49,8 +51,6 @@ def register(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     import sys
 
-    from ride_comfort_node.recording.fleet import FleetConfig, FleetError, expand_logs, run_fleet
-
     if args.workers is not None and args.workers < 1:
         raise FleetError(f"--workers {args.workers}: must be >= 1")
     if not args.flush_seconds >= 0:
@@ -78,8 +78,6 @@ def run(args: argparse.Namespace) -> int:
 
 
 def run_report(args: argparse.Namespace) -> int:
-    from ride_comfort_node.recording.fleet_report import fleet_report
-
     written = fleet_report(args.results, args.out, worst=args.worst)
     for p in written:
         print(p)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+from solver.road_fit import fit_profile, read_profile
+
 
 def register(sub) -> None:
     p = sub.add_parser("road", help="measured roads: fit ISO 8608 level, waviness, coherence")
@@ -22,8 +24,6 @@ def register(sub) -> None:
 
 
 def run_fit(args) -> int:
-    from solver.road_fit import fit_profile, read_profile
-
     if not 0.0 < args.level < 1.0:
         raise ValueError(f"--level must be in (0, 1), got {args.level}")
     prof = read_profile(args.profile, track_m=args.track_m)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ride_comfort_node.ros.sumo_live import run_live
 from ride_comfort_node.sim.fleet import write_fleet
 from ride_comfort_node.sim.scenario import ScenarioSettings
 from ride_comfort_node.sim.sumo import SumoError
@@ -100,8 +101,6 @@ def _live(args) -> int:
         import rclpy  # noqa: F401
     except ImportError as exc:
         raise ValueError(f"--live needs rclpy (the ros extra, or a sourced ROS 2 Jazzy): {exc}") from exc
-    from ride_comfort_node.ros.sumo_live import run_live
-
     return run_live(_settings(args, 0.05), net=args.net, ego=args.ego, rate=args.rate,
                     odom_topic=args.odom_topic, imu_topic=args.imu_topic, wait_s=args.wait,
                     ros_args=getattr(args, "ros_args", ()), scenario_dir=args.scenario_dir)

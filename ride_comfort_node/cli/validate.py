@@ -6,7 +6,11 @@ from __future__ import annotations
 import json
 
 from ride_comfort_node.cli.options import add_n_frequencies, add_road
+from ride_comfort_node.online.params import NodeParams
+from ride_comfort_node.recording.replay import format_summary, replay, road_summary
+from ride_comfort_node.recording.road_figure import road_truth, write_road_figure
 from solver import paper
+from solver.road_validation import study
 
 __all__ = ["register", "run"]
 
@@ -50,10 +54,6 @@ def _write_json(path, doc) -> int:
 
 def _road_id(args) -> int:
     if args.drive_log:
-        from ride_comfort_node.online.params import NodeParams
-        from ride_comfort_node.recording.replay import format_summary, replay, road_summary
-        from ride_comfort_node.recording.road_figure import road_truth, write_road_figure
-
         params = NodeParams(table_path=args.table, road_class="auto",
                             accel_type="sensor_msgs/msg/Imu",
                             imu_gravity_compensation="orientation").validate()
@@ -66,8 +66,6 @@ def _road_id(args) -> int:
         path = write_road_figure(res, f"{args.out}/road_id.png")
         print(f"wrote {path}")
         return _write_json(args.json, {"road": road_summary(res.road), "truth": truth})
-    from solver.road_validation import study
-
     if args.drives < 2:
         raise ValueError(f"--drives must be >= 2, got {args.drives}")
     res = study(n=args.drives, n_change=max(2, args.drives // 5), seed=args.seed,

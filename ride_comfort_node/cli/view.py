@@ -6,8 +6,6 @@ from __future__ import annotations
 import argparse
 import time
 
-from ride_comfort_node.recording.rerun_view import serve_rrd
-
 __all__ = ["register", "run"]
 
 
@@ -20,6 +18,10 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # lazy: rerun_view imports rerun (~0.6 s), which every other command would pay when the
+    # parser imports this module
+    from ride_comfort_node.recording.rerun_view import serve_rrd
+
     view = serve_rrd(args.recording, grpc_port=args.grpc_port, web_port=args.web_port)
     print(f"open {view.web_url}  (Ctrl-C to stop)", flush=True)
     try:

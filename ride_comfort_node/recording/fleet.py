@@ -51,7 +51,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ride_comfort_node.recording.replay import increasing_runs
+from solver import __version__
+from solver.comfort import COMFORT_BANDS
+
+from ..online.engine import build_estimator
+from ..online.params import NodeParams
+from .replay import increasing_runs, replay
 
 __all__ = [
     "FleetConfig",
@@ -112,8 +117,6 @@ class FleetConfig:
 
     def params(self):
         """The node parameters a ``ride-comfort replay`` with the same options uses."""
-        from ..online.params import NodeParams
-
         return NodeParams(table_path=self.table, road_class=self.road, method=self.method,
                           n_frequencies=int(self.n_frequencies)).validate()
 
@@ -224,8 +227,6 @@ _local = threading.local()  # per worker thread: settings key -> engine (built o
 
 def _engine(cfg: FleetConfig):
     """The engine for these settings, built once per thread (an estimator is stateful)."""
-    from ..online.engine import build_estimator
-
     cache = getattr(_local, "engines", None)
     if cache is None:
         cache = _local.engines = {}
@@ -243,8 +244,6 @@ def band_shares(t_s, a_v) -> dict[str, float]:
     span t[-1] - t[0]); a single state weighs 1. Bands are [lower, upper) as in
     ``solver.comfort.COMFORT_BANDS``; they overlap, so the shares may add up to more than 1.
     """
-    from solver.comfort import COMFORT_BANDS
-
     t = np.asarray(t_s, dtype=float)
     av = np.asarray(a_v, dtype=float)
     if av.size == 0:
@@ -326,8 +325,6 @@ def replay_row(path: str, digest: str, cfg: FleetConfig, base: dict | None = Non
     An exception while reading or replaying the log gives a row with ``error`` set to a
     one-line reason and the figures left null.
     """
-    from .replay import replay
-
     c0 = time.perf_counter()
     row = dict(base or {})
     row.update(path=str(path), content_hash=digest, error=None)
@@ -352,8 +349,6 @@ def replay_row(path: str, digest: str, cfg: FleetConfig, base: dict | None = Non
 def row_schema(layout: Layout):
     """The pyarrow schema of the result rows for a seat layout."""
     import pyarrow as pa
-
-    from solver.comfort import COMFORT_BANDS
 
     f64, i64, s = pa.float64(), pa.int64(), pa.string()
     fields = [("path", s), ("content_hash", s), ("size_bytes", i64), ("speed_topic", s),
@@ -518,8 +513,6 @@ def _client(workers: int | None, scheduler: str | None):
 
 
 def _base_columns(cfg: FleetConfig, engine) -> dict:
-    from solver import __version__
-
     return {"table_source": engine.table_source,
             "table_provenance": json.dumps(engine.provenance, sort_keys=True),
             "road": cfg.road, "method": cfg.method, "n_frequencies": int(cfg.n_frequencies),
@@ -555,8 +548,6 @@ def run_fleet(
         ``FLUSH_ROWS`` rows.
     Returns a :class:`FleetRun`; Ctrl-C / SIGTERM end the run early with a valid output.
     """
-    from ..online.engine import build_estimator
-
     out = Path(out)
     if not out.parent.exists():
         try:
@@ -618,8 +609,6 @@ def _warm_up(client, cfg: FleetConfig, wait_s: float = 60.0) -> None:
     """Wait for a worker, check that every worker runs this software version, and build the
     engine on each now, in parallel (a worker that joins later builds it in its first task).
     A worker that cannot build it is left to its tasks, whose rows say why."""
-    from solver import __version__
-
     try:
         client.wait_for_workers(1, timeout=wait_s)
     except Exception:  # noqa: BLE001 - distributed raises TimeoutError or its own
@@ -654,8 +643,6 @@ def _process_cpu_s() -> float:
 
 
 def _worker_version() -> str:
-    from solver import __version__
-
     return __version__
 
 

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from solver.comfort import COMFORT_BANDS
+
 __all__ = ["FleetReportError", "fleet_report", "load_results", "seats_of"]
 
 
@@ -54,8 +56,6 @@ def seats_of(cols: dict) -> list[str]:
 
 
 def _bands():
-    from solver.comfort import COMFORT_BANDS
-
     return COMFORT_BANDS
 
 

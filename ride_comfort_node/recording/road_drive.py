@@ -21,6 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
+from solver.models import Response, load_model
+from solver.montecarlo import simulate_time_series
+from solver.profile import SpeedProfile
+from solver.road import ISO8608_GD_N0, Road
+from solver.road_id import G_MPS2, class_of
+
 __all__ = ["TRUTH_METADATA", "RoadDrive", "bundled_road_change", "simulate_road_drive",
            "write_drive_log"]
 
@@ -61,8 +67,6 @@ class RoadDrive:
                 "seed": str(self.seed)}
 
     def summary(self) -> str:
-        from solver.road_id import class_of
-
         changes = np.flatnonzero(np.diff(self.gd_n0_m3)) + 1
         parts = [f"class {class_of(self.gd_n0_m3[0])} from 0 s"]
         parts += [f"class {class_of(self.gd_n0_m3[k])} from {self.t_s[k]:.1f} s" for k in changes]
@@ -79,12 +83,6 @@ def simulate_road_drive(classes, change_at_m=(), t_s=None, v_mps=None, model="fu
     (m along the road, one fewer than classes). t_s, v_mps : speed history (default 60 s at
     20 m/s). The model's pitch and roll tilt the IMU.
     """
-    from solver.models import Response, load_model
-    from solver.montecarlo import simulate_time_series
-    from solver.profile import SpeedProfile
-    from solver.road import ISO8608_GD_N0, Road
-    from solver.road_id import G_MPS2
-
     if len(change_at_m) != len(classes) - 1:
         raise ValueError("change_at_m needs one boundary fewer than classes")
     m = load_model(model)

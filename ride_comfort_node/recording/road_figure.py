@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ride_comfort_node.recording.road_drive import TRUTH_METADATA
 from solver.road import ISO8608_GD_N0
 
 __all__ = ["road_truth", "write_road_figure"]
@@ -16,8 +17,6 @@ __all__ = ["road_truth", "write_road_figure"]
 def road_truth(log) -> dict | None:
     """The true road of a simulated log (`road_drive.TRUTH_METADATA`), or None:
     {"change_at_s": [...], "gd_n0_m3": [first, after each change ...], "classes": [...]}."""
-    from ride_comfort_node.recording.road_drive import TRUTH_METADATA
-
     md = log.report.metadata.get(TRUTH_METADATA)
     if not md:
         return None

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ride_comfort_node.messages.registry import message_class
 from ride_comfort_node.sim.encode import IMU, ODOMETRY, TraceEncoder, yaw_from_sumo_angle
 from ride_comfort_node.sim.scenario import ScenarioSettings, build
 from ride_comfort_node.sim.sumo import Session, SumoStartError
@@ -61,8 +62,6 @@ def run_live(settings: ScenarioSettings, *, net=None, ego: str | None = None, ra
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
-
-    from ride_comfort_node.messages.registry import message_class
 
     if not (rate >= 0 and np.isfinite(rate)):
         raise ValueError(f"--rate {rate}: must be >= 0 (0 = as fast as the subscribers keep up)")

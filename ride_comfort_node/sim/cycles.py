@@ -13,6 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..messages.cdr import typestore
+from ..recording.mcap_sink import McapSink
+
 __all__ = ["drive_cycle", "simulated_fleet", "write_simulated_log"]
 
 T0_NS = 1_750_000_000_000_000_000  # an epoch-like start, ns
@@ -48,9 +51,6 @@ def drive_cycle(duration_s: float, seed: int, dt_s: float = 0.01):
 def write_simulated_log(path, duration_s: float = 30.0, seed: int = 0, speed_hz: float = 10.0,
                         accel_hz: float = 20.0) -> Path:
     """One simulated drive log (see the module docstring); returns its path."""
-    from ..messages.cdr import typestore
-    from ..recording.mcap_sink import McapSink
-
     ts = typestore()
     T = ts.types
     t, v, a = drive_cycle(duration_s, seed)
