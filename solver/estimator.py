@@ -38,12 +38,19 @@ __all__ = ["Estimator", "EstimatorConfig", "Metrics"]
 class EstimatorConfig:
     """Estimator settings.
 
-    method : "evolutionary" (exact, default) or "quasi-stationary" (the paper's form).
-    n_frequencies : size of the log-spaced spatial grid over the road band.
-    outputs : table output names to evaluate; None = every weighted acceleration output at a
+    Parameters
+    ----------
+    method
+        "evolutionary" (exact, default) or "quasi-stationary" (the paper's form).
+    n_frequencies
+        size of the log-spaced spatial grid over the road band.
+    outputs
+        table output names to evaluate; None = every weighted acceleration output at a
         seat (`solver.seats`: driver_seat, not driver_seat_floor).
-    max_substep_s : largest evolutionary sub-step, s.
-    backend : per-state kernels: "auto" (compiled with numba when importable), "numba" or
+    max_substep_s
+        largest evolutionary sub-step, s.
+    backend
+        per-state kernels: "auto" (compiled with numba when importable), "numba" or
         "numpy" (the reference path; same numbers to rounding).
     """
 
@@ -68,11 +75,24 @@ class EstimatorConfig:
 class Metrics:
     """Comfort metrics at one state.
 
-    a_w : seat → axis → weighted RMS acceleration, m/s².
-    a_v : seat → point vibration total value √Σ k²a_w², m/s².
-    label : seat → ISO 2631-1 Annex C comfort reaction.
-    psd : (len(output_names), N) weighted spatial PSD, (m/s²)²/(cycles/m).
-    road : the identified road level these metrics were scaled to
+    Attributes
+    ----------
+    t_s
+        State time, s.
+    v_mps
+        Speed, m/s.
+    a_mps2
+        Acceleration, m/s² (None when the state had none).
+    a_w
+        seat → axis → weighted RMS acceleration, m/s².
+    a_v
+        seat → point vibration total value √Σ k²a_w², m/s².
+    label
+        seat → ISO 2631-1 Annex C comfort reaction.
+    psd
+        (len(output_names), N) weighted spatial PSD, (m/s²)²/(cycles/m).
+    road
+        the identified road level these metrics were scaled to
         (``solver.road_id.RoadEstimate``), or None for the configured road.
     """
 

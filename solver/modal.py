@@ -52,11 +52,16 @@ __all__ = ["ModalExpansion", "build_table", "expansion", "modes", "reduction_err
 class ModalExpansion:
     """Receptance expansion ``G(s) = sum_r phi[:, r] ell[r, :] / (s - poles[r])``.
 
-    Attributes:
-        poles: (r,) complex, rad/s; complex poles followed by their exact conjugates.
-        phi: (ndof, r) complex right (displacement) vectors.
-        ell: (r, ndof) complex left vectors, scaled so the expansion holds.
-        mode_id: (r,) int, the mode each pole belongs to (a conjugate pair is one mode).
+    Attributes
+    ----------
+    poles
+        (r,) complex, rad/s; complex poles followed by their exact conjugates.
+    phi
+        (ndof, r) complex right (displacement) vectors.
+    ell
+        (r, ndof) complex left vectors, scaled so the expansion holds.
+    mode_id
+        (r,) int, the mode each pole belongs to (a conjugate pair is one mode).
     """
 
     poles: np.ndarray
@@ -100,11 +105,14 @@ def expansion(model: LinearModel, damping: str = "physical",
               modal_damping_ratio: float | np.ndarray | None = None) -> ModalExpansion:
     """Receptance expansion of ``model`` (see module docstring).
 
-    Args:
-        damping: ``"physical"`` (complex modes of the first-order form with the model's C) or
-            ``"modal"`` (real modes with modal damping ratios).
-        modal_damping_ratio: with ``damping="modal"``, a ratio for all modes or one per mode
-            (ndof,), each in [0, 1) or (1, inf); None takes ``diag(Phi^T C Phi) / (2 w)``.
+    Parameters
+    ----------
+    damping
+        ``"physical"`` (complex modes of the first-order form with the model's C) or
+        ``"modal"`` (real modes with modal damping ratios).
+    modal_damping_ratio
+        with ``damping="modal"``, a ratio for all modes or one per mode
+        (ndof,), each in [0, 1) or (1, inf); None takes ``diag(Phi^T C Phi) / (2 w)``.
     """
     M, C, K = model.dense()
     n = model.ndof
@@ -171,13 +179,18 @@ def build_table(model: LinearModel, band_hz: tuple[float, float] | None = (0.1, 
                 modal_damping_ratio: float | np.ndarray | None = None) -> PoleResidueTable:
     """Reduced pole-residue FRF table of ``model`` (see module docstring for the method).
 
-    Args:
-        band_hz: keep the modes whose undamped natural frequency |lam|/2pi (Hz) lies in
-            ``[lo, hi]``; None keeps all (unless ``n_modes``).
-        n_modes: if given, keep the ``n_modes`` lowest modes instead of a band (a complex
-            conjugate pair is one mode).
-        residual: add the static correction of the truncated modes (needs nonsingular K).
-        damping, modal_damping_ratio: see :func:`expansion`.
+    Parameters
+    ----------
+    band_hz
+        keep the modes whose undamped natural frequency |lam|/2pi (Hz) lies in
+        ``[lo, hi]``; None keeps all (unless ``n_modes``).
+    n_modes
+        if given, keep the ``n_modes`` lowest modes instead of a band (a complex
+        conjugate pair is one mode).
+    residual
+        add the static correction of the truncated modes (needs nonsingular K).
+    damping, modal_damping_ratio
+        see :func:`expansion`.
     """
     ex = expansion(model, damping, modal_damping_ratio)
     fn, _ = modal_parameters(ex.poles)

@@ -70,14 +70,21 @@ BUILTIN_MODELS = ("quarter_car", "full_car_7dof")
 class Contact:
     """A road contact point (tyre) of the model.
 
-    Attributes:
-        name: contact name, e.g. ``"LF"``.
-        position_m: ``(x, y)`` in the vehicle frame, m (x forward, y left, origin at the CG).
-        k_t: tyre vertical stiffness, N/m.
-        c_t: tyre vertical damping, N s/m.
-        static_load_N: static wheel load, N (positive in compression).
-        dof: the DOF the tyre acts on: an index, a DOF name, or a coupling vector of length
-            ndof (contact displacement = ``dof . z``; for modal coordinates a mode-shape row).
+    Attributes
+    ----------
+    name
+        contact name, e.g. ``"LF"``.
+    position_m
+        ``(x, y)`` in the vehicle frame, m (x forward, y left, origin at the CG).
+    k_t
+        tyre vertical stiffness, N/m.
+    c_t
+        tyre vertical damping, N s/m.
+    static_load_N
+        static wheel load, N (positive in compression).
+    dof
+        the DOF the tyre acts on: an index, a DOF name, or a coupling vector of length
+        ndof (contact displacement = ``dof . z``; for modal coordinates a mode-shape row).
     """
 
     name: str
@@ -96,17 +103,27 @@ class Contact:
 class Response:
     """One output of the model with its metadata.
 
-    Attributes:
-        name: unique name, e.g. ``"driver_seat.z"``.
-        quantity: one of :data:`QUANTITIES`.
-        unit: unit string (``"m/s^2"``, ``"m"``, ``"N"``, ``"1"``).
-        location: e.g. ``"driver_seat"``, ``"body_cg"``, ``"LF"``.
-        axis: ``"x"``, ``"y"``, ``"z"`` or ``None``.
-        weighting: ISO 2631-1 weighting name (``"Wk"``, ``"Wd"`` ...) or ``None``.
-        factor: ISO 2631-1 multiplying factor k.
-        coefficients: DOF combination for motion quantities: dict ``{dof_name: coef}`` or a
-            vector (ndof,). Unused for ``force`` / ``relative_force``.
-        contact: contact name for ``force`` / ``relative_force``.
+    Attributes
+    ----------
+    name
+        unique name, e.g. ``"driver_seat.z"``.
+    quantity
+        one of :data:`QUANTITIES`.
+    unit
+        unit string (``"m/s^2"``, ``"m"``, ``"N"``, ``"1"``).
+    location
+        e.g. ``"driver_seat"``, ``"body_cg"``, ``"LF"``.
+    axis
+        ``"x"``, ``"y"``, ``"z"`` or ``None``.
+    weighting
+        ISO 2631-1 weighting name (``"Wk"``, ``"Wd"`` ...) or ``None``.
+    factor
+        ISO 2631-1 multiplying factor k.
+    coefficients
+        DOF combination for motion quantities: dict ``{dof_name: coef}`` or a
+        vector (ndof,). Unused for ``force`` / ``relative_force``.
+    contact
+        contact name for ``force`` / ``relative_force``.
     """
 
     name: str
@@ -166,14 +183,21 @@ class StateSpace:
 class LinearModel:
     """Linear vehicle model ``M z'' + C z' + K z = Fk u + Fc u'`` (see module docstring).
 
-    Attributes:
-        M, C, K: (ndof, ndof) mass (kg, kg m^2), damping and stiffness matrices, dense or
-            scipy.sparse; ``K`` and ``C`` include the tyres.
-        dof_names: DOF names (ndof,).
-        contacts: road contacts, in input order.
-        responses: outputs.
-        name: model name.
-        params: parameters and provenance (JSON-serialisable dict).
+    Attributes
+    ----------
+    M, C, K
+        (ndof, ndof) mass (kg, kg m^2), damping and stiffness matrices, dense or
+        scipy.sparse; ``K`` and ``C`` include the tyres.
+    dof_names
+        DOF names (ndof,).
+    contacts
+        road contacts, in input order.
+    responses
+        outputs.
+    name
+        model name.
+    params
+        parameters and provenance (JSON-serialisable dict).
     """
 
     M: Any

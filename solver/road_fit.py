@@ -399,9 +399,13 @@ def fit_profile(profile: TwoTrackProfile, segment_m: float | None = None, band=N
                 fit_coherence: bool = True) -> RoadFit:
     """Fit G_d(n0), waviness and coherence to a two-track profile (see the module docstring).
 
-    segment_m : Welch segment length, m (default: the largest power-of-two number of samples
+    Parameters
+    ----------
+    segment_m
+        Welch segment length, m (default: the largest power-of-two number of samples
         within a quarter of the profile, i.e. at least 7 half-overlapping segments).
-    band : (lo, hi) cycles/m to restrict the fit band further.
+    band
+        (lo, hi) cycles/m to restrict the fit band further.
     """
     n_pts = profile.x_m.size
     if segment_m is None:

@@ -28,17 +28,28 @@ def vector_fit(f_hz: np.ndarray, H: np.ndarray, n_poles: int, n_iter: int = 12,
                weight: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
     """Common-pole rational fit of K sampled FRFs by vector fitting (Gustavsen & Semlyen 1999).
 
-    Args:
-        f_hz: (G,) frequencies, Hz.
-        H: (G, K) complex samples.
-        n_poles: number of (complex) poles N; starting poles are lightly damped and spread
-            logarithmically over the band.
-        n_iter: pole-relocation iterations.
-        weight: (K,) per-element scale; each column is divided by it (relative fit).
+    Parameters
+    ----------
+    f_hz : (G,) ndarray
+        Frequencies, Hz.
+    H : (G, K) complex ndarray
+        Samples.
+    n_poles : int
+        Number of (complex) poles N; starting poles are lightly damped and spread
+        logarithmically over the band.
+    n_iter : int
+        Pole-relocation iterations.
+    weight : (K,) ndarray, optional
+        Per-element scale; each column is divided by it (relative fit).
 
-    Returns:
-        ``(poles (N,), coef (N + 2, K), rms)`` with ``H ~ sum c_r/(s - a_r) + d + e s`` and the
-        weighted relative RMS misfit on the samples. Positive-real-part poles are reflected.
+    Returns
+    -------
+    poles : (N,) complex ndarray
+        The fitted poles, rad/s; positive-real-part poles are reflected.
+    coef : (N + 2, K) complex ndarray
+        Residues c_r, then d and e, with ``H ~ sum c_r/(s - a_r) + d + e s``.
+    rms : float
+        Weighted relative RMS misfit on the samples.
     """
     f = np.asarray(f_hz, dtype=float)
     s = 2j * np.pi * f

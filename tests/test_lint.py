@@ -3,6 +3,7 @@
 ruff comes with the `test` extra, which the README's test command installs."""
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -61,3 +62,73 @@ def test_own_modules_are_imported_at_module_level():
             if not said and (rel, mod) not in PENDING_LOCAL_IMPORTS:
                 bad.append(f"{rel}:{lineno} {mod}")
     assert not bad, "function-local imports without a '# lazy:' reason: " + ", ".join(bad)
+
+
+#: docstrings still in the Google style, in files other engineers were editing when numpydoc was
+#: enforced (session 3): (file, object)
+PENDING_GOOGLE_DOCSTRINGS = {
+    ("solver/fe/assemble.py", "FEModel"), ("solver/fe/eigen.py", "Modes"),
+    ("solver/fe/generator.py", "seven_dof_deck"), ("solver/fe/generator.py", "generate_vehicle"),
+    ("solver/fe/generator.py", "classify_vehicle_modes"), ("solver/fe/op2_import.py", "OP2Modes"),
+    ("solver/table.py", "PoleResidueTable"), ("solver/table.py", "TabulatedTable"),
+}
+_GOOGLE_SECTION = re.compile(
+    r"^\s*(Args|Arguments|Attributes|Parameters|Returns|Raises|Yields|Examples?|Notes?):\s*$", re.M)
+
+
+def _package_files():
+    return sorted(p for pkg in ("solver", "ride_comfort_node") for p in (ROOT / pkg).rglob("*.py"))
+
+
+def test_docstring_sections_are_numpydoc():
+    """One docstring style (numpydoc): a section is its name over a dashed underline, never a
+    Google-style ``Args:`` / ``Attributes:`` / ``Returns:`` heading."""
+    bad = []
+    for path in _package_files():
+        rel = path.relative_to(ROOT).as_posix()
+        tree = ast.parse(path.read_text())
+        for node in [tree, *ast.walk(tree)]:
+            if not isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef
+                              | ast.AsyncFunctionDef):
+                continue
+            doc = ast.get_docstring(node, clean=False) or ""
+            name = getattr(node, "name", "<module>")
+            if _GOOGLE_SECTION.search(doc) and (rel, name) not in PENDING_GOOGLE_DOCSTRINGS:
+                bad.append(f"{rel}:{getattr(node, 'lineno', 1)} {name}")
+    assert not bad, "Google-style docstring sections (use numpydoc): " + ", ".join(bad)
+
+
+def test_public_modules_declare_all_with_names_they_define():
+    """``__all__`` on every public module that defines anything, naming only what it defines."""
+    bad = []
+    for path in _package_files():
+        rel = path.relative_to(ROOT).as_posix()
+        if path.name.startswith("_") and path.name != "__init__.py":
+            continue
+        tree = ast.parse(path.read_text())
+        defined = set()
+        for node in tree.body:
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+                defined.add(node.name)
+            elif isinstance(node, ast.Assign | ast.AnnAssign):
+                for t in node.targets if isinstance(node, ast.Assign) else [node.target]:
+                    defined |= {n.id for n in ast.walk(t) if isinstance(n, ast.Name)}
+            elif isinstance(node, ast.Import | ast.ImportFrom):
+                defined |= {(a.asname or a.name).split(".")[0] for a in node.names}
+            elif isinstance(node, ast.Try | ast.If):
+                defined |= {n.id for n in ast.walk(node)
+                            if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)}
+                defined |= {(a.asname or a.name).split(".")[0] for n in ast.walk(node)
+                            if isinstance(n, ast.Import | ast.ImportFrom) for a in n.names}
+        public = {n for n in defined - {"__all__", "__version__", "annotations"}
+                  if not n.startswith("_")}
+        declared = next((ast.literal_eval(n.value) for n in tree.body if isinstance(n, ast.Assign)
+                         and any(isinstance(t, ast.Name) and t.id == "__all__"
+                                 for t in n.targets)), None)
+        if declared is None:
+            if public and not all(isinstance(n, ast.Import | ast.ImportFrom | ast.Expr)
+                                  for n in tree.body):
+                bad.append(f"{rel}: no __all__")
+        elif set(declared) - defined:
+            bad.append(f"{rel}: __all__ names {sorted(set(declared) - defined)} it does not define")
+    assert not bad, "; ".join(bad)

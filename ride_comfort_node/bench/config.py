@@ -19,16 +19,27 @@ GROUPS = ("gemm", "estimator", "road_id", "frf", "batch", "replay", "latency", "
 class BenchConfig:
     """Suite settings.
 
-    quick : small repeat counts, a short Monte Carlo (N = 100, 3 s profile), one FE size,
+    Parameters
+    ----------
+    quick
+        small repeat counts, a short Monte Carlo (N = 100, 3 s profile), one FE size,
         2 s latency runs: proves the suite runs (CI), asserts nothing about speed.
-    only : groups or case-name prefixes to run; None = all.
-    states : estimator calls timed per case (default 2000, quick 200).
-    mc_samples : Monte Carlo realisations of the batch case (default 5000, quick 100).
-    latency_s : duration of each latency run, s (default 60, quick 2).
-    fe_densities : FE generator mesh densities, elements per metre.
-    fe_timeout_s : wall-time limit of one FE build child, s.
-    fleet_logs : drive logs of the fleet case (default 1000, quick 40).
-    replay_log : drive log of the replay case (a .mcap file or a rosbag2 folder); None = the
+    only
+        groups or case-name prefixes to run; None = all.
+    states
+        estimator calls timed per case (default 2000, quick 200).
+    mc_samples
+        Monte Carlo realisations of the batch case (default 5000, quick 100).
+    latency_s
+        duration of each latency run, s (default 60, quick 2).
+    fe_densities
+        FE generator mesh densities, elements per metre.
+    fe_timeout_s
+        wall-time limit of one FE build child, s.
+    fleet_logs
+        drive logs of the fleet case (default 1000, quick 40).
+    replay_log
+        drive log of the replay case (a .mcap file or a rosbag2 folder); None = the
         bundled ``bags/urban_stop_and_go`` (230 s: the sinks' start-up, ~0.4 s, would dominate
         a 15 s log), ``bags/paper_accel_0_30.mcap`` for quick, relative to the working
         directory (the repository root).

@@ -9,6 +9,8 @@ from ride_comfort_node.cli.options import add_method, add_n_frequencies, add_roa
 from ride_comfort_node.recording.fleet import FleetConfig, FleetError, expand_logs, run_fleet
 from ride_comfort_node.recording.fleet_report import fleet_report
 
+__all__ = ["register", "run", "run_report"]
+
 
 def register(sub) -> None:
     p = sub.add_parser(

@@ -12,6 +12,8 @@ import sys
 
 from ride_comfort_node.recording.recover import recover
 
+__all__ = ["register", "run"]
+
 
 def register(sub) -> None:
     p = sub.add_parser("recover", help="rebuild a valid indexed MCAP from a cut/damaged one",

@@ -6,6 +6,8 @@ import json
 
 from solver.road_fit import fit_profile, read_profile
 
+__all__ = ["register", "run_fit"]
+
 
 def register(sub) -> None:
     p = sub.add_parser("road", help="measured roads: fit ISO 8608 level, waviness, coherence")

@@ -98,13 +98,21 @@ class FleetError(ValueError):
 class FleetConfig:
     """Replay settings of a fleet run (the same for every log).
 
-    table : FRF table file ("" = the bundled table, as ``ride-comfort replay``).
-    road : ISO 8608 road class A..H.
-    method : "evolutionary" (exact, the default, as ``ride-comfort replay``) or
+    Parameters
+    ----------
+    table
+        FRF table file ("" = the bundled table, as ``ride-comfort replay``).
+    road
+        ISO 8608 road class A..H.
+    method
+        "evolutionary" (exact, the default, as ``ride-comfort replay``) or
         "quasi-stationary" (the paper's form).
-    n_frequencies : spatial grid size.
-    speed_topic, accel_topic : topics (None = auto-detect per log).
-    series_dir : folder of the per-log time-series dataset (None = none).
+    n_frequencies
+        spatial grid size.
+    speed_topic, accel_topic
+        topics (None = auto-detect per log).
+    series_dir
+        folder of the per-log time-series dataset (None = none).
     """
 
     table: str = ""
@@ -320,10 +328,19 @@ def _write_series(res, layout: Layout, folder: Path, digest: str) -> None:
 def replay_row(path: str, digest: str, cfg: FleetConfig, base: dict | None = None) -> dict:
     """Replay one drive log and return its result row; never raises for a bad log.
 
-    path : the drive log; digest : its content hash (the driver's); cfg : the settings;
-    base : columns common to the run (table provenance, settings, version), copied into the row.
     An exception while reading or replaying the log gives a row with ``error`` set to a
     one-line reason and the figures left null.
+
+    Parameters
+    ----------
+    path
+        The drive log.
+    digest
+        Its content hash (the driver's).
+    cfg
+        The settings.
+    base
+        Columns common to the run (table provenance, settings, version), copied into the row.
     """
     c0 = time.perf_counter()
     row = dict(base or {})
@@ -535,18 +552,40 @@ def run_fleet(
 ) -> FleetRun:
     """Replay drive logs on Dask and append one row per log to the Parquet file ``out``.
 
-    logs : drive log paths (already expanded, see :func:`expand_logs`).
-    workers : local worker processes (default: one per core); scheduler : address of an
-        existing scheduler (``tcp://HOST:PORT``) instead; client : an existing
-        ``distributed.Client`` (tests), used as is.
-    retries : times a task is resubmitted when its attempt is lost (its worker died more often
-        than the scheduler allows, or the task itself failed outside the replay); after that the
-        log gets an error row.
-    window : tasks in flight (default 4 per worker thread): bounds the driver's memory.
-    on_row : called with each row after it is written (progress hooks, tests).
-    flush_s : a row group is written at least this often (s) while rows come in, and every
+    Ctrl-C / SIGTERM end the run early with a valid output.
+
+    Parameters
+    ----------
+    logs
+        Drive log paths (already expanded, see :func:`expand_logs`).
+    out
+        The Parquet file.
+    cfg
+        Replay settings, the same for every log.
+    workers
+        Local worker processes (default: one per core).
+    scheduler
+        Address of an existing scheduler (``tcp://HOST:PORT``) instead.
+    client
+        An existing ``distributed.Client`` (tests), used as is.
+    retries
+        Times a task is resubmitted when its attempt is lost (its worker died more often
+        than the scheduler allows, or the task itself failed outside the replay); after that
+        the log gets an error row.
+    window
+        Tasks in flight (default 4 per worker thread): bounds the driver's memory.
+    progress
+        Show a tqdm progress bar, one step per log (skipped logs included).
+    on_row
+        Called with each row after it is written (progress hooks, tests).
+    flush_s
+        A row group is written at least this often (s) while rows come in, and every
         ``FLUSH_ROWS`` rows.
-    Returns a :class:`FleetRun`; Ctrl-C / SIGTERM end the run early with a valid output.
+
+    Returns
+    -------
+    FleetRun
+        Counts, times and the output path of the run.
     """
     out = Path(out)
     if not out.parent.exists():
