@@ -87,9 +87,22 @@ def test_unknown_schema_only(tmp_path):
         read_drive_log(p)
 
 
+def _read_topic(path, topic, field):
+    """(receive times from the first message, s; field values) of one topic, read with rosbags."""
+    with AnyReader([path]) as r:
+        (conn,) = [c for c in r.connections if c.topic == topic]
+        rows = [(ns * 1e-9, field(r.deserialize(raw, c.msgtype)))
+                for c, ns, raw in r.messages(connections=[conn])]
+    t, x = (np.array(col) for col in zip(*rows))
+    return t - t[0], x
+
+
 def test_make_bags_is_deterministic_and_writes_what_it_promises(tmp_path):
-    """Two runs of the script write the same bytes; the paper log it writes is the paper's run
-    (0 -> 30 m/s at 2 m/s^2 over 15 s, 20 Hz speedometer, 100 Hz Imu), read with rosbags."""
+    """Two runs of the script write the same bytes, and the logs it writes are the runs it
+    promises, read with rosbags and checked against closed forms: the paper's 0 -> 30 m/s at
+    2 m/s^2 over 15 s (20 Hz speedometer, 100 Hz Imu: specific force 2 m/s^2 forward, g up);
+    the Autoware braking: 16.7 m/s, from 2 s a 0.35 s jerk ramp to -7 m/s^2, so a stop at
+    2 + 0.35 + (16.7 - 7 * 0.35 / 2) / 7 = 4.561 s (Odometry and acceleration at 50 Hz)."""
     import subprocess
     import sys
 
@@ -100,12 +113,20 @@ def test_make_bags_is_deterministic_and_writes_what_it_promises(tmp_path):
     for name in ("paper_accel_0_30.mcap", "hard_braking_autoware.mcap"):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
         assert (tmp_path / "a" / name).stat().st_size < 2e6
-    with AnyReader([tmp_path / "a" / "paper_accel_0_30.mcap"]) as r:
-        conns = {c.topic: c for c in r.connections}
-        speed = [(ns * 1e-9, r.deserialize(raw, c.msgtype).data)
-                 for c, ns, raw in r.messages(connections=[conns["/carla/ego_vehicle/speedometer"]])]
-        assert conns["/carla/ego_vehicle/imu"].msgcount == pytest.approx(1500, abs=2)
-    t, v = (np.array(x) for x in zip(*speed))
-    t -= t[0]
+    paper = tmp_path / "a" / "paper_accel_0_30.mcap"
+    t, v = _read_topic(paper, "/carla/ego_vehicle/speedometer", lambda m: m.data)
     assert t.size == pytest.approx(300, abs=2) and 14.9 < t[-1] <= 15.1
     assert abs(np.polyfit(t, v, 1)[0] - 2.0) < 0.01 and abs(v[-1] - 30.0) < 0.5
+    ti, f = _read_topic(paper, "/carla/ego_vehicle/imu",
+                        lambda m: (m.linear_acceleration.x, m.linear_acceleration.z))
+    assert ti.size == pytest.approx(1500, abs=2)
+    # noise 0.03 m/s^2 over 1500 samples: the means within 0.01 (> 10 standard errors)
+    np.testing.assert_allclose(f.mean(axis=0), [2.0, 9.80665], atol=0.01)
+    braking = tmp_path / "a" / "hard_braking_autoware.mcap"
+    t, v = _read_topic(braking, "/localization/kinematic_state", lambda m: m.twist.twist.linear.x)
+    ta, a = _read_topic(braking, "/localization/acceleration", lambda m: m.accel.accel.linear.x)
+    assert t.size == pytest.approx(450, abs=2) and ta.size == pytest.approx(450, abs=2)
+    assert abs(v[t < 1.9].mean() - 16.7) < 0.01
+    assert abs(t[np.argmax(v < 0.1)] - 4.561) < 0.05
+    assert np.all(np.abs(v[t > 4.7]) < 0.05)
+    assert abs(a[(ta > 2.5) & (ta < 4.4)].mean() + 7.0) < 0.05  # noise 0.05, ~95 samples
