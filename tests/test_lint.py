@@ -132,3 +132,43 @@ def test_public_modules_declare_all_with_names_they_define():
         elif set(declared) - defined:
             bad.append(f"{rel}: __all__ names {sorted(set(declared) - defined)} it does not define")
     assert not bad, "; ".join(bad)
+
+
+#: the layers of ride_comfort_node, top to bottom (docs/ARCHITECTURE.md): a package imports only
+#: packages below it; solver, below them all, imports none of them
+LAYERS = ("cli", "bench", "ros", "sim", "recording", "online", "messages")
+
+
+def _imported_modules(path: Path, tree):
+    """Absolute names of the modules ``tree`` (the file ``path``) imports, lazy ones included."""
+    package = path.relative_to(ROOT).with_suffix("").parts[:-1]
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[:len(package) - node.level + 1]
+                yield ".".join(base + ((node.module,) if node.module else ()))
+            elif node.module:
+                yield node.module
+        elif isinstance(node, ast.Import):
+            yield from (a.name for a in node.names)
+
+
+def test_layers_import_downwards_only():
+    bad = []
+    for path in _package_files():
+        rel = path.relative_to(ROOT)
+        if rel.parts[0] == "solver":
+            layer = len(LAYERS)
+        elif len(rel.parts) > 2:
+            layer = LAYERS.index(rel.parts[1])
+        else:
+            continue  # ride_comfort_node/__init__.py
+        for mod in _imported_modules(path, ast.parse(path.read_text())):
+            q = mod.split(".")
+            if q[0] != "ride_comfort_node":
+                continue
+            if rel.parts[0] == "solver" or (len(q) > 1 and q[1] in LAYERS
+                                            and LAYERS.index(q[1]) < layer):
+                bad.append(f"{rel.as_posix()} imports {mod}")
+    assert not bad, "imports against the layers (" + " > ".join(LAYERS) + " > solver): " + \
+        "; ".join(bad)

@@ -12,6 +12,7 @@ Cases (``--only`` selects by group name or by case-name prefix):
                lumped 7-DOF table and a full-vehicle table, 256/512 spatial frequencies;
                against a *physical floor* (the floating-point work per state divided by the
                measured rate of each kind of operation on this machine)
+``road_id``    online road identification per state and per IMU sample, beside the estimator
 ``frf``        one state of a 60-mode table: all outputs x 4 inputs at 512 frequencies
 ``batch``      transient PSD of the paper's 15 s run, both PEM forms vs Monte Carlo (N = 5000)
 ``replay``     offline replay of a bundled drive log, MCAP and Rerun logging on/off
@@ -25,6 +26,8 @@ A case whose code is missing or fails is recorded with ``status`` "not available
 
 Modules: `config` (settings), `timing` (timing helpers, case records), `machine` (what it ran
 on), `rates` (measured rates, work counts, floors), `tables` (the tables benchmarked),
-`cases_kernel`, `cases_runs`, `cases_build`, `cases_sim` (the cases), `fe_child` (the FE build's child
-process), `suite` (runs the cases), `markdown` (the README table).
+`cases_kernel`, `cases_runs`, `cases_build`, `cases_road`, `cases_fleet`, `cases_sim` (the cases),
+`fe_child` (the FE build's child process), `fe_scaling` (FE stage times and their power laws),
+`compile_child` (cold/cached kernel compilation in a child process), `suite` (runs the cases),
+`markdown` (the README table).
 """

@@ -1,3 +1,4 @@
-"""The ROS-free online chain: parameters (`params`), input policy (`policy`), speed/acceleration
-fusion (`fusion`), the estimator built from parameters (`engine`), the pipeline that chains
-them (`pipeline`) and the diagnostics content (`diagnostics`)."""
+"""The ROS-free online chain: parameters (`params`), input policy (`policy`), the mixed-clock check
+(`clocks`), speed/acceleration fusion (`fusion`), the estimator built from parameters (`engine`),
+the pipeline that chains them (`pipeline`) and its form over a whole recorded stream (`batch`),
+and the diagnostics content (`diagnostics`)."""
