@@ -73,10 +73,21 @@ def _as_weighting(w) -> Weighting | None:
 def weighted_rms(f_hz, psd, w) -> np.ndarray:
     """Frequency-weighted RMS a_w = sqrt(int |W(f)|^2 G(f) df) (m/s^2, or rad/s^2).
 
-    f_hz: (N,) strictly increasing frequencies >= 0 (Hz). psd: (..., N) one-sided temporal
-    acceleration PSD ((m/s^2)^2/Hz) on that grid. w: a :class:`Weighting`, its name
-    ("Wk", ...) or None for the unweighted RMS. Trapezoidal rule on the given grid, so the
-    grid must resolve both G and |W|^2. Returns shape ``psd.shape[:-1]``.
+    Trapezoidal rule on the given grid, so the grid must resolve both G and |W|^2.
+
+    Parameters
+    ----------
+    f_hz : (N,) array_like
+        Strictly increasing frequencies >= 0, Hz.
+    psd : (..., N) array_like
+        One-sided temporal acceleration PSD on that grid, (m/s^2)^2/Hz.
+    w : Weighting, str or None
+        A :class:`Weighting`, its name ("Wk", ...) or None for the unweighted RMS.
+
+    Returns
+    -------
+    ndarray
+        a_w, shape ``psd.shape[:-1]``.
     """
     f = _axis_grid(f_hz, "f_hz")
     g = _samples(psd, "psd", f.size, "f_hz", nonneg=True)
@@ -88,12 +99,25 @@ def weighted_rms(f_hz, psd, w) -> np.ndarray:
 def weighted_rms_spatial(n, psd_n, speed_mps, w) -> np.ndarray:
     """Weighted RMS from a spatial acceleration PSD at speed v: sqrt(int |W(v n)|^2 G(n) dn).
 
-    n: (N,) strictly increasing spatial frequencies >= 0 (cycles/m). psd_n: (..., N)
-    one-sided spatial PSD of the acceleration ((m/s^2)^2/(cycles/m)); with f = v n and
-    G(f) = G(n)/v the variance integral over f equals this one over n. speed_mps: v >= 0
-    (m/s), scalar or an array broadcastable against ``psd_n.shape[:-1]`` (e.g. v(t) for a
-    G(n, t) history). At v = 0 the weighting is evaluated at f = 0. Returns the broadcast
-    leading shape.
+    With f = v n and G(f) = G(n)/v the variance integral over f equals this one over n. At
+    v = 0 the weighting is evaluated at f = 0.
+
+    Parameters
+    ----------
+    n : (N,) array_like
+        Strictly increasing spatial frequencies >= 0, cycles/m.
+    psd_n : (..., N) array_like
+        One-sided spatial PSD of the acceleration, (m/s^2)^2/(cycles/m).
+    speed_mps : float or array_like
+        v >= 0, m/s: a scalar or an array broadcastable against ``psd_n.shape[:-1]`` (e.g.
+        v(t) for a G(n, t) history).
+    w : Weighting, str or None
+        A :class:`Weighting`, its name or None for the unweighted RMS.
+
+    Returns
+    -------
+    ndarray
+        a_w, m/s^2, of the broadcast leading shape.
     """
     nn = _axis_grid(n, "n")
     g = _samples(psd_n, "psd_n", nn.size, "n", nonneg=True)
@@ -111,10 +135,19 @@ def weighted_rms_spatial(n, psd_n, speed_mps, w) -> np.ndarray:
 def point_vibration_total_value(a_w, k=None):
     """Point vibration total value a_v = sqrt(sum_j k_j^2 a_wj^2) (m/s^2).
 
-    Either arrays: ``a_w`` (..., n_axes) weighted RMS per axis and ``k`` (n_axes,) factors
-    (None = all 1), summed over the last axis; or mappings axis -> value for both
-    (``k`` None = all 1; every key of ``a_w`` must be in ``k``). Rotational axes need k in
-    m/rad (see :func:`solver.weighting.multiplying_factor`).
+    Parameters
+    ----------
+    a_w : (..., n_axes) array_like or mapping
+        Weighted RMS per axis (summed over the last axis), or a mapping axis -> value.
+    k : (n_axes,) array_like, mapping or None
+        Multiplying factors, of the same kind as ``a_w`` (a mapping must hold every key of
+        ``a_w``); None = all 1. Rotational axes need k in m/rad (see
+        :func:`solver.weighting.multiplying_factor`).
+
+    Returns
+    -------
+    float or ndarray
+        a_v, m/s^2 (a float for a mapping or a single row).
     """
     if isinstance(a_w, Mapping):
         if k is not None and not isinstance(k, Mapping):
@@ -158,10 +191,20 @@ COMFORT_BANDS: tuple[tuple[str, float, float], ...] = (
 def comfort_reaction(a_v: float) -> tuple[str, ...]:
     """Likely reactions (ISO 2631-1 Annex C) to a vibration total value ``a_v`` (m/s^2).
 
-    Returns every band containing a_v, in increasing order, each band taken as
-    [lower, upper): e.g. 0.55 -> ("a little uncomfortable", "fairly uncomfortable"),
-    0.63 -> ("fairly uncomfortable",). Annex C is informative and the bands overlap in
-    the standard itself; this reports the overlap rather than choosing one label.
+    Annex C is informative and the bands overlap in the standard itself; this reports the
+    overlap rather than choosing one label.
+
+    Parameters
+    ----------
+    a_v : float
+        Vibration total value, m/s^2, finite and >= 0.
+
+    Returns
+    -------
+    tuple of str
+        Every band containing a_v, in increasing order, each band taken as [lower, upper):
+        e.g. 0.55 -> ("a little uncomfortable", "fairly uncomfortable"),
+        0.63 -> ("fairly uncomfortable",).
     """
     try:
         val = float(a_v)
@@ -181,8 +224,14 @@ def comfort_label(a_v: float) -> str:
 def vdv(t_s, a) -> np.ndarray:
     """Vibration dose value VDV = (int a^4 dt)^(1/4) (m/s^1.75) of a weighted history.
 
-    t_s: (T,) strictly increasing times (s); a: (..., T) weighted acceleration (m/s^2).
     Trapezoidal rule on a^4.
+
+    Parameters
+    ----------
+    t_s : (T,) array_like
+        Strictly increasing times, s.
+    a : (..., T) array_like
+        Weighted acceleration history on ``t_s``, m/s^2.
     """
     t = _axis_grid(t_s, "t_s", nonneg=False)
     x = _samples(a, "a", t.size, "t_s")
@@ -197,7 +246,13 @@ def vdv_from_sigma(t_s, sigma_w) -> np.ndarray:
     m/s^2, e.g. from the transient PSD). This is the 1/4 power of the mean dose, not the
     mean VDV: by Jensen's inequality E[VDV] <= this value, the gap shrinking as the
     exposure gets long compared with the response correlation time.
-    t_s: (T,) strictly increasing (s); sigma_w: (..., T) >= 0.
+
+    Parameters
+    ----------
+    t_s : (T,) array_like
+        Strictly increasing times, s.
+    sigma_w : (..., T) array_like
+        Weighted RMS history >= 0, m/s^2.
     """
     t = _axis_grid(t_s, "t_s", nonneg=False)
     s = _samples(sigma_w, "sigma_w", t.size, "t_s", nonneg=True)
@@ -235,8 +290,18 @@ def running_rms(t_s, a, tau_s: float = 1.0, method: str = "linear") -> np.ndarra
     dt'), the exact response of the exponential averager to a^2 varying linearly between
     samples; needs uniform sampling (relative spread of dt < 1e-6).
     Both take a = 0 before t_s[0] (the history starts at rest) and always divide by tau,
-    so the first tau seconds ramp up. t_s: (T,) strictly increasing (s); a: (..., T);
-    tau_s > 0 (s; ISO: 1 s).
+    so the first tau seconds ramp up.
+
+    Parameters
+    ----------
+    t_s : (T,) array_like
+        Strictly increasing times, s.
+    a : (..., T) array_like
+        Weighted acceleration, m/s^2.
+    tau_s : float
+        Integration time tau > 0, s (ISO: 1 s).
+    method : {"linear", "exponential"}
+        The averager, as above.
     """
     t = _axis_grid(t_s, "t_s", nonneg=False)
     x = _samples(a, "a", t.size, "t_s")

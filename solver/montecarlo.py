@@ -28,9 +28,21 @@ __all__ = ["MonteCarloResult", "TimeSeries", "simulate", "simulate_time_series"]
 class MonteCarloResult:
     """Ensemble RMS of each output at the profile's times.
 
-    t_s (T,); ``names`` (O,); ``sigma`` (T, O) ensemble RMS (weighted RMS for outputs listed in
-    ``weighted``); ``rel_error`` (T, O) one-standard-error of σ̂ relative to σ̂, from the sample
-    variance of y² (delta method: se(σ̂) = se(σ̂²)/(2σ̂)); ``n_samples``, ``dt_s``, ``seed``.
+    Attributes
+    ----------
+    t_s : (T,) ndarray
+        The profile's times, s.
+    names : tuple of str
+        The O outputs.
+    weighted : tuple of bool
+        Per output: its ISO 2631-1 weighting was applied.
+    sigma : (T, O) ndarray
+        Ensemble RMS (weighted RMS for the weighted outputs).
+    rel_error : (T, O) ndarray
+        One standard error of σ̂ relative to σ̂, from the sample variance of y² (delta
+        method: se(σ̂) = se(σ̂²)/(2σ̂)).
+    n_samples, dt_s, seed
+        Realisations N, integration step (s) and seed of the run.
     """
 
     t_s: np.ndarray
@@ -154,10 +166,19 @@ def simulate(
 class TimeSeries:
     """Responses of individual road realisations along a drive (no ensemble averaging).
 
-    t_s (T,) times, s; v_mps (T,) speed, m/s; s_m (T,) travelled distance of the leading
-    axle, m; ``names`` (O,) response names; ``y`` (b, T, O) the responses of b independent
-    realisations in their units (unweighted unless ``weighted``); ``gd_n0_m3`` (T,) the
-    road's G_d(n0) under the leading axle, m^3; ``dt_s`` the integration step; ``seed``.
+    Attributes
+    ----------
+    t_s, v_mps, s_m : (T,) ndarray
+        Times (s), speed (m/s) and travelled distance of the leading axle (m).
+    names : tuple of str
+        The O response names.
+    y : (b, T, O) ndarray
+        The responses of b independent realisations in their units (unweighted unless the
+        call asked for ``weighted``).
+    gd_n0_m3 : (T,) ndarray
+        The road's G_d(n0) under the leading axle, m^3.
+    dt_s, seed
+        Integration step (s) and seed of the run.
     """
 
     t_s: np.ndarray

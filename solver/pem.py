@@ -401,8 +401,25 @@ def run_profile(form, n, x, profile: SpeedProfile, method: str, max_substep_s: f
                 weightings=None, backend: str = "auto"):
     """(T, O, N) PSDs and (T, O) a_w² along a profile with either method.
 
-    ``weightings`` (one per output, or None): for the quasi-stationary form they multiply the
-    PSD by |W|²; for the evolutionary form they are appended to ``form`` first.
+    Parameters
+    ----------
+    form : RealForm or PoleResidue
+        The table's FRF evaluator (``table.form``).
+    n : (N,) ndarray
+        Spatial grid, cycles/m.
+    x : (N, I, J) ndarray
+        Pseudo-excitations of the road (:func:`road_inputs`).
+    profile : SpeedProfile
+        The states.
+    method : str
+        One of :data:`METHODS`.
+    max_substep_s : float
+        Largest evolutionary sub-step, s.
+    weightings : sequence of Weighting or None, optional
+        One per output (None: unweighted): for the quasi-stationary form they multiply the
+        PSD by |W|²; for the evolutionary form they are appended to ``form`` first.
+    backend : str
+        Per-state kernels ("auto", "numba" or "numpy").
     """
     if method == "quasi-stationary":
         return QuasiStationaryEngine(form, n, x, weightings, backend).profile(profile.v_mps)
@@ -427,10 +444,28 @@ def run_profile(form, n, x, profile: SpeedProfile, method: str, max_substep_s: f
 class TransientPSD:
     """Transient spatial PSDs of a batch run.
 
-    t_s (T,), v_mps (T,), n_cycles_per_m (N,); ``psd`` (T, O, N) in output² per cycles/m and
-    ``sigma`` (T, O) its RMS for ``names``; ``weighted_psd`` (T, W, N) and ``a_w`` (T, W), m/s²,
-    for the ``weighted_names`` (acceleration outputs with an ISO 2631-1 weighting); ``a_v``
-    maps each seat location to its point vibration total value (T,), m/s².
+    Attributes
+    ----------
+    method : str
+        One of :data:`METHODS`.
+    t_s, v_mps : (T,) ndarray
+        State times (s) and speeds (m/s).
+    n_cycles_per_m : (N,) ndarray
+        The spatial grid, cycles/m.
+    names : tuple of str
+        The O outputs of ``psd`` and ``sigma``.
+    psd : (T, O, N) ndarray
+        PSDs, output² per cycles/m.
+    sigma : (T, O) ndarray
+        Their RMS.
+    weighted_names : tuple of str
+        The W acceleration outputs with an ISO 2631-1 weighting.
+    weighted_psd : (T, W, N) ndarray
+        Their weighted PSDs.
+    a_w : (T, W) ndarray
+        Their weighted RMS, m/s².
+    a_v : dict
+        Seat location -> point vibration total value (T,), m/s².
     """
 
     method: str

@@ -251,9 +251,16 @@ def coherence_model(name: str, road_class: str = "A") -> CoherenceModel | None:
 class Road:
     """ISO 8608 road: G_d(n) = gd_n0_m3 * (n / n0)^(-waviness) on [n_min, n_max], 0 outside.
 
-    gd_n0_m3: G_d(n0) in m^3 at n0 = 0.1 cycles/m (> 0). waviness: dimensionless (> 0; ISO
-    classes use 2). n_min, n_max: band in cycles/m, 0 < n_min < n_max. coherence: track
-    coherence model; ``None`` (default) means ``Isotropic(waviness)``.
+    Attributes
+    ----------
+    gd_n0_m3 : float
+        G_d(n0) in m^3 at n0 = 0.1 cycles/m (> 0).
+    waviness : float
+        Dimensionless (> 0; ISO classes use 2).
+    n_min, n_max : float
+        Band in cycles/m, 0 < n_min < n_max.
+    coherence : CoherenceModel or None
+        Track coherence model; ``None`` (default) means ``Isotropic(waviness)``.
     """
 
     gd_n0_m3: float
@@ -400,11 +407,34 @@ def realise_tracks(
     method="harmonic": n_harmonics equal bins over [n_min, n_max] (default: the count giving
     dn ~ 1/length_m), summed directly (O(n_harmonics * nx) per sample; reference method).
 
-    Parameters: length_m > 0 (m), dx_m > 0 (m) with dx_m <= 1/(2 n_max) and dx_m < length_m,
-    track_m > 0 (m), n_samples >= 1, rng a numpy Generator or seed.
-    Returns x_m (nx,) = 0, dx, ..., and q_m (n_samples, 2, nx) float64 (left, right) in m.
     Memory of the result is 16 * n_samples * nx bytes; for a large Monte Carlo call repeatedly
     with the same Generator (batches of samples).
+
+    Parameters
+    ----------
+    road : Road
+        The road's spectrum and track coherence.
+    length_m : float
+        Record length > 0, m.
+    dx_m : float
+        Spatial step > 0, m, with dx_m <= 1/(2 n_max) and dx_m < length_m.
+    track_m : float
+        Track width > 0, m.
+    n_samples : int
+        Number of realisations >= 1.
+    rng : numpy.random.Generator or int
+        The generator, or a seed.
+    method : {"ifft", "harmonic"}
+        As above.
+    n_harmonics : int, optional
+        Bins of the harmonic method.
+
+    Returns
+    -------
+    x_m : (nx,) ndarray
+        0, dx, ..., m.
+    q_m : (n_samples, 2, nx) ndarray
+        Elevations (left, right), m.
     """
     if not isinstance(road, Road):
         raise TypeError(f"road must be a Road, got {type(road).__name__}")

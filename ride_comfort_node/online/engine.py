@@ -28,22 +28,48 @@ __all__ = ["Engine", "build_estimator", "load_table", "make_road", "make_road_id
 
 @dataclass
 class Engine:
-    """An estimator with what the node needs to publish and diagnose it."""
+    """An estimator with what the node needs to publish and diagnose it.
+
+    Attributes
+    ----------
+    estimator : Estimator
+        The online estimator.
+    table_source : str
+        Path of the table file, or "built: full_car_7dof ...".
+    provenance : dict
+        Flattened table provenance, for diagnostics.
+    seat_rows : dict
+        Seat -> axis -> row of ``Metrics.psd``.
+    road_id : RoadIdentifier or None
+        The online road identification (``road_class: auto``).
+    road : Road or None
+        The configured road the estimator runs on.
+    """
 
     estimator: Estimator
-    table_source: str  # path of the table file, or "built: full_car_7dof ..."
-    provenance: dict[str, str]  # flattened table provenance, for diagnostics
-    seat_rows: dict[str, dict[str, int]]  # seat -> axis -> row of Metrics.psd
-    road_id: RoadIdentifier | None = None  # the online road identification (road_class auto)
-    road: Road | None = None  # the configured road the estimator runs on
+    table_source: str
+    provenance: dict[str, str]
+    seat_rows: dict[str, dict[str, int]]
+    road_id: RoadIdentifier | None = None
+    road: Road | None = None
 
 
 def load_table(params: NodeParams):
     """Load the table named by `params.table_path` (a file, or a built-in model name such as
     ``full_car_7dof``, built at start), else the bundled default, else build 7-DOF.
 
-    Returns ``(table, source)``. Raises FileNotFoundError / ValueError on a missing or corrupt
-    file (the node reports it in diagnostics and keeps running without an estimator).
+    Returns
+    -------
+    table : PoleResidueTable or TabulatedTable
+        The table.
+    source : str
+        Its path, or "built: <model>".
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        On a missing or corrupt file (the node reports it in diagnostics and keeps running
+        without an estimator).
     """
     path = params.table_path
     if not path:

@@ -175,8 +175,6 @@ def _opt(x: float) -> float | None:
 class SpeedAccelFilter:
     """Scalar Kalman filter: speed samples corrected, acceleration samples propagate (see module).
 
-    Parameters: ``speed_noise_mps`` σ_v (>= 0), ``accel_noise_mps2`` σ_a (> 0),
-    ``accel_timeout_s``: an acceleration sample older than this is not used.
     Times must be non-decreasing per input (the caller's policy ensures it); an acceleration
     sample older than the filter's time only updates the held acceleration.
 
@@ -185,6 +183,15 @@ class SpeedAccelFilter:
     ``P = P_post + (σ_a·τ)^2`` whatever the acceleration sample rate. With speed samples
     every T the gain settles at ``K = P/(P + σ_v^2)``, ``P = (q + sqrt(q^2 + 4 q σ_v^2))/2``,
     ``q = (σ_a T)^2``.
+
+    Parameters
+    ----------
+    speed_noise_mps : float
+        σ_v >= 0, m/s.
+    accel_noise_mps2 : float
+        σ_a > 0, m/s².
+    accel_timeout_s : float
+        An acceleration sample older than this (s) is not used.
     """
 
     speed_noise_mps: float = 0.05

@@ -79,9 +79,26 @@ def simulate_road_drive(classes, change_at_m=(), t_s=None, v_mps=None, model="fu
                         imu_output: str = "body_cg.z") -> RoadDrive:
     """Simulate the IMU of the full model on a road whose class changes along the drive.
 
-    classes : ISO 8608 classes, one per road section; change_at_m : the section boundaries
-    (m along the road, one fewer than classes). t_s, v_mps : speed history (default 60 s at
-    20 m/s). The model's pitch and roll tilt the IMU.
+    The model's pitch and roll tilt the IMU.
+
+    Parameters
+    ----------
+    classes : sequence of str
+        ISO 8608 classes, one per road section.
+    change_at_m : sequence of float
+        The section boundaries, m along the road (one fewer than classes).
+    t_s, v_mps : array_like, optional
+        Speed history, s and m/s (default 60 s at 20 m/s).
+    model : str
+        The lumped model (a built-in name or a TOML file).
+    imu_hz : float
+        IMU sample rate, Hz.
+    noise_mps2 : float
+        IMU noise standard deviation, m/s².
+    seed : int
+        Seed of the road realisation and the noise.
+    imu_output : str
+        The model response the IMU measures.
     """
     if len(change_at_m) != len(classes) - 1:
         raise ValueError("change_at_m needs one boundary fewer than classes")
