@@ -74,6 +74,9 @@ def test_machine_info_matches_the_machine(quick_result):
     git = subprocess.run(["git", "-C", src, "rev-parse", "--short", "HEAD"], capture_output=True,
                          text=True)
     assert m["git_commit"] == (git.stdout.strip() if git.returncode == 0 else "")
+    if git.returncode == 0:
+        status = subprocess.run(["git", "-C", src, "diff", "--quiet", "HEAD"])
+        assert m["git_dirty"] is (status.returncode != 0)
     started = datetime.datetime.fromisoformat(m["date_utc"])
     assert abs((datetime.datetime.now(datetime.UTC) - started).total_seconds()) < 3600
     assert len(m["loadavg_start"]) == len(m["loadavg_end"]) == 3
