@@ -2,8 +2,9 @@
 
 Each command module exposes ``register(subparsers)``, which adds its parser and sets
 ``func`` to a callable taking the parsed namespace and returning an exit code. Only the
-commands that need rclpy (``node``, ``play``) import it, inside ``func``, so every other
-command runs without ROS.
+commands that need rclpy (``node``, ``play``, ``sim sumo --live``) import it, inside ``func``,
+so every other command runs without ROS; ``view`` imports rerun there too (building the parser
+imports every command module).
 """
 
 from __future__ import annotations
