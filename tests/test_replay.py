@@ -164,7 +164,13 @@ def test_a_log_whose_clock_jumps_back_is_summarised_per_run(tmp_path, engine):
                 linear=vec(x=v, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=0.0)))
             sink.write_input("/vehicle/twist", "geometry_msgs/msg/TwistStamped",
                              t0 + k * 50_000_000, msg)
-    res = replay(log, speed_topic="/vehicle/twist", engine=engine)
+    # the recorder's clock (log time) keeps running while the stamps loop back 10 s: beyond
+    # stamp_tolerance_s of it, so the stamp rule (issue 16) would reject the second run; a loop
+    # played with /clock has its log time loop too. Lifted here: this test is about the summary.
+    from ride_comfort_node.online.params import NodeParams
+
+    res = replay(log, speed_topic="/vehicle/twist", engine=engine,
+                 params=NodeParams(stamp_tolerance_s=1e10).validate())
     t = res.t_s
     back = np.flatnonzero(np.diff(t) <= 0)
     assert back.size == 1, "expected exactly one restart where the stamps go back"
