@@ -29,9 +29,8 @@ arrays are ``input_positions_m`` and either ``poles``/``residues``/``direct`` or
 from __future__ import annotations
 
 import dataclasses
-import io
 import json
-import zipfile
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar, Protocol, runtime_checkable
@@ -39,13 +38,21 @@ from typing import ClassVar, Protocol, runtime_checkable
 import numpy as np
 
 from .frf import PoleResidue, RealForm, UnpairedPolesError
+from .table_file import (
+    DEFAULT_LIMITS,
+    FORMAT,
+    VERSION,
+    TableFileError,
+    TableLimits,
+    TableSchemaError,
+    check_usable,
+    read_table_file,
+)
 from .vectorfit import elem_scale, fit_grid
 
 __all__ = ["FORMAT", "OUTPUT_KEYS", "UNITS", "VERSION", "FRFTable", "PoleResidueTable",
-           "TabulatedTable", "default_table_path", "load", "modal_parameters"]
+           "TableFileError", "TabulatedTable", "default_table_path", "load", "modal_parameters"]
 
-FORMAT = "ride-comfort-table"
-VERSION = 1
 UNITS = {
     "displacement": "m",
     "velocity": "m/s",
@@ -382,67 +389,48 @@ def _write(path: str | Path, header: dict, **arrays: np.ndarray) -> None:
         np.savez(fh, header=np.array(text), **arrays)
 
 
-def load(path: str | Path) -> PoleResidueTable | TabulatedTable:
-    """Read a table written by ``save``; ValueError with the reason if the file is unusable."""
-    path = Path(path)
-    raw = path.read_bytes()
-    if not zipfile.is_zipfile(io.BytesIO(raw)):
-        raise ValueError(f"{path}: not an npz archive (truncated or corrupt?)")
+def load(path: str | Path,
+         limits: TableLimits = DEFAULT_LIMITS) -> PoleResidueTable | TabulatedTable:
+    """Read a table written by ``save``, whatever the file holds.
+
+    The file is read by :func:`solver.table_file.read_table_file` (regular files only, every
+    size bounded before reading, header checked against its schema), the table built from it,
+    then checked by :func:`solver.table_file.check_usable` (stable poles, finite FRF on its
+    band). Raises `TableFileError` (a ValueError) with a one-line message naming the file and
+    the reason; the underlying exception, if any, is its ``__cause__``.
+    """
+    path = os.fspath(path)
+    header, data = read_table_file(path, limits)
     try:
-        with np.load(io.BytesIO(raw), allow_pickle=False) as npz:
-            data = {k: npz[k] for k in npz.files}
-    except ValueError as exc:
-        if "pickle" in str(exc).lower():
-            raise ValueError(f"{path}: table contains object (pickled) arrays, which are never "
-                             f"loaded") from None
-        raise ValueError(f"{path}: not a readable ride-comfort table (truncated or corrupt?): "
-                         f"{exc}") from None
-    except (zipfile.BadZipFile, EOFError, OSError, KeyError) as exc:
-        raise ValueError(f"{path}: not a readable ride-comfort table (truncated or corrupt?): "
-                         f"{exc}") from None
-    if "header" not in data:
-        raise ValueError(f"{path}: missing 'header' array; not a ride-comfort table")
-    try:
-        header = json.loads(str(data["header"]))
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: header is not valid JSON: {exc}") from None
-    if not isinstance(header, dict) or header.get("format") != FORMAT:
-        raise ValueError(f"{path}: header format is "
-                         f"{header.get('format') if isinstance(header, dict) else None!r}, "
-                         f"expected {FORMAT!r}")
-    if header.get("version") != VERSION:
-        raise ValueError(f"{path}: unsupported table version {header.get('version')!r} "
-                         f"(this software reads version {VERSION})")
-    for key in ("type", "inputs", "outputs", "provenance", "shapes"):
-        if key not in header:
-            raise ValueError(f"{path}: header is missing key {key!r}")
-    kind = header["type"]
-    needed = {"pole_residue": ("poles", "residues", "direct"),
-              "tabulated": ("f_hz", "H")}.get(kind)
-    if needed is None:
-        raise ValueError(f"{path}: unknown table type {kind!r}")
-    for key in needed + ("input_positions_m",):
-        if key not in data:
-            raise ValueError(f"{path}: missing array {key!r}")
-    for key in needed:
-        if list(data[key].shape) != list(header["shapes"].get(key, [])):
-            raise ValueError(f"{path}: array {key!r} has shape {list(data[key].shape)}, header "
-                             f"says {header['shapes'].get(key)}")
-    try:
-        if kind == "pole_residue":
+        if header["type"] == "pole_residue":
             band = header.get("band_hz")
-            return PoleResidueTable(header["inputs"], data["input_positions_m"],
-                                    header["outputs"], header["provenance"],
-                                    poles=data["poles"], residues=data["residues"],
-                                    direct=data["direct"],
-                                    band_hz=None if band is None else tuple(band),
-                                    modes=header.get("modes", []))
-        return TabulatedTable(header["inputs"], data["input_positions_m"], header["outputs"],
-                              header["provenance"], f_hz=data["f_hz"], H=data["H"],
-                              fit_poles=header.get("fit_poles"),
-                              fit_tol=float(header.get("fit_tol", 1e-6)))
-    except ValueError as exc:
-        raise ValueError(f"{path}: inconsistent table: {exc}") from None
+            table = PoleResidueTable(header["inputs"], data["input_positions_m"],
+                                     header["outputs"], header["provenance"],
+                                     poles=data["poles"], residues=data["residues"],
+                                     direct=data["direct"],
+                                     band_hz=None if band is None else tuple(band),
+                                     modes=header.get("modes", []))
+        else:
+            table = TabulatedTable(header["inputs"], data["input_positions_m"],
+                                   header["outputs"], header["provenance"], f_hz=data["f_hz"],
+                                   H=data["H"], fit_poles=header.get("fit_poles"),
+                                   fit_tol=float(header.get("fit_tol", 1e-6)))
+    except (ValueError, TypeError, KeyError) as exc:
+        raise TableSchemaError(" ".join(f"{path}: inconsistent table: {exc}".split())) from exc
+    _check_usable(path, table)
+    return table
+
+
+def _check_usable(path: str, table: PoleResidueTable | TabulatedTable) -> None:
+    """Stable poles and a finite FRF on the table's band (the band of its modes, or its grid)."""
+    if isinstance(table, TabulatedTable):
+        check_usable(path, None, lambda f: table.H, table.f_hz, (table.H,))
+        return
+    lo, hi = table.band_hz if table.band_hz is not None else (0.1, 15.0)
+    fn, _ = table.modal_parameters()
+    f = np.union1d(np.geomspace(max(lo, 1e-3), max(hi, 2e-3), 256),
+                   fn[(fn >= lo) & (fn <= hi)])
+    check_usable(path, table.poles, table.frf, f, (table.residues, table.direct))
 
 
 def default_table_path() -> Path:
