@@ -16,6 +16,8 @@ import importlib
 import os
 import sys
 
+from ride_comfort_node.cli.checks import check_outputs
+
 COMMANDS = (
     "table", "fe", "analyze", "validate", "node", "play", "replay", "report", "demo", "bench",
     "sim", "fleet", "view", "road", "recover",
@@ -54,6 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     args.ros_args = ros_args
     try:
+        check_outputs(args)  # before any computation
         return int(args.func(args) or 0)
     except (ValueError, FileNotFoundError) as exc:
         print(f"ride-comfort {args.command}: error: {exc}", file=sys.stderr)

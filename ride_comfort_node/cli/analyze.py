@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ride_comfort_node.cli.checks import output_file
 from ride_comfort_node.cli.options import (
     add_method,
     add_n_frequencies,
@@ -56,8 +57,8 @@ def register(sub) -> None:
     add_method(p)
     p.add_argument("--outputs", nargs="+", help="table outputs (default all)")
     p.add_argument("--dt", type=float, help="resample the profile every DT s (linear in v)")
-    p.add_argument("--json", metavar="FILE", help="write sigma(t), a_w(t), a_v(t) as JSON")
-    p.add_argument("--arrays", metavar="FILE.npz", help="write the PSD surfaces G(n, t) (npz)")
+    p.add_argument("--json", metavar="FILE", type=output_file, help="write sigma(t), a_w(t), a_v(t) as JSON")
+    p.add_argument("--arrays", metavar="FILE.npz", type=output_file, help="write the PSD surfaces G(n, t) (npz)")
     p.set_defaults(func=run)
 
 

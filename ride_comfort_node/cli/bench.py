@@ -7,6 +7,7 @@ import sys
 from ride_comfort_node.bench.config import GROUPS, BenchConfig
 from ride_comfort_node.bench.markdown import to_markdown
 from ride_comfort_node.bench.suite import run_suite, write_json
+from ride_comfort_node.cli.checks import output_file
 
 __all__ = ["register", "run"]
 
@@ -21,8 +22,8 @@ def register(sub) -> None:
         "nothing about speed.")
     p.add_argument("--quick", action="store_true",
                    help="few repeats, Monte Carlo N=100 on a 3 s profile, one FE size, 2 s latency")
-    p.add_argument("--json", metavar="FILE", help="write the full result as JSON")
-    p.add_argument("--markdown", metavar="FILE", help="write the Markdown table")
+    p.add_argument("--json", metavar="FILE", type=output_file, help="write the full result as JSON")
+    p.add_argument("--markdown", metavar="FILE", type=output_file, help="write the Markdown table")
     p.add_argument("--only", nargs="+", metavar="CASE",
                    help=f"groups ({', '.join(GROUPS)}) or case-name prefixes, "
                         "e.g. estimator/evolutionary")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import sys
 
+from ride_comfort_node.cli.checks import output_dir, require_rclpy
 from ride_comfort_node.cli.options import add_method, add_road
 from ride_comfort_node.ros.demo import demo
 from ride_comfort_node.ros.sumo_demo import demo_sumo
@@ -26,7 +27,8 @@ def register(sub) -> None:
     p.add_argument("--grid", type=int, default=6, help="--sim: junctions per side of the grid")
     p.add_argument("--ego", help="--sim: vehicle to follow (default: the first to depart)")
     p.add_argument("--step", type=float, default=0.05, help="--sim: simulation step, s")
-    p.add_argument("--out", default="out/demo", help="folder for run.mcap, run.rrd, PNGs")
+    p.add_argument("--out", default="out/demo", type=output_dir,
+                   help="folder for run.mcap, run.rrd, PNGs")
     p.add_argument("--rate", type=float, default=1.0, help="play (or SUMO) pace factor")
     add_road(p)
     add_method(p)
@@ -36,6 +38,7 @@ def register(sub) -> None:
 def run(args) -> int:
     if (args.log is None) == (args.sim is None):
         raise ValueError("give a drive log or --sim sumo (one of the two)")
+    require_rclpy()  # node and play run in child processes: say it here
     if args.sim:
         return _run_sim(args)
     res = demo(args.log, args.out, rate=args.rate, road_class=args.road, method=args.method,

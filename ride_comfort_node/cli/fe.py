@@ -12,6 +12,7 @@ import argparse
 import json
 import sys
 
+from ride_comfort_node.cli.checks import input_file, output_file
 from solver.fe import reduce as rd
 from solver.fe.assemble import assemble
 from solver.fe.deck import ignored_summary, read_deck
@@ -27,7 +28,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("fe", help="Nastran BDF models: modes and reduced FRF tables")
     sub = p.add_subparsers(dest="fe_command", required=True)
     common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("bdf", help="Nastran bulk data file")
+    common.add_argument("bdf", type=input_file, help="Nastran bulk data file")
     common.add_argument("--mass", choices=("consistent", "lumped"), default=None,
                         help="mass formulation (default as Nastran: consistent if PARAM "
                         "COUPMASS > 0, else lumped)")
@@ -46,7 +47,7 @@ def register(subparsers) -> None:
     m.add_argument("--json", action="store_true", help="print JSON")
     m.set_defaults(func=run)
     t = sub.add_parser("table", parents=[common], help="build the reduced modal FRF table")
-    t.add_argument("-o", "--output", required=True, help="table file to write (.npz)")
+    t.add_argument("-o", "--output", required=True, type=output_file, help="table file to write (.npz)")
     t.add_argument("--decl", default=None,
                    help="declaration TOML (default: MODEL.fe.toml next to the BDF)")
     t.add_argument("--fmax", type=float, default=30.0, help="eigen cut-off, Hz")
@@ -67,7 +68,7 @@ def register(subparsers) -> None:
     o.add_argument("--decl", required=True, help="declaration TOML (solver.fe.op2_import)")
     o.add_argument("--bdf", default=None,
                    help="the model's BDF: tyres, dampers, static loads from it")
-    o.add_argument("-o", "--output", required=True, help="table file to write (.npz)")
+    o.add_argument("-o", "--output", required=True, type=output_file, help="table file to write (.npz)")
     o.add_argument("--subcase", type=int, default=None, help="eigenvector subcase")
     o.add_argument("--band", type=float, nargs=2, default=(0.1, 15.0), metavar=("LO", "HI"),
                    help="band of kept modes, Hz")

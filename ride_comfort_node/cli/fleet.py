@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 
+from ride_comfort_node.cli.checks import output_dir, output_file_in_new_dir
 from ride_comfort_node.cli.options import add_method, add_n_frequencies, add_road
 from ride_comfort_node.recording.fleet import FleetConfig, FleetError, expand_logs, run_fleet
 from ride_comfort_node.recording.fleet_report import fleet_report
@@ -22,7 +23,7 @@ def register(sub) -> None:
         "hash and settings). Ctrl-C leaves a valid Parquet of what finished.")
     p.add_argument("logs", nargs="+", metavar="LOG",
                    help="drive logs: .mcap files, rosbag2 folders, directories, glob patterns")
-    p.add_argument("--out", required=True, help="result table (.parquet)")
+    p.add_argument("--out", required=True, type=output_file_in_new_dir, help="result table (.parquet)")
     p.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
     p.add_argument("--scheduler", help="existing Dask scheduler, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--table", default="", help="FRF table .npz (default: bundled)")
@@ -45,7 +46,7 @@ def register(sub) -> None:
                        description="PNG figures (a_w and a_v distributions, comfort-band shares, "
                        "the worst logs) and summary.md from a `ride-comfort fleet` table.")
     r.add_argument("results", help="the .parquet table written by `ride-comfort fleet`")
-    r.add_argument("-o", "--out", required=True, help="output folder")
+    r.add_argument("-o", "--out", required=True, type=output_dir, help="output folder")
     r.add_argument("--worst", type=int, default=10, help="worst logs listed (default 10)")
     r.set_defaults(func=run_report)
 

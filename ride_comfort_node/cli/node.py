@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from ride_comfort_node.cli.checks import check_params_files, require_rclpy
+
 __all__ = ["register", "run"]
 
 
@@ -27,6 +29,9 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     """Start the node with ``args.ros_args``; returns its exit code."""
+    ros_args = list(getattr(args, "ros_args", []) or [])
+    check_params_files(ros_args)
+    require_rclpy()
     from ride_comfort_node.ros.node import main  # lazy: needs rclpy, only this command does
 
     return main(list(getattr(args, "ros_args", []) or []), managed=args.managed)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from ride_comfort_node.cli.checks import check_params_files, require_rclpy
+
 __all__ = ["register", "run"]
 
 
@@ -22,6 +24,8 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_params_files(list(getattr(args, "ros_args", []) or []))
+    require_rclpy()
     from ride_comfort_node.ros.play import play  # lazy: needs rclpy, only this command does
 
     return play(args.log, rate=args.rate, loop=args.loop, clock=args.clock, topics=args.topics,

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ride_comfort_node.cli.checks import output_file
 from ride_comfort_node.recording.recover import recover
 
 __all__ = ["register", "run"]
@@ -19,7 +20,7 @@ def register(sub) -> None:
     p = sub.add_parser("recover", help="rebuild a valid indexed MCAP from a cut/damaged one",
                        description=__doc__)
     p.add_argument("input", help="the cut or damaged .mcap file")
-    p.add_argument("-o", "--out", required=True, help="output .mcap (must differ from the input)")
+    p.add_argument("-o", "--out", required=True, type=output_file, help="output .mcap (must differ from the input)")
     p.set_defaults(func=run)
 
 

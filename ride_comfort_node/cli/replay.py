@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 
+from ride_comfort_node.cli.checks import output_file_in_new_dir
 from ride_comfort_node.cli.options import (
     add_method,
     add_n_frequencies,
@@ -34,8 +35,8 @@ def register(sub) -> None:
     p.add_argument("--psd-rate", type=float, default=10.0,
                    help="PSD messages per second of log time in --out-mcap (default 10; the node "
                         "publishes 1 per second by default; 0 = none)")
-    p.add_argument("--out-mcap", help="write inputs, metrics and PSD to this ROS 2 MCAP file")
-    p.add_argument("--rrd", help="save a Rerun recording to this .rrd file")
+    p.add_argument("--out-mcap", type=output_file_in_new_dir, help="write inputs, metrics and PSD to this ROS 2 MCAP file")
+    p.add_argument("--rrd", type=output_file_in_new_dir, help="save a Rerun recording to this .rrd file")
     p.add_argument("--rerun", choices=("spawn", "connect", "serve"),
                    help="stream to Rerun live instead (spawn a viewer, connect, serve web viewer)")
     p.add_argument("--rerun-url", help="gRPC url for --rerun connect")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+from ride_comfort_node.cli.checks import output_file
 from solver.road_fit import fit_profile, read_profile
 
 __all__ = ["register", "run_fit"]
@@ -14,14 +15,14 @@ def register(sub) -> None:
     rs = p.add_subparsers(dest="road_command", required=True)
     f = rs.add_parser("fit", help="fit a two-track profile (CSV x,z_left,z_right or OpenCRG .crg)")
     f.add_argument("profile", help="profile file: .csv (x, z_left, z_right in m) or .crg")
-    f.add_argument("-o", "--output", default="road.toml", help="road file to write (TOML)")
+    f.add_argument("-o", "--output", default="road.toml", type=output_file, help="road file to write (TOML)")
     f.add_argument("--track-m", type=float, default=1.5,
                    help="distance between the wheel tracks, m (OpenCRG: tracks at +-track/2)")
     f.add_argument("--segment-m", type=float, help="Welch segment length, m (default: auto)")
     f.add_argument("--band", type=float, nargs=2, metavar=("NMIN", "NMAX"),
                    help="restrict the fit band, cycles/m")
     f.add_argument("--level", type=float, default=0.9, help="confidence level of the intervals")
-    f.add_argument("--json", metavar="FILE", help="write the fit summary as JSON")
+    f.add_argument("--json", metavar="FILE", type=output_file, help="write the fit summary as JSON")
     f.set_defaults(func=run_fit)
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ride_comfort_node.cli.checks import output_dir, require_rclpy
 from ride_comfort_node.ros.sumo_live import run_live
 from ride_comfort_node.sim.fleet import write_fleet
 from ride_comfort_node.sim.scenario import ScenarioSettings
@@ -25,7 +26,7 @@ def register(sub) -> None:
     s = sims.add_parser("sumo", help="Eclipse SUMO (the `sim` extra)", description=__doc__,
                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     mode = s.add_mutually_exclusive_group(required=True)
-    mode.add_argument("--out", help="write one MCAP drive log per vehicle into this folder")
+    mode.add_argument("--out", type=output_dir, help="write one MCAP drive log per vehicle into this folder")
     mode.add_argument("--live", action="store_true",
                       help="publish the ego vehicle on ROS 2 topics and /clock (needs rclpy)")
     s.add_argument("--vehicles", type=int, default=300, help="random trips (vehicles)")
@@ -97,10 +98,7 @@ def _fleet(args) -> int:
 
 
 def _live(args) -> int:
-    try:
-        import rclpy  # noqa: F401
-    except ImportError as exc:
-        raise ValueError(f"--live needs rclpy (the ros extra, or a sourced ROS 2 Jazzy): {exc}") from exc
+    require_rclpy("--live")
     return run_live(_settings(args, 0.05), net=args.net, ego=args.ego, rate=args.rate,
                     odom_topic=args.odom_topic, imu_topic=args.imu_topic, wait_s=args.wait,
                     ros_args=getattr(args, "ros_args", ()), scenario_dir=args.scenario_dir)

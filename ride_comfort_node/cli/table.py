@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ride_comfort_node.cli.checks import output_file
 from solver import table as tbl
 from solver.modal import build_table, reduction_error
 from solver.models import load_model
@@ -33,7 +34,7 @@ def register(subparsers) -> None:
     sub = p.add_subparsers(dest="table_command", required=True)
     b = sub.add_parser("build", help="build a pole-residue table from a vehicle model")
     b.add_argument("model", help="model TOML file or built-in name (quarter_car, full_car_7dof)")
-    b.add_argument("-o", "--output", required=True, help="table file to write (.npz)")
+    b.add_argument("-o", "--output", required=True, type=output_file, help="table file to write (.npz)")
     b.add_argument("--band", nargs=2, type=float, default=(0.1, 15.0), metavar=("LO", "HI"),
                    help="keep modes with natural frequency in [LO, HI] Hz (default 0.1 15)")
     b.add_argument("--modes", type=int, default=None, metavar="N",
@@ -52,7 +53,7 @@ def register(subparsers) -> None:
                    help="TOML: inputs = [names], input_positions_m = [[x, y], ...], and one "
                         "[[outputs]] table per output (name, quantity, unit, location, axis, "
                         "weighting, factor)")
-    m.add_argument("-o", "--output", required=True, help="table file to write (.npz)")
+    m.add_argument("-o", "--output", required=True, type=output_file, help="table file to write (.npz)")
     m.add_argument("--fit-poles", type=int, default=None, metavar="N",
                    help="poles of the rational fit (default: smallest reaching 1e-6)")
     m.set_defaults(func=run)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+from ride_comfort_node.cli.checks import output_dir, output_file
 from ride_comfort_node.cli.options import add_n_frequencies, add_road
 from ride_comfort_node.online.params import NodeParams
 from ride_comfort_node.recording.replay import format_summary, replay, road_summary
@@ -27,8 +28,8 @@ def register(sub) -> None:
     add_n_frequencies(p)
     p.add_argument("--dt", type=float, default=1e-3, help="Monte Carlo time step, s")
     p.add_argument("--seed", type=int, default=0, help="random seed of the road realisations")
-    p.add_argument("--out", default="out/validate", help="folder for the PNG figures")
-    p.add_argument("--json", metavar="FILE", help="write the summary as JSON")
+    p.add_argument("--out", default="out/validate", type=output_dir, help="folder for the PNG figures")
+    p.add_argument("--json", metavar="FILE", type=output_file, help="write the summary as JSON")
     p.add_argument("--drives", type=int, default=100,
                    help="road-id: Monte Carlo drives per class and speed history (default 100)")
     p.add_argument("--vehicle", choices=["7dof", "fe"], default="7dof",
