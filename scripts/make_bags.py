@@ -17,7 +17,9 @@ named stacks publish them:
   sensor_msgs/Imu at 50 Hz.
 
 Receive (log) times lag the header stamps by a few ms of transport latency; stamps carry timer
-jitter. Run: ``.venv/bin/python scripts/make_bags.py [OUTDIR]``.
+jitter. Chunks (zstd) hold about 1 s of log time each. Run:
+``.venv/bin/python scripts/make_bags.py [OUTDIR]``; ``scripts/make_bags.py --rechunk FILE.mcap...``
+re-chunks existing logs in place (records unchanged).
 """
 
 from __future__ import annotations
@@ -30,6 +32,8 @@ from pathlib import Path
 import numpy as np
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
+
+from ride_comfort_node.recording.mcap_copy import copy_mcap
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 G = 9.80665  # standard gravity, m/s^2
@@ -93,33 +97,10 @@ def _imu(t_ns, a_x, yaw_rate, rng, frame, vib_z):
 
 
 def _recompress(path: Path) -> None:
-    """Rewrite an MCAP file with zstd-compressed chunks (as ``ros2 bag record`` with the
-    default MCAP storage preset ``zstd_fast`` would); records are copied unchanged."""
-    from mcap.reader import make_reader
-    from mcap.writer import CompressionType
-    from mcap.writer import Writer as McapWriter
-
-    tmp = path.with_suffix(".tmp")
-    with open(path, "rb") as src, open(tmp, "wb") as dst:
-        reader = make_reader(src)
-        header = reader.get_header()
-        w = McapWriter(dst, chunk_size=1 << 20, compression=CompressionType.ZSTD)
-        w.start(profile=header.profile, library=header.library)
-        schema_ids: dict[int, int] = {}
-        channel_ids: dict[int, int] = {}
-        for schema, channel, msg in reader.iter_messages(log_time_order=True):
-            if schema.id not in schema_ids:
-                schema_ids[schema.id] = w.register_schema(schema.name, schema.encoding, schema.data)
-            if channel.id not in channel_ids:
-                channel_ids[channel.id] = w.register_channel(
-                    channel.topic, channel.message_encoding, schema_ids[schema.id], channel.metadata
-                )
-            w.add_message(channel_ids[channel.id], msg.log_time, msg.data, msg.publish_time,
-                          msg.sequence)
-        for md in reader.iter_metadata():
-            w.add_metadata(md.name, md.metadata)
-        w.finish()
-    tmp.replace(path)
+    """Rewrite an MCAP file with zstd-compressed chunks of ~1 s of log time each (as ``ros2 bag
+    record`` with the MCAP preset ``zstd_fast`` compresses; small chunks bound what damage to
+    one chunk loses); records are copied unchanged (`recording.mcap_copy.copy_mcap`)."""
+    copy_mcap(path, path)
 
 
 class _Bag:
@@ -293,6 +274,8 @@ def urban_stop_and_go(out: Path, seed: int = 3) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["--rechunk"]:
+        return rechunk(argv[1:])
     out = Path(argv[0]) if argv else Path(__file__).resolve().parents[1] / "bags"
     out.mkdir(parents=True, exist_ok=True)
     for p in (paper_run(out / "paper_accel_0_30.mcap"),
@@ -300,6 +283,14 @@ def main(argv: list[str] | None = None) -> int:
               urban_stop_and_go(out / "urban_stop_and_go")):
         size = sum(f.stat().st_size for f in ([p] if p.is_file() else p.iterdir()))
         print(f"{p}: {size / 1e6:.2f} MB")
+    return 0
+
+
+def rechunk(paths: list[str]) -> int:
+    """``--rechunk FILE.mcap...``: copy existing logs in place into ~1 s chunks (lossless)."""
+    for p in paths:
+        n = copy_mcap(p, p)
+        print(f"{p}: {n} messages re-chunked")
     return 0
 
 

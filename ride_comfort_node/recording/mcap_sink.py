@@ -55,6 +55,7 @@ from ride_comfort_node.messages.topics import (
     spatial_frequency_topic,
     state_topic,
 )
+from ride_comfort_node.recording.mcap_copy import ChunkSpan
 from solver import __version__
 from solver.seats import AXES
 
@@ -202,9 +203,7 @@ class McapSink:
             raise ValueError(f"psd_period_s={psd_period_s}: must be >= 0 s or None")
         if not flush_interval_s > 0:
             raise ValueError(f"flush_interval_s={flush_interval_s}: must be > 0 s")
-        if not chunk_duration_s > 0:
-            raise ValueError(f"chunk_duration_s={chunk_duration_s}: must be > 0 s")
-
+        self._span = ChunkSpan(chunk_duration_s)  # validates chunk_duration_s
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         # Unbuffered: every record the writer emits reaches the OS at once (crash safety).
@@ -219,8 +218,6 @@ class McapSink:
         self._qos = qos_yaml
         self._flush_interval = float(flush_interval_s)
         self._last_flush = time.monotonic()
-        self._chunk_span_ns = int(chunk_duration_s * 1e9)
-        self._chunk_t0_ns: int | None = None  # log time of the open chunk's first message
         self._labels: dict[str, str] = {}
         self._layout = psd_layout
         self._layout_written = False
@@ -260,14 +257,12 @@ class McapSink:
         return cid
 
     def _add(self, cid: int, stamp_ns: int, data: bytes) -> None:
-        if self._chunk_t0_ns is None:
-            self._chunk_t0_ns = stamp_ns
-        elif abs(stamp_ns - self._chunk_t0_ns) > self._chunk_span_ns:
+        if self._span.due(stamp_ns):
             self.flush()
-            self._chunk_t0_ns = stamp_ns
         seq = self._seq[cid]
         self._seq[cid] = seq + 1
         self._writer.add_message(cid, stamp_ns, data, stamp_ns, sequence=seq)
+        self._span.add(stamp_ns)
         self.messages_written += 1
 
     def _maybe_flush(self) -> None:
@@ -275,7 +270,7 @@ class McapSink:
         if now - self._last_flush > self._flush_interval:
             self._writer.flush()
             self._last_flush = now
-            self._chunk_t0_ns = None
+            self._span.reset()
 
     # ------------------------------------------------------------------ public API
 
@@ -429,7 +424,7 @@ class McapSink:
         if not self._fh.closed:
             self._writer.flush()
             self._last_flush = time.monotonic()
-            self._chunk_t0_ns = None
+            self._span.reset()
 
     def close(self) -> None:
         """Finalise the file (summary, indexes, statistics, footer). Idempotent."""

@@ -14,6 +14,7 @@ from pathlib import Path
 from mcap.records import Channel, Message, Metadata, Schema
 from mcap.writer import CompressionType, Writer
 
+from ride_comfort_node.recording.mcap_copy import CHUNK_DURATION_S, ChunkSpan
 from ride_comfort_node.recording.mcap_scan import ScanReport, scan
 
 __all__ = ["RecoverError", "RecoverResult", "recover"]
@@ -34,8 +35,10 @@ class RecoverResult:
     report: ScanReport
 
 
-def recover(src: str | Path, out: str | Path, *, chunk_size: int = 256 * 1024) -> RecoverResult:
-    """Write the readable records of `src` to a new indexed MCAP file `out` (zstd chunks).
+def recover(src: str | Path, out: str | Path, *, chunk_size: int = 256 * 1024,
+            chunk_duration_s: float = CHUNK_DURATION_S) -> RecoverResult:
+    """Write the readable records of `src` to a new indexed MCAP file `out` (zstd chunks of at
+    most `chunk_size` bytes and `chunk_duration_s` of log time, `mcap_copy.ChunkSpan`).
 
     Messages keep their channel, sequence, log and publish times (ns) and bytes; schema and
     channel ids are renumbered. A message whose channel was never seen is counted as lost.
@@ -54,6 +57,7 @@ def recover(src: str | Path, out: str | Path, *, chunk_size: int = 256 * 1024) -
     pending: dict[int, Channel] = {}
     n = 0
     orphans = 0
+    span = ChunkSpan(chunk_duration_s)
     tmp = out.with_name(out.name + ".part")
     try:
         records = scan(src, report)
@@ -72,7 +76,11 @@ def recover(src: str | Path, out: str | Path, *, chunk_size: int = 256 * 1024) -
                     if cid is None:
                         orphans += 1
                         continue
+                    if span.due(rec.log_time):
+                        w.flush()
+                        span.reset()
                     w.add_message(cid, rec.log_time, rec.data, rec.publish_time, rec.sequence)
+                    span.add(rec.log_time)
                     n += 1
                 elif isinstance(rec, Metadata):
                     w.add_metadata(rec.name, dict(rec.metadata))

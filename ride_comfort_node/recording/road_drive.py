@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ride_comfort_node.recording.mcap_copy import copy_mcap
 from solver.models import Response, load_model
 from solver.montecarlo import simulate_time_series
 from solver.profile import SpeedProfile
@@ -195,28 +196,10 @@ def write_drive_log(drive: RoadDrive, path: str | Path, speed_hz: float = 50.0) 
 
 
 def _zstd_copy(src_path: Path, dst_path: Path, metadata: dict | None = None) -> None:
-    """Copy an MCAP file record by record into zstd-compressed chunks (+ metadata records)."""
-    from mcap.reader import make_reader
-    from mcap.writer import CompressionType
-    from mcap.writer import Writer as McapWriter
-
+    """Copy an MCAP file record by record into zstd chunks of ~1 s (+ metadata records)."""
     dst_path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dst_path.with_suffix(".tmp")
-    with open(src_path, "rb") as src, open(tmp, "wb") as dst:
-        reader = make_reader(src)
-        w = McapWriter(dst, chunk_size=1 << 20, compression=CompressionType.ZSTD)
-        w.start(profile=reader.get_header().profile, library="ride-comfort road_drive")
-        sid, cid = {}, {}
-        for schema, channel, msg in reader.iter_messages(log_time_order=True):
-            if schema.id not in sid:
-                sid[schema.id] = w.register_schema(schema.name, schema.encoding, schema.data)
-            if channel.id not in cid:
-                cid[channel.id] = w.register_channel(channel.topic, channel.message_encoding,
-                                                     sid[schema.id], channel.metadata)
-            w.add_message(cid[channel.id], msg.log_time, msg.data, msg.publish_time, msg.sequence)
-        for name, md in (metadata or {}).items():
-            w.add_metadata(name, md)
-        w.finish()
+    tmp = dst_path.with_name(dst_path.name + ".copy")
+    copy_mcap(src_path, tmp, metadata=metadata, library="ride-comfort road_drive")
     shutil.move(str(tmp), dst_path)
 
 
