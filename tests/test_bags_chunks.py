@@ -108,3 +108,26 @@ def test_chunk_span_rule():
     assert not s.due(100_000_000_000)
     with pytest.raises(ValueError, match="chunk_duration_s"):
         ChunkSpan(0.0)
+
+
+def test_damaged_first_chunk_loses_its_messages_only(tmp_path):
+    """The first chunk holds the channel definitions; when it fails its CRC, the summary's copy
+    of them lets the later chunks be read (only the first chunk's messages are lost)."""
+    from ride_comfort_node.recording.drivelog import read_drive_log
+
+    src = BAGS / "paper_accel_0_30.mcap"
+    with open(src, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    first = min(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+    raw = bytearray(src.read_bytes())
+    raw[first.chunk_start_offset + first.chunk_length - 20] ^= 0xFF  # inside its records
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(raw))
+    log = read_drive_log(bad)
+    read = log.speed.t_s.size + log.accel.t_s.size
+    with open(src, "rb") as fh:  # the chunks are in time order: the first chunk's messages
+        n_first = sum(1 for _, _, m in make_reader(fh).iter_messages()
+                      if m.log_time <= first.message_end_time)
+    assert 0 < n_first < 200
+    assert read == DIGESTS["paper_accel_0_30.mcap"][0] - n_first
+    assert any("byte 43" in p for p in log.report.problems)

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from mcap.reader import make_reader
 from mcap.records import Channel, Message, Metadata, Schema
 
 from ride_comfort_node.messages.cdr import decode_columns, deserialize
@@ -122,8 +123,9 @@ def iter_raw(path: str | Path, report: ReadReport | None = None) -> Iterator[Raw
     report = report if report is not None else ReadReport()
     for f in storage_files(path):
         report.files.append(f)
-        schemas: dict[int, str] = {}
-        channels: dict[int, tuple[str, str]] = {}
+        schemas, channels = _summary_channels(f)  # for chunks whose own definitions are lost
+        for topic, msgtype in channels.values():
+            report.topics.setdefault(topic, msgtype)
         scanned = ScanReport()
         orphans = 0
         try:
@@ -152,6 +154,25 @@ def iter_raw(path: str | Path, report: ReadReport | None = None) -> Iterator[Raw
         report.problems.extend(f"{f}: {p}" for p in scanned.problems)
         if orphans:
             report.problems.append(f"{f}: {orphans} message(s) on a channel never defined, skipped")
+
+
+def _summary_channels(f: Path) -> tuple[dict[int, str], dict[int, tuple[str, str]]]:
+    """Schemas (id -> name) and channels (id -> (topic, type)) of the file's summary section,
+    which repeats them: a damaged first chunk then loses its messages but not the channel
+    definitions the later chunks rely on. Empty when the summary is missing or unreadable."""
+    try:
+        with open(f, "rb") as fh:
+            summary = make_reader(fh).get_summary()
+    except Exception:  # noqa: BLE001 - a cut or damaged summary: the scan alone decides
+        return {}, {}
+    if summary is None:
+        return {}, {}
+    schemas = {i: s.name for i, s in summary.schemas.items()}
+    channels = {}
+    for i, c in summary.channels.items():
+        name = schemas.get(c.schema_id, "")
+        channels[i] = (c.topic, normalise_type(name) if name else "")
+    return schemas, channels
 
 
 # --------------------------------------------------------------------------- series
