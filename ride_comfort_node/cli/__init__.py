@@ -20,7 +20,7 @@ from ride_comfort_node.cli.checks import check_outputs
 
 COMMANDS = (
     "table", "fe", "analyze", "validate", "node", "play", "replay", "report", "demo", "bench",
-    "sim", "fleet", "view", "road", "recover",
+    "sim", "fleet", "view", "road", "recover", "fuzz",
 )
 
 

@@ -1,0 +1,1 @@
+"""`ride-comfort fuzz`: bad inputs, damaged drive logs and hostile tables, counted."""

@@ -1,0 +1,124 @@
+"""`ride-comfort fuzz` (issue #16): the quick run through the real CLI, and its detectors —
+each fed a chain that breaks the rule it watches."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from ride_comfort_node.fuzz import inputs as fuzz_inputs_mod
+from ride_comfort_node.fuzz import logs as fuzz_logs_mod
+from ride_comfort_node.fuzz import tables as fuzz_tables_mod
+from ride_comfort_node.online.pipeline import Pipeline
+
+BAGS = Path(__file__).resolve().parents[1] / "bags"
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fuzz") / "fuzz.json"
+    res = subprocess.run([sys.executable, "-m", "ride_comfort_node.cli", "fuzz", "--quick",
+                          "--json", str(out)], capture_output=True, text=True, timeout=600)
+    assert "Traceback" not in res.stderr, res.stderr
+    doc = json.loads(out.read_text())
+    return res, doc
+
+
+def test_quick_run_finds_no_traceback_no_silent_loss(quick):
+    res, doc = quick
+    m, lg, t, v = doc["messages"], doc["logs"], doc["tables"], doc["verdict"]
+    assert res.returncode == (0 if v["ok"] else 1), res.stdout
+    assert "verdict:" in res.stdout
+    assert m["messages"] >= 3000 and set(m["classes"]) == {"valid", *fuzz_inputs_mod.BAD_CLASSES}
+    assert m["tracebacks"] == 0 and m["silent_losses"] == 0 and m["nonfinite_outputs"] == 0
+    # every message is accounted for by exactly one outcome
+    assert sum(m["outcomes"].values()) == m["messages"]
+    assert lg["logs"] == 6 and lg["tracebacks"] == 0 and lg["silent_losses"] == 0
+    assert lg["corrupt_values"] == 0
+    assert t["tables"] == 22 and set(t["cases"]) == set(fuzz_tables_mod.CASES)
+    assert t["outcomes"] == {"refused": 22} and t["hangs"] == 0 and t["tracebacks"] == 0
+    assert t["multi_line_errors"] == 0
+    mem = doc["memory"]
+    assert mem["peak_rss_mib"] >= mem["rss_end_mib"] > 0
+
+
+@pytest.mark.xfail(strict=True, reason="#16 items 1-3 (online/): an Imu stamped 2038 with "
+                   "fusion_trigger any reaches the estimator without a reset; remove this mark "
+                   "when the stamp policy lands")
+def test_quick_run_finds_no_stall(quick):
+    assert quick[1]["messages"]["stalls"] == 0
+
+
+# -- the detectors, each on a chain that breaks its rule ---------------------------------------
+def test_silent_loss_detector(monkeypatch):
+    """A pipeline that drops one speed sample without a counter: the fuzz reports it."""
+    real = Pipeline.on_speed
+    calls = {"n": 0}
+
+    def lossy(self, t_s, v, now):
+        calls["n"] += 1
+        if calls["n"] == 50:
+            self.stats.received["speed"] += 1
+            return None  # neither a state nor a counter
+        return real(self, t_s, v, now)
+
+    monkeypatch.setattr(Pipeline, "on_speed", lossy)
+    res = fuzz_inputs_mod.fuzz_inputs(None, 400, seed=3, bad_share=0.0)
+    # no estimator: every speed state is a counted "no_estimator" drop, but the 50th
+    assert res.silent_losses == 1 and res.tracebacks == 0
+
+
+def test_traceback_detector(monkeypatch):
+    def boom(self, t_s, v, now):
+        raise OverflowError("int too large to convert to float")
+
+    monkeypatch.setattr(Pipeline, "on_speed", boom)
+    res = fuzz_inputs_mod.fuzz_inputs(None, 200, seed=3, bad_share=0.0)
+    assert res.tracebacks == res.classes["valid"] - res.outcomes["fused"] - \
+        res.outcomes["rejected"] - res.outcomes["dropped"] - res.outcomes["unreadable"] > 0
+    assert "OverflowError" in res.traceback_examples[0]
+
+
+def test_log_detectors(monkeypatch, tmp_path):
+    """A reader that silently skips a message, then one that alters a value: both reported."""
+    real = fuzz_logs_mod.iter_raw
+
+    def skipping(path, report=None):
+        for k, m in enumerate(real(path, report)):
+            if k != 10:
+                yield m
+
+    monkeypatch.setattr(fuzz_logs_mod, "damage", lambda raw, rng: (raw, "flip"))
+    monkeypatch.setattr(fuzz_logs_mod, "iter_raw", skipping)
+    bag = BAGS / "hard_braking_autoware.mcap"
+    res = fuzz_logs_mod.fuzz_logs([bag], 1, tmp_path / "a", seed=1)
+    assert res.silent_losses == 1 and res.tracebacks == 0
+
+    def altering(path, report=None):
+        for k, m in enumerate(real(path, report)):
+            if k == 10:
+                m.data = m.data[:-1] + bytes([m.data[-1] ^ 1])
+            yield m
+
+    monkeypatch.setattr(fuzz_logs_mod, "iter_raw", altering)
+    res = fuzz_logs_mod.fuzz_logs([bag], 1, tmp_path / "b", seed=1)
+    assert res.corrupt_values == 1
+
+
+def test_table_detectors(monkeypatch, tmp_path):
+    """A loader that raises a KeyError, then one that blocks: traceback and hang counted."""
+    def raising(path):
+        raise KeyError("poles")
+
+    monkeypatch.setattr(fuzz_tables_mod.table_mod, "load", raising)
+    res = fuzz_tables_mod.fuzz_tables(3, tmp_path / "a", seed=1)
+    assert res.tracebacks == 3
+
+    import threading
+    gate = threading.Event()
+    monkeypatch.setattr(fuzz_tables_mod.table_mod, "load", lambda path: gate.wait(30))
+    res = fuzz_tables_mod.fuzz_tables(1, tmp_path / "b", seed=1, timeout_s=0.5)
+    gate.set()
+    assert res.hangs == 1
