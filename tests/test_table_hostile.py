@@ -1,7 +1,6 @@
 """Hostile table files (issue #16 item 6): each case a one-line `TableFileError`, never a
 traceback, a hang or an unbounded read; a hypothesis fuzz of mutated valid tables."""
 
-import io
 import json
 import os
 import subprocess
@@ -14,6 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from ride_comfort_node.fuzz.tables import with_npy_claim
 from solver import table as tbl
 from solver.modal import build_table
 from solver.models import load_model
@@ -112,16 +112,8 @@ def test_header_claims_too_many_poles(tmp_path, quarter):
 
 def test_npy_header_claims_1e12_poles(tmp_path, quarter):
     """The .npy member's own header claims 10^12 complex values: refused, nothing allocated."""
-    p, arrays = quarter
-    out = tmp_path / "claim.npz"
-    buf = io.BytesIO()
-    np.lib.format.write_array_header_1_0(buf, {"descr": "<c16", "fortran_order": False,
-                                               "shape": (10**12,)})
-    with zipfile.ZipFile(p) as src, zipfile.ZipFile(out, "w") as dst:
-        for info in src.infolist():
-            data = src.read(info)
-            dst.writestr(info.filename, buf.getvalue() + data[-32:]
-                         if info.filename == "poles.npy" else data)
+    p, _ = quarter
+    out = with_npy_claim(p, tmp_path / "claim.npz", "poles.npy", (10**12,), keep_bytes=32)
     err = _one_line_error(out, TableLimitError, r"claims shape \[1000000000000\]")
     assert "16000000000000 bytes" in str(err)
 

@@ -27,7 +27,7 @@ import numpy as np
 from solver import table as table_mod
 from solver.table_file import TableFileError
 
-__all__ = ["CASES", "TableFuzzResult", "fuzz_tables"]
+__all__ = ["CASES", "TableFuzzResult", "fuzz_tables", "with_npy_claim"]
 
 CASES = (
     "deep_json", "inputs_int", "shapes_str", "outputs_object", "version_str", "nan_literal",
@@ -89,6 +89,21 @@ def _random_json(rng: np.random.Generator, depth: int = 0):
     return {"k": _random_json(rng, depth + 1)}
 
 
+def with_npy_claim(src: Path, dst: Path, member: str, shape: tuple, descr: str = "<c16",
+                   keep_bytes: int = 64) -> Path:
+    """Copy the npz `src` to `dst` with `member`'s .npy header claiming `shape` (its last
+    `keep_bytes` of data kept): the claim, not the bytes, says how much to allocate."""
+    buf = io.BytesIO()
+    np.lib.format.write_array_header_1_0(buf, {"descr": descr, "fortran_order": False,
+                                               "shape": shape})
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for info in zin.infolist():
+            data = zin.read(info)
+            zout.writestr(info.filename, buf.getvalue() + data[-keep_bytes:]
+                          if info.filename == member else data)
+    return dst
+
+
 def _make(case: str, base: Path, arrays: dict, work: Path, rng) -> Path:
     """The hostile file of `case` (under `work`)."""
     header = json.loads(str(arrays["header"]))
@@ -107,15 +122,7 @@ def _make(case: str, base: Path, arrays: dict, work: Path, rng) -> Path:
         header["shapes"]["poles"] = [10**12]
         return _save(p, arrays, header)
     if case == "npy_claims_1e12_poles":
-        buf = io.BytesIO()
-        np.lib.format.write_array_header_1_0(buf, {"descr": "<c16", "fortran_order": False,
-                                                   "shape": (10**12,)})
-        with zipfile.ZipFile(base) as src, zipfile.ZipFile(p, "w") as dst:
-            for info in src.infolist():
-                data = src.read(info)
-                dst.writestr(info.filename, buf.getvalue() + data[-64:]
-                             if info.filename == "poles.npy" else data)
-        return p
+        return with_npy_claim(base, p, "poles.npy", (10**12,))
     if case == "zip_bomb":
         bomb = dict(arrays)
         bomb["direct"] = np.zeros((3, 1, 1 << 21))
