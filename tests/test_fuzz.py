@@ -44,11 +44,10 @@ def test_quick_run_finds_no_traceback_no_silent_loss(quick):
     assert mem["peak_rss_mib"] >= mem["rss_end_mib"] > 0
 
 
-@pytest.mark.xfail(strict=True, reason="#16 items 1-3 (online/): an Imu stamped 2038 with "
-                   "fusion_trigger any reaches the estimator without a reset; remove this mark "
-                   "when the stamp policy lands")
 def test_quick_run_finds_no_stall(quick):
-    assert quick[1]["messages"]["stalls"] == 0
+    """Before #16 items 1-3 an Imu stamped 2038 (fusion_trigger any) made the estimator advance
+    ~4e8 s in 10 ms sub-steps; the stamp policy now refuses it."""
+    assert quick[1]["messages"]["stalls"] == 0 and quick[1]["verdict"]["ok"]
 
 
 # -- the detectors, each on a chain that breaks its rule ---------------------------------------
