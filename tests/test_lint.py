@@ -126,7 +126,7 @@ def test_public_modules_declare_all_with_names_they_define():
 
 #: the layers of ride_comfort_node, top to bottom (docs/ARCHITECTURE.md): a package imports only
 #: packages below it; solver, below them all, imports none of them
-LAYERS = ("cli", "bench", "ros", "sim", "recording", "online", "messages")
+LAYERS = ("cli", "bench", "fuzz", "ros", "sim", "recording", "online", "messages")
 
 
 def _imported_modules(path: Path, tree):
