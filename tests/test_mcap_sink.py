@@ -74,8 +74,11 @@ def test_values_equal_estimator(run, engine):
                for _, _, raw in r.messages(connections=[conns["/ride_comfort/passenger_seat/a_w/total"]])]
         psd = [r.deserialize(raw, "std_msgs/msg/Float64MultiArray")
                for _, _, raw in r.messages(connections=[conns["/ride_comfort/driver_seat/psd"]])]
-    assert z == [m.a_w["driver_seat"]["z"] for m in ref]
-    assert tot == [m.a_v["passenger_seat"] for m in ref]
+    # the replay evaluates all states in one compiled call (Estimator.update_many), this check
+    # one state at a time: the same arithmetic, whose summation order the compiler may change
+    # (1 ulp seen on Python 3.12's numba build), hence 1e-12 rather than bit equality
+    np.testing.assert_allclose(z, [m.a_w["driver_seat"]["z"] for m in ref], rtol=1e-12, atol=0)
+    np.testing.assert_allclose(tot, [m.a_v["passenger_seat"] for m in ref], rtol=1e-12, atol=0)
     assert len(psd) == len(ref)
     rows = engine.seat_rows["driver_seat"]
     k = len(ref) // 2
@@ -83,7 +86,7 @@ def test_values_equal_estimator(run, engine):
     assert [(d.label, d.size) for d in msg.layout.dim] == [("axis", 3), ("n", est.n_cycles_per_m.size)]
     got = np.asarray(msg.data).reshape(3, -1)
     for i, ax in enumerate("xyz"):
-        np.testing.assert_array_equal(got[i], ref[k].psd[rows[ax]])
+        np.testing.assert_allclose(got[i], ref[k].psd[rows[ax]], rtol=1e-12, atol=0)
 
 
 def test_ros2_conventions(run):
