@@ -345,6 +345,19 @@ def _wait_file(path: Path, timeout: float = 60.0) -> None:
         time.sleep(0.1)
 
 
+def _stop(procs) -> None:
+    """SIGTERM the started Dask processes (newest first), SIGKILL any still alive after 15 s."""
+    for p in procs[::-1]:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGTERM)
+    for p in procs[::-1]:
+        try:
+            p.wait(15)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait(5)
+
+
 def test_dask_scheduler_and_workers_kill_one_mid_run(logs, local_run, tmp_path):
     """`dask scheduler` + two `dask worker` processes on 127.0.0.1 (ports chosen by the OS);
     one worker is SIGKILLed while it runs a task: every log still has its row, equal to the
@@ -405,15 +418,7 @@ def test_dask_scheduler_and_workers_kill_one_mid_run(logs, local_run, tmp_path):
                 if k not in skip:
                     assert _close(got[k], v), (name, k, got[k], v)
     finally:
-        for p in procs[::-1]:
-            if p.poll() is None:
-                os.killpg(p.pid, signal.SIGTERM)
-        for p in procs[::-1]:
-            try:
-                p.wait(15)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait(5)
+        _stop(procs)
 
 
 # ------------------------------------------------------------------- Ctrl-C, CLI, report
@@ -527,15 +532,7 @@ def test_a_worker_of_another_version_is_refused(tmp_path):
         out = tmp_path / "out.parquet"  # a refused run writes no row
         assert not out.exists() or pq.read_table(out).num_rows == 0
     finally:
-        for p in procs[::-1]:
-            if p.poll() is None:
-                os.killpg(p.pid, signal.SIGTERM)
-        for p in procs[::-1]:
-            try:
-                p.wait(15)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait(5)
+        _stop(procs)
 
 
 def _warm_up_only(client):
