@@ -5,12 +5,16 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace as NS
 
 import pytest
 
 from ride_comfort_node.fuzz import inputs as fuzz_inputs_mod
 from ride_comfort_node.fuzz import logs as fuzz_logs_mod
 from ride_comfort_node.fuzz import tables as fuzz_tables_mod
+from ride_comfort_node.messages.registry import speed_input
+from ride_comfort_node.online import intake
+from ride_comfort_node.online.params import NodeParams
 from ride_comfort_node.online.pipeline import Pipeline
 
 BAGS = Path(__file__).resolve().parents[1] / "bags"
@@ -121,3 +125,35 @@ def test_table_detectors(monkeypatch, tmp_path):
     res = fuzz_tables_mod.fuzz_tables(1, tmp_path / "b", seed=1, timeout_s=0.5)
     gate.set()
     assert res.hangs == 1
+
+
+# -- one delivery path for the node and the fuzz (ride_comfort_node.online.intake) ------------
+def _spy(monkeypatch):
+    calls, real = [], intake.decode_sample
+
+    def spy(pipe, stream, spec, msg, now_s, use_header_stamp):
+        calls.append(stream)
+        return real(pipe, stream, spec, msg, now_s, use_header_stamp)
+
+    monkeypatch.setattr(intake, "decode_sample", spy)
+    return calls
+
+
+def test_the_fuzz_delivers_every_message_through_the_nodes_intake(monkeypatch):
+    calls = _spy(monkeypatch)
+    res = fuzz_inputs_mod.fuzz_inputs(None, 300, seed=5, bad_share=0.5)
+    assert len(calls) == res.messages >= 300 and res.tracebacks == 0
+    assert res.outcomes["unreadable"] > 0  # the malformed classes reached it too
+
+
+def test_the_node_decodes_through_the_same_intake(monkeypatch):
+    pytest.importorskip("rclpy")
+    from ride_comfort_node.ros.node import _RideComfortCore
+
+    calls = _spy(monkeypatch)
+    clock = NS(now=lambda: NS(nanoseconds=5_000_000_000))
+    node = NS(get_clock=lambda: clock, pipeline=Pipeline(None), params=NodeParams())
+    spec = speed_input("std_msgs/msg/Float64")
+    assert _RideComfortCore._sample(node, "speed", spec, NS(data=3.0)) == (5.0, 3.0, 5.0)
+    assert _RideComfortCore._sample(node, "speed", spec, NS(data="fast")) is None
+    assert calls == ["speed", "speed"] and node.pipeline.stats.unreadable["speed"] == 1

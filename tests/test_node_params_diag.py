@@ -132,3 +132,23 @@ def test_estimator_busy_is_reported_as_falling_behind():
     s = _by_name(b.build(_snap(pipe, now_s=1.1)))["ride_comfort: estimator"]
     assert float(s.values["utilisation"]) >= 0.9
     assert s.level == diag.WARN and "busy" in s.message
+
+
+def test_silent_acceleration_is_told_never_received_or_stale_since_its_last_sample():
+    """An acceleration topic never heard from says so; one that stopped 16 s ago (beyond the
+    rate meter's 5 s window, which has then emptied) is stale since its last sample's receive
+    time, not "never received". Reference: the receive times fed in."""
+    b, pipe = diag.DiagnosticsBuilder(), Pipeline(Const())
+    kw = {"accel_topic": "/acc", "accel_type": "geometry_msgs/msg/AccelStamped"}
+    pipe.on_speed(1.0, 10.0, 1.0)
+    msg = _by_name(b.build(_snap(pipe, now_s=1.5, **kw)))["ride_comfort: inputs"].message
+    assert "no acceleration on /acc (never received)" in msg, msg
+    for k in range(5):
+        pipe.on_accel(2.0 + 0.01 * k, 0.5, 2.0 + 0.01 * k)
+        pipe.on_speed(2.0 + 0.01 * k, 10.0, 2.0 + 0.01 * k)
+    for k in range(100):  # the speed goes on for 15 s, the acceleration does not
+        pipe.on_speed(3.0 + 0.15 * k, 10.0, 3.0 + 0.15 * k)
+    s = _by_name(b.build(_snap(pipe, now_s=18.0, **kw)))["ride_comfort: inputs"]
+    assert pipe.rates["accel"].rate_hz(18.0) == 0.0  # the window is empty
+    assert s.level == diag.WARN and "never received" not in s.message, s.message
+    assert "acceleration stale for 16 s (last received at t = 2.040 s)" in s.message, s.message

@@ -96,6 +96,7 @@ def test_rate_meter_and_percentile():
         r.add(k * 0.01)
     assert r.rate_hz(1.0) == pytest.approx(100.0)
     assert r.rate_hz(10.0) == 0.0  # all samples fell out of the window
+    assert r.last_s == 1.0  # the last receive time is kept beyond the window
     xs = list(np.random.default_rng(1).normal(size=501))
     assert percentile(xs, 50) == pytest.approx(float(np.median(xs)))
     assert percentile(xs, 99) == pytest.approx(float(np.percentile(xs, 99)))

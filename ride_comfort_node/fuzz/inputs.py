@@ -1,8 +1,8 @@
 """Input messages of every bad class through the online chain, in process (no DDS).
 
 Each message is built in the shape of a supported ROS type (plain namespaces: the registry's
-extractors only read attributes), delivered as the node delivers it — `InputType.extract`,
-``(ValueError, AttributeError, TypeError)`` counted as unreadable, `sample_time`, then
+extractors only read attributes), delivered as the node delivers it — through the node's own
+`ride_comfort_node.online.intake.decode_sample` (an unreadable message counted), then
 `Pipeline.on_speed` / `on_accel` — and its outcome classified from the pipeline's own counters:
 a state, a counted rejection or drop, a counted unreadable message, or (an acceleration) held
 by the speed/acceleration filter for the next states without a state of its own. A message that leaves none of these
@@ -27,9 +27,9 @@ from ride_comfort_node.messages.registry import (
     ACCEL_TYPES,
     SPEED_TYPES,
     accel_input,
-    sample_time,
     speed_input,
 )
+from ride_comfort_node.online import intake
 from ride_comfort_node.online.params import NodeParams
 from ride_comfort_node.online.pipeline import Pipeline
 
@@ -185,15 +185,13 @@ class _Session:
         before = self._snapshot()
         spec = speed_input(self.speed_type) if stream == "speed" else accel_input(self.accel_type)
         metrics = value = None
-        try:
-            try:
-                stamp, value = spec.extract(msg)
-            except (ValueError, AttributeError, TypeError):  # as the node: counted, dropped
-                self.pipe.count_unreadable(stream)
-            else:
-                t = sample_time(stamp, now_s, self.params.use_header_stamp)
-                metrics = (self.pipe.on_speed(t, value, now_s) if stream == "speed"
-                           else self.pipe.on_accel(t, value, now_s))
+        try:  # as the node delivers it: an unreadable message counted, None
+            got = intake.decode_sample(self.pipe, stream, spec, msg, now_s,
+                                       self.params.use_header_stamp)
+            if got is not None:
+                value = got[1]
+                metrics = (self.pipe.on_speed(*got) if stream == "speed"
+                           else self.pipe.on_accel(*got))
         except Exception as exc:  # noqa: BLE001 - the finding this fuzz exists for
             res.tracebacks += 1
             if len(res.traceback_examples) < 5:

@@ -11,8 +11,10 @@ a ``diagnostic_msgs/DiagnosticArray``. Statuses and their levels:
     topics.
     ERROR: a publisher of another type is on an input topic (its messages never arrive), or
     more than half of the samples received since the last report were rejected (implausible).
-    WARN: no valid speed yet or none for ``stale_timeout_s`` (stale); acceleration topic
-    configured but silent or stale; some samples rejected since the last report (those
+    WARN: no valid speed yet or none for ``stale_timeout_s`` (stale, with the time of the
+    last one); acceleration topic configured but never received, or stale (with the time of
+    the last sample, also when it left the rate window of 5 s); some samples rejected since
+    the last report (those
     stamped more than ``stamp_tolerance_s`` from the node's clock, ``policy.stamp_far``, and
     those with an invalid stamp, ``policy.invalid_stamp``, named in the message); mixed
     clocks (the acceleration's times are offset from the speed's by more than the
@@ -87,11 +89,12 @@ class Snapshot:
 
 def _silence(snap: Snapshot, last_s: float | None, missing: str, stale: str) -> str:
     """The problem of an input last seen at ``last_s`` (s, node clock; None: never): ``missing``,
-    ``stale`` formatted with its ``age`` when older than ``snap.stale_timeout_s``, or ""."""
+    ``stale`` formatted with its ``age`` (s) and ``since`` (``last_s``) when older than
+    ``snap.stale_timeout_s``, or ""."""
     if last_s is None:
         return missing
     age = snap.now_s - last_s
-    return stale.format(age=age) if age > snap.stale_timeout_s else ""
+    return stale.format(age=age, since=last_s) if age > snap.stale_timeout_s else ""
 
 
 def _fmt(x: float, scale: float = 1.0) -> str:
@@ -158,7 +161,7 @@ class DiagnosticsBuilder:
             msgs.append(f"{n_rej} samples rejected")
         msgs += self._stamp_messages(counters, p.policy.config.stamp_tolerance_s)
         problem = _silence(snap, st.last_valid_speed_s, f"waiting for speed on {snap.speed_topic}",
-                           "speed stale for {age:.3g} s")
+                           "speed stale for {age:.3g} s (last valid at t = {since:.3f} s)")
         if problem:
             level = max(level, WARN)
             msgs.append(problem)
@@ -170,8 +173,10 @@ class DiagnosticsBuilder:
             msgs.append(f"mixed clocks: acceleration times are {offset:.6g} s behind the "
                         "speed's; acceleration mapped onto the speed's clock")
         problem = snap.accel_topic and _silence(
-            snap, p.rates["accel"].last_s, f"no acceleration on {snap.accel_topic}; using speed only",
-            "acceleration stale for {age:.3g} s; using speed only")
+            snap, p.rates["accel"].last_s,
+            f"no acceleration on {snap.accel_topic} (never received); using speed only",
+            "acceleration stale for {age:.3g} s (last received at t = {since:.3f} s); using speed "
+            "only")
         if problem:
             level = max(level, WARN)
             msgs.append(problem)

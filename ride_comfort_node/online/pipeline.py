@@ -50,16 +50,19 @@ __all__ = ["EstimatorJob", "PendingState", "Pipeline", "PipelineStats", "RateMet
 
 @dataclass
 class RateMeter:
-    """Sample rate (Hz) over a sliding window of receive times (s)."""
+    """Sample rate (Hz) over a sliding window of receive times (s); the last receive time is
+    kept beyond the window (`last_s`: an input that stopped is stale, not "never received")."""
 
     window_s: float = 5.0
 
     def __post_init__(self) -> None:
         self._t: deque[float] = deque()
+        self._last: float | None = None
 
     def add(self, now_s: float) -> None:
         """Record a sample received at `now_s`."""
         self._t.append(now_s)
+        self._last = now_s
         while self._t and now_s - self._t[0] > self.window_s:
             self._t.popleft()
 
@@ -74,8 +77,9 @@ class RateMeter:
 
     @property
     def last_s(self) -> float | None:
-        """Receive time of the last sample, or None."""
-        return self._t[-1] if self._t else None
+        """Receive time of the last sample ever recorded (also once it has left the window),
+        or None when none was."""
+        return self._last
 
 
 @dataclass

@@ -91,13 +91,12 @@ from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, String
 from ride_comfort_node.messages import topics
 from ride_comfort_node.messages.registry import (
     accel_input,
-    imu_vertical,
     message_class,
     normalise_type,
-    sample_time,
     speed_input,
 )
 from ride_comfort_node.online import diagnostics as diag
+from ride_comfort_node.online import intake
 from ride_comfort_node.online.cost import CostModel, check_grid, check_measured, state_budget_s
 from ride_comfort_node.online.engine import build_estimator
 from ride_comfort_node.online.params import ESTIMATOR_KEYS, READ_ONLY, NodeParams, defaults
@@ -486,14 +485,11 @@ class _RideComfortCore:
 
     # --- inputs ---------------------------------------------------------------------------------
     def _sample(self, stream: str, spec, msg):
-        """(t_s, value, now_s) of a message decoded by the registry, or None (counted)."""
+        """(t_s, value, now_s) of a message (`ride_comfort_node.online.intake.decode_sample`),
+        or None (counted as unreadable)."""
         now = self.get_clock().now().nanoseconds * 1e-9
-        try:
-            stamp, value = spec.extract(msg)
-        except (ValueError, AttributeError, TypeError):
-            self.pipeline.count_unreadable(stream)
-            return None
-        return sample_time(stamp, now, self.params.use_header_stamp), value, now
+        return intake.decode_sample(self.pipeline, stream, spec, msg, now,
+                                    self.params.use_header_stamp)
 
     def _on_speed(self, msg) -> None:
         if not self._active:
@@ -512,13 +508,9 @@ class _RideComfortCore:
         with self._cond:
             self._record_input(self.params.accel_topic, self._accel_in.name, msg)
             if self.pipeline.road is not None:  # road_class auto: the IMU's vertical axis too
-                try:
-                    stamp, a_z = imu_vertical(msg, self.params.imu_gravity_compensation)
-                    now = self.get_clock().now().nanoseconds * 1e-9
-                    self.pipeline.on_imu_vertical(
-                        sample_time(stamp, now, self.params.use_header_stamp), a_z, now)
-                except (ValueError, AttributeError, TypeError):
-                    self.pipeline.count_unreadable("imu_vertical")
+                intake.offer_imu_vertical(
+                    self.pipeline, msg, self.get_clock().now().nanoseconds * 1e-9,
+                    self.params.imu_gravity_compensation, self.params.use_header_stamp)
             got = self._sample("accel", self._accel_in, msg)
             if got is not None and self.pipeline.offer_accel(*got):
                 self._hand_over()

@@ -1,0 +1,63 @@
+"""An input message to a pipeline sample, as the node delivers it (ROS-free).
+
+The node (`ride_comfort_node.ros.node`) and the message fuzz (`ride_comfort_node.fuzz.inputs`)
+both turn a received message into the pipeline's call through these functions, so that what
+the fuzz checks is what the node runs: `decode_sample` reads the stamp and the value with the
+registry's `InputType` (a message that cannot be read is counted as ``unreadable.<stream>``
+and gives None) and times the sample (`ride_comfort_node.messages.registry.sample_time`);
+`offer_imu_vertical` feeds an Imu's vertical acceleration to the road identification
+(``road_class: auto``; an unreadable one counted as ``unreadable.imu_vertical``).
+"""
+
+from __future__ import annotations
+
+from ride_comfort_node.messages.registry import imu_vertical, sample_time
+
+__all__ = ["UNREADABLE", "decode_sample", "offer_imu_vertical"]
+
+#: what reading a malformed message raises (a missing or None field, a string, a bad stamp)
+UNREADABLE = (ValueError, AttributeError, TypeError)
+
+
+def decode_sample(pipeline, stream: str, spec, msg, now_s: float, use_header_stamp: bool):
+    """The sample of `msg` for `pipeline`'s `stream` ("speed"/"accel").
+
+    Parameters
+    ----------
+    pipeline : ride_comfort_node.online.pipeline.Pipeline
+        Counts the message as unreadable when it cannot be decoded.
+    stream : str
+        "speed" or "accel".
+    spec : ride_comfort_node.messages.registry.InputType
+        The input type whose ``extract(msg)`` gives ``(stamp_s or None, value)``.
+    msg : object
+        The received message (any object with the type's fields).
+    now_s : float
+        The receive time on the node's clock, s.
+    use_header_stamp : bool
+        Time the sample by its header stamp (when it has a non-zero one) or by `now_s`.
+
+    Returns
+    -------
+    tuple or None
+        ``(t_s, value, now_s)``, the arguments of ``Pipeline.offer_speed`` / ``offer_accel``
+        (and ``on_speed`` / ``on_accel``), or None when the message was counted unreadable.
+    """
+    try:
+        stamp, value = spec.extract(msg)
+    except UNREADABLE:
+        pipeline.count_unreadable(stream)
+        return None
+    return sample_time(stamp, now_s, use_header_stamp), value, now_s
+
+
+def offer_imu_vertical(pipeline, msg, now_s: float, gravity_compensation: str,
+                       use_header_stamp: bool) -> None:
+    """Give an Imu's vertical acceleration (gravity removed as `gravity_compensation` says,
+    `ride_comfort_node.messages.registry.imu_vertical`) to `pipeline`'s road identification;
+    an Imu it cannot use is counted as ``unreadable.imu_vertical``."""
+    try:
+        stamp, a_z = imu_vertical(msg, gravity_compensation)
+        pipeline.on_imu_vertical(sample_time(stamp, now_s, use_header_stamp), a_z, now_s)
+    except UNREADABLE:
+        pipeline.count_unreadable("imu_vertical")
