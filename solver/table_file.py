@@ -48,6 +48,7 @@ __all__ = [
     "TableSchemaError",
     "TableStabilityError",
     "check_header",
+    "check_table_path",
     "check_usable",
     "read_table_file",
 ]
@@ -127,7 +128,17 @@ def _kind(mode: int) -> str:
     return "not a regular file"
 
 
-def _read_regular(path: str, limits: TableLimits) -> bytes:
+def check_table_path(path: str | os.PathLike, limits: TableLimits | None = None) -> None:
+    """Check, by ``stat`` alone (nothing is opened or read), that `path` can be a table file:
+    it exists, is a regular file and is not larger than ``limits.max_file_bytes``.
+
+    Raises
+    ------
+    TableFileError
+        (or `TableLimitError`) with a one-line message naming the file and what is wrong.
+    """
+    path = os.fspath(path)
+    limits = limits or DEFAULT_LIMITS
     try:
         st = os.stat(path)
     except OSError as exc:
@@ -138,6 +149,10 @@ def _read_regular(path: str, limits: TableLimits) -> bytes:
     if st.st_size > limits.max_file_bytes:
         raise _fail(TableLimitError, path, f"file is {st.st_size} bytes, more than the "
                                            f"{limits.max_file_bytes} a table may have")
+
+
+def _read_regular(path: str, limits: TableLimits) -> bytes:
+    check_table_path(path, limits)
     try:
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
     except OSError as exc:

@@ -53,6 +53,8 @@
     qos_reliability: "best_effort"      # best_effort (sensor data) | reliable
     qos_depth: 10
     output_qos_depth: 100               # outputs are reliable
+    count_lost_messages: false          # true: count messages lost in the input queue (DDS
+                                        # sequence numbers; runs the SingleThreadedExecutor)
     # --- fusion (scalar Kalman filter, see ride_comfort_node.online.fusion) --------------------
     fusion_trigger: "speed"     # speed: one state per speed sample; any: also per accel sample
     speed_noise_mps: 0.05       # speed measurement std; 0.0 = take speed samples as exact

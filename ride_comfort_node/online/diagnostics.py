@@ -7,27 +7,33 @@ a ``diagnostic_msgs/DiagnosticArray``. Statuses and their levels:
 ``ride_comfort: inputs``
     values: topics and types, input rates (Hz), received counts, every rejection/repair
     counter of the policy, messages that could not be decoded (``unreadable.<stream>``),
+    messages lost before the node read them (``lost.<stream>``: gaps in their publishers'
+    sequence numbers, `ride_comfort_node.online.intake.SequenceGaps`; counted with
+    ``count_lost_messages`` only, value ``lost_counted``),
     failed recording writes (``record_errors``), publishers of a wrong type seen on the input
     topics.
     ERROR: a publisher of another type is on an input topic (its messages never arrive), or
     more than half of the samples received since the last report were rejected (implausible).
-    WARN: no valid speed yet or none for ``stale_timeout_s`` (stale, with the time of the
-    last one); acceleration topic configured but never received, or stale (with the time of
-    the last sample, also when it left the rate window of 5 s); some samples rejected since
-    the last report (those
+    WARN: messages lost since the last report (``lost.<stream>`` grew); no valid speed yet
+    or none for ``stale_timeout_s`` (stale, with the time of the last one); acceleration
+    topic configured but never received, or stale (with the time of the last sample, also
+    when it left the rate window of 5 s); some samples rejected since the last report (those
     stamped more than ``stamp_tolerance_s`` from the node's clock, ``policy.stamp_far``, and
     those with an invalid stamp, ``policy.invalid_stamp``, named in the message); mixed
-    clocks (the acceleration's times are offset from the speed's by more than the
-    tolerance of `ride_comfort_node.online.clocks.ClockCheck`; value ``accel_clock_offset_s``).
+    clocks (the acceleration's times are offset from the speed's by more than the tolerance
+    of `ride_comfort_node.online.clocks.ClockCheck`; value ``accel_clock_offset_s``).
 ``ride_comfort: estimator``
     values: table source and provenance, method, grid size, states fused (``states``) and
     processed, dropped counts (``dropped.overload_skipped``: states replaced by a newer one
     while the estimator was busy, `ride_comfort_node.online.pipeline`), estimator time per
     state (p50/p99/max, ms), the per-state cost the parameter check uses (``cost_ms_per_state``,
     `ride_comfort_node.online.cost`), input lag receive-stamp (p50, ms), CPU utilisation of
-    the estimator since the last report.
+    the estimator since the last report, the last run-time engine change (``engine_change``:
+    building, applied, or refused with its reason; `ride_comfort_node.online.rebuild`); the
+    method and grid are those of the running estimator.
     ERROR: no estimator (table missing or corrupt; the message gives the reason).
-    WARN: falling behind: lag p50 above ``max_lag_s``, utilisation above 0.8, or states
+    WARN: an engine change refused since the last report (its build failed: the reason, the
+    running estimator kept); falling behind: lag p50 above ``max_lag_s``, utilisation above 0.8, or states
     skipped since the last report (newest state evaluated); more than
     ``out_of_order_warn_fraction`` of the period's states dropped as ``out_of_order``.
 ``ride_comfort: <seat>``
@@ -85,6 +91,9 @@ class Snapshot:
     wrong_types: list = field(default_factory=list)  # "topic: type" strings
     out_of_order_warn_fraction: float = 0.25
     cost_s_per_state: float = math.nan  # the cost model's figure for the running estimator
+    engine_change: str = ""  # the last run-time engine change: building, applied or refused
+    engine_change_failures: int = 0  # engine changes whose build failed, since start
+    lost_counted: bool = True  # False: no sequence numbers (count_lost_messages false)
 
 
 def _silence(snap: Snapshot, last_s: float | None, missing: str, stale: str) -> str:
@@ -112,6 +121,8 @@ class DiagnosticsBuilder:
         self._prev_dropped: Counter = Counter()
         self._prev_states = 0
         self._prev_stamp: Counter = Counter()
+        self._prev_engine_failures = 0
+        self._prev_lost: Counter = Counter()
 
     def build(self, snap: Snapshot) -> list[Status]:
         """All statuses for `snap` (see the module docstring)."""
@@ -145,6 +156,10 @@ class DiagnosticsBuilder:
             values[f"policy.{k}"] = str(counters[k])
         for k in sorted(st.unreadable):
             values[f"unreadable.{k}"] = str(st.unreadable[k])
+        for k in sorted(st.lost):
+            values[f"lost.{k}"] = str(st.lost[k])
+        values["lost_counted"] = "yes" if snap.lost_counted else \
+            "no (count_lost_messages false: the EventsExecutor gives no sequence numbers)"
         if st.record_errors:
             values["record_errors"] = str(st.record_errors)
         if snap.wrong_types:
@@ -160,6 +175,10 @@ class DiagnosticsBuilder:
             level = max(level, WARN)
             msgs.append(f"{n_rej} samples rejected")
         msgs += self._stamp_messages(counters, p.policy.config.stamp_tolerance_s)
+        lost = self._lost_message(st.lost)
+        if lost:
+            level = max(level, WARN)
+            msgs.append(lost)
         problem = _silence(snap, st.last_valid_speed_s, f"waiting for speed on {snap.speed_topic}",
                            "speed stale for {age:.3g} s (last valid at t = {since:.3f} s)")
         if problem:
@@ -195,6 +214,18 @@ class DiagnosticsBuilder:
             out.append(f"{now['invalid_stamp'] - prev['invalid_stamp']} samples with an "
                        "invalid stamp (invalid_stamp)")
         return out
+
+    def _lost_message(self, lost: Counter) -> str:
+        """Messages lost before the node read them since the last report, or ""."""
+        new = Counter(lost)
+        new.subtract(self._prev_lost)
+        self._prev_lost = Counter(lost)
+        parts = [f"{n} {k}" for k, n in sorted(new.items()) if n > 0]
+        if not parts:
+            return ""
+        return (f"messages lost before the node read them: {', '.join(parts)} (the subscription "
+                "queue overwritten, qos_depth full while the node fell behind, or lost on the "
+                "way)")
 
     def _states(self, snap: Snapshot) -> list[str]:
         """WARN messages about the states of this period: skipped (overload), out of order."""
@@ -237,12 +268,20 @@ class DiagnosticsBuilder:
             util = (total - self._prev_proc_total) / (snap.now_s - self._prev_now)
         self._prev_proc_total = total
         values["utilisation"] = _fmt(util)
+        if snap.engine_change:
+            values["engine_change"] = snap.engine_change
         state_msgs = self._states(snap)
+        failed = snap.engine_change_failures > self._prev_engine_failures
+        self._prev_engine_failures = snap.engine_change_failures
         if snap.engine_error:
-            return Status(ERROR, "ride_comfort: estimator", snap.engine_error, values)
+            msg = snap.engine_error + (f"; {snap.engine_change}" if failed else "")
+            return Status(ERROR, "ride_comfort: estimator", msg, values)
         msgs, level = [], OK
+        if failed:  # reported in the period it happened (the running estimator is fine)
+            level, msgs = WARN, [snap.engine_change]
         if math.isfinite(lag_p50) and lag_p50 > snap.max_lag_s:
-            level, msgs = WARN, [f"falling behind: input lag p50 {lag_p50 * 1e3:.3g} ms"]
+            level = WARN
+            msgs.append(f"falling behind: input lag p50 {lag_p50 * 1e3:.3g} ms")
         if math.isfinite(util) and util > 0.8:
             level = WARN
             msgs.append(f"falling behind: estimator busy {util:.0%} of the time")

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 from ride_comfort_node.online.params import NodeParams
 from solver import table as table_mod
+from solver import table_file
 from solver.estimator import Estimator, EstimatorConfig
 from solver.modal import build_table
 from solver.models import BUILTIN_MODELS, load_model
@@ -23,7 +24,7 @@ from solver.road import Road, coherence_model
 from solver.road_fit import load_road
 from solver.road_id import RoadIdConfig, RoadIdentifier
 
-__all__ = ["Engine", "build_estimator", "load_table", "make_road", "make_road_id"]
+__all__ = ["Engine", "build_estimator", "check_sources", "load_table", "make_road", "make_road_id"]
 
 
 @dataclass
@@ -71,21 +72,53 @@ def load_table(params: NodeParams):
         On a missing or corrupt file (the node reports it in diagnostics and keeps running
         without an estimator).
     """
+    path = _table_path(params)
+    if path in BUILTIN_MODELS and not os.path.exists(path):
+        return build_table(load_model(path)), f"built: {path}"
+    if path:
+        _check_exists(path)
+        try:
+            return table_mod.load(path), path
+        except (OSError, KeyError, ValueError, TypeError) as exc:
+            raise _unreadable(path, exc) from exc
+    return build_table(load_model("full_car_7dof")), "built: full_car_7dof (no bundled table file)"
+
+
+def _table_path(params: NodeParams) -> str:
+    """The table file (or built-in model name) to load: `table_path`, else the bundled table
+    when it exists, else "" (build 7-DOF)."""
     path = params.table_path
     if not path:
         path = str(table_mod.default_table_path())
         if not os.path.exists(path):
             path = ""
-    if path in BUILTIN_MODELS and not os.path.exists(path):
-        return build_table(load_model(path)), f"built: {path}"
-    if path:
-        if not os.path.exists(path):
-            raise FileNotFoundError(f"table_path: no such file: {path}")
+    return path
+
+
+def _check_exists(path: str) -> None:
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"table_path: no such file: {path}")
+
+
+def _unreadable(path: str, exc: Exception) -> ValueError:
+    return ValueError(f"table_path: cannot read table {path}: {exc}")
+
+
+def check_sources(params: NodeParams) -> None:
+    """Check the files `params` names by ``stat`` alone, in microseconds (the node's parameter
+    callback, before the estimator is built elsewhere): the table file exists and is a regular
+    file of a table's size (`solver.table_file.check_table_path`; a built-in model name
+    passes), the road file exists. Raises FileNotFoundError or ValueError with the one-line
+    reason `load_table` would give; what needs the file's content is checked by the build."""
+    path = _table_path(params)
+    if path and not (path in BUILTIN_MODELS and not os.path.exists(path)):
+        _check_exists(path)
         try:
-            return table_mod.load(path), path
-        except (OSError, KeyError, ValueError, TypeError) as exc:
-            raise ValueError(f"table_path: cannot read table {path}: {exc}") from exc
-    return build_table(load_model("full_car_7dof")), "built: full_car_7dof (no bundled table file)"
+            table_file.check_table_path(path)
+        except table_file.TableFileError as exc:
+            raise _unreadable(path, exc) from exc
+    if params.road_file and not os.path.isfile(params.road_file):
+        raise FileNotFoundError(f"road_file: no such file: {params.road_file}")
 
 
 def make_road(params: NodeParams) -> Road:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from ride_comfort_node.messages.registry import imu_vertical, sample_time
 
-__all__ = ["UNREADABLE", "decode_sample", "offer_imu_vertical"]
+__all__ = ["UNREADABLE", "SequenceGaps", "decode_sample", "offer_imu_vertical"]
 
 #: what reading a malformed message raises (a missing or None field, a string, a bad stamp)
 UNREADABLE = (ValueError, AttributeError, TypeError)
@@ -61,3 +61,49 @@ def offer_imu_vertical(pipeline, msg, now_s: float, gravity_compensation: str,
         pipeline.on_imu_vertical(sample_time(stamp, now_s, use_header_stamp), a_z, now_s)
     except UNREADABLE:
         pipeline.count_unreadable("imu_vertical")
+
+
+class SequenceGaps:
+    """Messages lost before the node read them, from the publishers' sequence numbers.
+
+    DDS numbers each publisher's messages 1, 2, 3, ... and rclpy hands the number over with
+    each message (``MessageInfo['publication_sequence_number']``). A number more than one past
+    its publisher's previous one means the messages between never reached the callback: they
+    were overwritten in the subscription's queue (history ``qos_depth`` full while the node
+    fell behind) or, best effort, lost on the way. rclpy does not say which publisher sent a
+    message, so each number continues a *run*: the one it follows exactly, else the one whose
+    last number is the largest below it (the gap between them is counted as lost); a number
+    below every run starts a new one (another publisher, or one restarted: nothing lost). The
+    first message of a run counts nothing (what was sent before the node matched is not its
+    loss); of several publishers, ambiguous numbers are taken the way that loses least.
+
+    Parameters
+    ----------
+    max_runs : int
+        Runs kept (the least recently continued is forgotten beyond it).
+    """
+
+    def __init__(self, max_runs: int = 16):
+        self.max_runs = max_runs
+        self._runs: dict[str, list[int]] = {}  # stream -> last numbers, most recent last
+
+    def observe(self, stream: str, seq: int | None) -> int:
+        """Take the sequence number of a message of `stream` (None or <= 0: not known, e.g.
+        a middleware that does not give it); returns how many messages it shows lost."""
+        if seq is None or seq <= 0:
+            return 0
+        runs = self._runs.setdefault(stream, [])
+        if seq - 1 in runs:
+            runs.remove(seq - 1)
+            runs.append(seq)
+            return 0
+        below = [r for r in runs if r < seq]
+        lost = 0
+        if below:
+            prev = max(below)
+            runs.remove(prev)
+            lost = seq - prev - 1
+        runs.append(seq)
+        if len(runs) > self.max_runs:
+            del runs[0]
+        return lost

@@ -79,6 +79,9 @@ class NodeParams:
     qos_reliability: str = "best_effort"
     qos_depth: int = 10
     output_qos_depth: int = 100
+    # True: count messages lost in the subscription queue (DDS sequence numbers; needs the
+    # SingleThreadedExecutor: this rclpy's EventsExecutor cannot give them, see ros.node)
+    count_lost_messages: bool = False
     # --- fusion ---------------------------------------------------------------------------
     fusion_trigger: str = "speed"  # "speed": a state per speed sample; "any": also per accel sample
     speed_noise_mps: float = 0.05  # speed measurement standard deviation
@@ -167,6 +170,9 @@ class NodeParams:
         _range("backwards_reset_s", self.backwards_reset_s, 0.0, 3600.0)
         _range("min_interval_s", self.min_interval_s, 0.0, 3600.0, lo_open=False)
         _range("stamp_tolerance_s", self.stamp_tolerance_s, 0.0, 1e10)
+        if not isinstance(self.count_lost_messages, bool):
+            raise ValueError(f"count_lost_messages must be true or false, got "
+                             f"{self.count_lost_messages!r}")
         if not isinstance(self.newest_state_only, bool):
             raise ValueError(f"newest_state_only must be true or false, got {self.newest_state_only!r}")
         _range("out_of_order_warn_fraction", self.out_of_order_warn_fraction, 0.0, 1.0,
@@ -215,7 +221,7 @@ class NodeParams:
 READ_ONLY = frozenset({
     "speed_topic", "speed_type", "accel_topic", "accel_type", "qos_reliability", "qos_depth",
     "output_qos_depth", "use_header_stamp", "record_mcap", "rerun", "rerun_path", "rerun_url",
-    "publish_unstamped",
+    "publish_unstamped", "count_lost_messages",
 })
 ESTIMATOR_KEYS = frozenset({
     "table_path", "road_class", "gd_n0_m3", "road_file", "road_initial_class", "imu_output",

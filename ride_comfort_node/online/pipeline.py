@@ -96,6 +96,7 @@ class PipelineStats:
     unreadable: Counter = field(default_factory=Counter)  # "speed"/"accel" -> messages not decoded
     record_errors: int = 0  # writes to a recording sink that failed (the node keeps running)
     states: int = 0  # fused states handed to the estimator's one-slot queue
+    lost: Counter = field(default_factory=Counter)  # stream -> messages lost before read (DDS)
 
 
 @dataclass(frozen=True)
@@ -211,6 +212,12 @@ class Pipeline:
         """Count a message of `stream` ("speed"/"accel") that could not be decoded."""
         self.stats.unreadable[stream] += 1
 
+    def count_lost(self, stream: str, n: int) -> None:
+        """Count `n` messages of `stream` lost before the node read them (a gap in their
+        publisher's sequence numbers, `ride_comfort_node.online.intake.SequenceGaps`)."""
+        if n > 0:
+            self.stats.lost[stream] += n
+
     def count_record_error(self) -> None:
         """Count a failed write to a recording sink."""
         self.stats.record_errors += 1
@@ -220,7 +227,10 @@ class Pipeline:
         self.estimator = estimator
         self._generation += 1
         self._last_state_s = None
-        self._pending.clear()  # states fused for the old estimator (not counted: not skipped)
+        # states fused for the old estimator and not evaluated: counted as its in-flight one is
+        if self._pending:
+            self.stats.dropped["estimator_changed"] += len(self._pending)
+            self._pending.clear()
 
     def reset(self) -> None:
         """Restart the estimator's and the fusion's history (after a time reset or a gap)."""

@@ -36,12 +36,28 @@ acceleration must be timed by the same clock: with one stamped and one unstamped
 Start-up: invalid parameters -> exit code 2 with the reason. A missing or corrupt table file
 at start-up does not stop the node: it runs, drops every state (``dropped.no_estimator``),
 reports ERROR in diagnostics with the reason, and recovers when ``table_path`` is set to a
-readable file. Run-time parameter changes are validated as a whole (`NodeParams.validate`);
-a change of an engine parameter builds the new estimator inside the validation, so a missing
-or corrupt table (or an unknown output) is rejected with its reason and the running estimator
-stays. Topic/type/QoS parameters are read-only.
+readable file. Run-time parameter changes are validated as a whole (`NodeParams.validate`)
+by the parameter service, which answers in milliseconds: a change of an engine parameter is
+only pre-checked there (a missing table or road file, a table path that is not a regular file,
+a grid too costly for the input: rejected with the reason); the new estimator is built in a
+thread of its own (`ride_comfort_node.online.rebuild`) while the running one goes on, and
+swapped in on the executor thread under the lock (atomic: the estimator's thread finishes the
+state it has with the old one, whose result is then counted as ``dropped.estimator_changed``).
+A build that fails (a corrupt table, an unknown output, a measured cost beyond the budget)
+leaves the running estimator in place, sets the engine parameters back to its values, and is
+reported with a one-line reason in the log and in diagnostics (``engine_change``, WARN).
+Topic/type/QoS parameters are read-only.
 ``publish_unstamped`` false leaves out the std_msgs Float64 and Float64MultiArray outputs (the
 stamped ones are always published).
+
+Lost input (``count_lost_messages``, read-only): messages overwritten in the subscription queue
+(``qos_depth`` full while the node fell behind) never reach a callback, and Fast DDS raises no
+message-lost event for them (measured). With ``count_lost_messages`` true the callbacks take
+the MessageInfo and count the gaps in each publisher's sequence numbers
+(`ride_comfort_node.online.intake.SequenceGaps`; diagnostics ``lost.<stream>``, WARN); the
+node then runs the SingleThreadedExecutor, because rclpy 7.1.5's EventsExecutor raises
+SystemError on callbacks that take the MessageInfo. Without it (the default, EventsExecutor)
+the loss is not counted, and diagnostics say so (``lost_counted``).
 
 Threads (overload): the executor thread runs the input callbacks (decode, policy, fusion: every
 sample, cheap), the timers (diagnostics, PSD) and the parameter and lifecycle services; the
@@ -51,9 +67,10 @@ estimator runs in a thread of its own that evaluates the newest fused state
 consistent between the two; the estimator itself runs outside it (`Pipeline.compute`), so the
 executor thread never waits for an evaluation: inputs keep reaching the fusion, diagnostics
 stay on time and services answer while the input floods. Engine parameter
-changes are checked against the input period before the new estimator is built
-(`ride_comfort_node.online.cost`): a change that would make a state cost more than the input
-period (and more than now) is refused with the figures.
+changes are checked against the input period (`ride_comfort_node.online.cost`): a grid that
+would make a state cost more than the input period (and more than now) is refused by the
+parameter service with the figures; a new estimator whose measured cost is beyond the budget
+is refused when its build ends (see above).
 
 Managed (lifecycle) node, `ManagedRideComfortNode` (``ride-comfort node --managed``): it starts
 unconfigured with its parameters declared and nothing else; ``configure`` validates the
@@ -82,6 +99,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
@@ -98,9 +116,10 @@ from ride_comfort_node.messages.registry import (
 from ride_comfort_node.online import diagnostics as diag
 from ride_comfort_node.online import intake
 from ride_comfort_node.online.cost import CostModel, check_grid, check_measured, state_budget_s
-from ride_comfort_node.online.engine import build_estimator
+from ride_comfort_node.online.engine import build_estimator, check_sources
 from ride_comfort_node.online.params import ESTIMATOR_KEYS, READ_ONLY, NodeParams, defaults
 from ride_comfort_node.online.pipeline import Pipeline
+from ride_comfort_node.online.rebuild import EngineBuilder, EngineOutcome, one_line
 from ride_comfort_node.recording import sinks as recording
 from ride_comfort_node.ros.stamped import fill_a_v, fill_a_w, psd_image, psd_rows, seat_vector
 from solver.seats import AXES
@@ -115,6 +134,8 @@ __all__ = ["ManagedRideComfortNode", "RideComfortNode", "diagnostics_msg", "main
 
 #: the node's own topics are relative to its name ("~" = /ride_comfort by default)
 _PREFIX = "~"
+#: how often the executor thread looks for an engine the builder has finished, s
+SETTLE_PERIOD_S = 0.05
 
 
 def multiarray(data, dims: list[tuple[str, int]]) -> Float64MultiArray:
@@ -141,6 +162,22 @@ def diagnostics_msg(statuses: list[diag.Status], stamp) -> DiagnosticArray:
             values=[KeyValue(key=k, value=v) for k, v in s.values.items()],
         ))
     return arr
+
+
+def _engine_changes(old: NodeParams, new: NodeParams) -> dict:
+    """The engine parameters (`ESTIMATOR_KEYS`) whose value differs: name -> new value."""
+    return {k: getattr(new, k) for k in sorted(ESTIMATOR_KEYS) if getattr(old, k) != getattr(new, k)}
+
+
+def _describe(changes: dict) -> str:
+    """``name=value, ...`` of engine parameter changes (what a build is for)."""
+    return ", ".join(f"{k}={v!r}" for k, v in changes.items()) or "the running parameters again"
+
+
+def _declared(value):
+    """A parameter value as declared (``outputs`` [] is declared [""]: an empty list would be
+    typed as a byte array)."""
+    return [""] if isinstance(value, list) and not value else value
 
 
 @dataclasses.dataclass
@@ -178,11 +215,18 @@ class _RideComfortCore:
         self._ignored_inactive = 0
         for name, value in defaults().items():
             desc = ParameterDescriptor(read_only=name in read_only)
-            if name == "outputs":  # [] would be typed as a byte array; [""] means "all seats"
-                value = value or [""]
-            self.declare_parameter(name, value, desc)
-        self._pending, self._pending_engine, self._pending_cost = None, None, None
+            self.declare_parameter(name, _declared(value), desc)
+        self._pending, self._pending_build, self._reverting = None, False, False
+        # the publishers' sequence numbers come with the MessageInfo, which this rclpy's
+        # EventsExecutor cannot hand over (SystemError): counting is the SingleThreadedExecutor's
+        self.message_info = (bool(self.get_parameter("count_lost_messages").value)
+                             or EventsExecutor is None)
         self._cost: CostModel | None = None
+        # engine changes (`_apply_params`): the parameters of the running estimator, the last
+        # change's note and failures for diagnostics, the outcome waiting for the executor
+        self._engine_params: NodeParams | None = None
+        self._engine_note, self._engine_failures, self._built = "", 0, None
+        self._builder: EngineBuilder | None = None
         # one lock for the pipeline, publishers and recording, shared by the executor thread and
         # the estimator's thread (see the module docstring)
         self._cond = threading.Condition(threading.Lock())
@@ -206,6 +250,7 @@ class _RideComfortCore:
         self._speed_in = speed_input(p.speed_type)
         self._accel_in = accel_input(p.accel_type, p.imu_gravity_compensation) if p.accel_topic else None
         self.pipeline = Pipeline.from_params(p)
+        self._gaps = intake.SequenceGaps()
         self.diag = diag.DiagnosticsBuilder()
         self.engine, self.engine_error, self.last_metrics, self._psd_sent = None, "", None, None
         self._pubs: dict[str, object] = {}
@@ -226,11 +271,14 @@ class _RideComfortCore:
                   if p.qos_reliability == "reliable" else
                   QoSProfile(depth=p.qos_depth, reliability=qos_profile_sensor_data.reliability,
                              history=qos_profile_sensor_data.history))
+        on_speed, on_accel = self._on_speed, self._on_accel
+        if not self.message_info:  # one-argument callbacks: rclpy passes no MessageInfo
+            on_speed, on_accel = (lambda m: self._on_speed(m, None)), (lambda m: self._on_accel(m, None))
         self._subs = [self.create_subscription(message_class(p.speed_type), p.speed_topic,
-                                               self._on_speed, in_qos)]
+                                               on_speed, in_qos)]
         if self._accel_in is not None:
             self._subs.append(self.create_subscription(message_class(p.accel_type), p.accel_topic,
-                                                       self._on_accel, in_qos))
+                                                       on_accel, in_qos))
         # not `_timers`: rclpy's Node keeps its own list under that name (the executor waits on it)
         self._rc_timers = []
         self._make_timers()
@@ -248,13 +296,21 @@ class _RideComfortCore:
                 f"{in_qos.depth}; outputs under {_PREFIX}")
 
     def _start_worker(self) -> None:
+        """Start the estimator's thread and the engine builder (`_apply_params`), whose
+        outcomes reach the executor thread through a polling timer (`_settle_engine`)."""
         self._stopping, self._worker_idle = False, False
         self._worker = threading.Thread(target=self._evaluate_loop, name="ride_comfort_estimator",
                                         daemon=True)
         self._worker.start()
+        self._engine_params, self._built = self.params, None
+        # polled, not a guard condition: this rclpy's EventsExecutor does not support those
+        self._settle_timer = self.create_timer(SETTLE_PERIOD_S, self._settle_engine,
+                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._builder = EngineBuilder(self._checked_engine, self._engine_built)
 
     def stop_worker(self) -> None:
-        """End the estimator's thread (a state waiting for it is not evaluated)."""
+        """End the estimator's thread (a state waiting for it is not evaluated) and the engine
+        builder (a build in progress is waited for, at most 10 s, and not applied)."""
         if self._worker is None:
             return
         with self._cond:
@@ -262,6 +318,9 @@ class _RideComfortCore:
             self._cond.notify_all()
         self._worker.join(timeout=10.0)
         self._worker = None
+        self._builder.stop()
+        self._builder = None
+        self.destroy_timer(self._settle_timer)
 
     def _evaluate_loop(self) -> None:
         """The estimator's thread: take the newest fused state, run the estimator on it
@@ -441,7 +500,9 @@ class _RideComfortCore:
         return state_budget_s(rates["speed"], rates["accel"], params.fusion_trigger)
 
     def _validate_params(self, changes) -> SetParametersResult:
-        self._pending_engine = self._pending_cost = None
+        """The parameter service's check (executor thread; answers in milliseconds): the set
+        validated as a whole and an engine change pre-checked (`_precheck_engine`); the new
+        estimator is built afterwards, off this path (`_apply_params`)."""
         if self.params is None:  # managed, unconfigured: `configure` validates the whole set
             return SetParametersResult(successful=True)
         try:
@@ -450,20 +511,29 @@ class _RideComfortCore:
             if fixed:  # managed node: declared writable, fixed while configured
                 raise ValueError(f"{fixed} can only change while unconfigured (cleanup first)")
             self._pending = self.params.replace(ours)
-            if set(ours) & ESTIMATOR_KEYS:
-                self._pending_engine, self._pending_cost = self._checked_engine(self._pending)
+            # an engine parameter set, even to its value, rebuilds (a table file rewritten);
+            # not the values set back after a failed build (`_revert_params`)
+            self._pending_build = bool(set(ours) & ESTIMATOR_KEYS) and not self._reverting
+            if self._pending_build:
+                self._precheck_engine(self._pending)
         except Exception as exc:  # noqa: BLE001 - any failure is a rejection with its reason
-            return SetParametersResult(successful=False, reason=f"{type(exc).__name__}: {exc}")
+            return SetParametersResult(successful=False, reason=one_line(exc))
         return SetParametersResult(successful=True)
 
+    def _precheck_engine(self, params: NodeParams) -> None:
+        """What an engine change can be refused for without building it (ValueError or
+        FileNotFoundError with the reason): the files it names, by ``stat``
+        (`ride_comfort_node.online.engine.check_sources`), and the grid's cost scaled from the
+        running estimator's against the input period (`ride_comfort_node.online.cost`)."""
+        check_sources(params)
+        if self._cost is not None:
+            check_grid(self._cost, params.n_frequencies, self._budget_s(params))
+
     def _checked_engine(self, params: NodeParams):
-        """Build the engine of `params` within the cost budget, or raise ValueError: the grid
-        is checked by the cost model before building, the built estimator by measuring it."""
+        """Build the engine of `params` and measure its cost, or raise (the builder's thread,
+        `ride_comfort_node.online.rebuild`): refused when the measured cost exceeds the
+        budget (`check_measured`)."""
         budget, running = self._budget_s(params), self._cost
-        if running is not None:
-            check_grid(running, params.n_frequencies, budget)
-        # built now (outside the lock: the inputs keep flowing), so that a bad table or output
-        # name is rejected with its reason and the running engine stays in place
         engine = build_estimator(params)
         cost = self._measure(engine, budget)
         if cost is not None and running is not None:
@@ -477,11 +547,73 @@ class _RideComfortCore:
         with self._cond:
             old, self.params = self.params, self._pending
             self.pipeline.configure(self.params)
-            if self._pending_engine is not None:
-                self._load_engine(self._pending_engine, self._pending_cost)
             if (old.psd_rate_hz, old.diagnostics_rate_hz) != (self.params.psd_rate_hz,
                                                              self.params.diagnostics_rate_hz):
                 self._make_timers()
+            if not self._pending_build:
+                return
+            self._builder.request(self.params)  # a build still waiting is replaced
+            change = _describe(_engine_changes(self._engine_params, self.params))
+            self._engine_note = f"building: {change}"
+        self.get_logger().info(f"engine change accepted, building: {change}")
+
+    def _engine_built(self, outcome: EngineOutcome) -> None:
+        """The builder's thread finished a build: hand it to the executor thread."""
+        with self._cond:
+            if self._stopping:
+                return
+            self._built = outcome  # taken by `_settle_engine` within SETTLE_PERIOD_S
+
+    def _settle_engine(self) -> None:
+        """Executor thread: swap in the engine just built (under the lock: atomic for the
+        estimator's thread and the inputs), or report why the build failed and set the
+        parameters back to those of the running estimator."""
+        if self._built is None:  # the timer's usual case: nothing built
+            return
+        with self._cond:
+            out, self._built = self._built, None
+            if (out is None or self.params is None or self._builder is None
+                    or out.request.serial != self._builder.latest):
+                return  # superseded by a newer request, built next
+            change = _describe(_engine_changes(self._engine_params, out.request.params))
+            if out.error:
+                revert = self._engine_failed(out, change)
+            else:
+                self._load_engine(out.engine, out.cost)
+                self._engine_params = out.request.params
+                self._engine_note = f"applied: {change} (built in {out.build_s:.3g} s)"
+        if out.error:
+            self.get_logger().error(self._engine_note)
+            self._revert_params(revert)
+        else:
+            self.get_logger().info(f"engine change {self._engine_note}")
+
+    def _engine_failed(self, out: EngineOutcome, change: str) -> dict:
+        """Record a failed build (lock held); returns the engine parameters to set back
+        (name -> running value) and already sets them back in `self.params`."""
+        self._engine_failures += 1
+        self._engine_note = (f"engine change refused: {change}: {out.error}; the running "
+                             "estimator is kept and those parameters set back")
+        revert = {k: getattr(self._engine_params, k)
+                  for k in _engine_changes(self._engine_params, out.request.params)}
+        self.params = dataclasses.replace(self.params, **revert)
+        return revert
+
+    def _revert_params(self, values: dict) -> None:
+        """Set the declared parameters `values` (name -> value) back, so that ``ros2 param get``
+        tells what runs (a newer change would have made the failed build stale: these still
+        hold the refused values)."""
+        if not values:
+            return
+        params = [Parameter(k, self.get_parameter(k).type_, _declared(v)) for k, v in values.items()]
+        self._reverting = True
+        try:
+            results = self.set_parameters(params)
+        finally:
+            self._reverting = False
+        for p, res in zip(params, results):
+            if not res.successful:
+                self.get_logger().error(f"could not set {p.name} back: {res.reason}")
 
     # --- inputs ---------------------------------------------------------------------------------
     def _sample(self, stream: str, spec, msg):
@@ -491,21 +623,30 @@ class _RideComfortCore:
         return intake.decode_sample(self.pipeline, stream, spec, msg, now,
                                     self.params.use_header_stamp)
 
-    def _on_speed(self, msg) -> None:
-        if not self._active:
-            self._ignored_inactive += 1
-            return
+    def _count_lost(self, stream: str, info) -> None:
+        """Count the messages of `stream` lost before this one was read (lock held): a gap in
+        its publisher's sequence numbers (`ride_comfort_node.online.intake.SequenceGaps`)."""
+        seq = info.get("publication_sequence_number") if info else None
+        self.pipeline.count_lost(stream, self._gaps.observe(stream, seq))
+
+    def _on_speed(self, msg, info) -> None:
+        # two parameters: rclpy passes the MessageInfo (the publisher's sequence number)
         with self._cond:
+            self._count_lost("speed", info)  # also while inactive: the numbers go on
+            if not self._active:
+                self._ignored_inactive += 1
+                return
             self._record_input(self.params.speed_topic, self._speed_in.name, msg)
             got = self._sample("speed", self._speed_in, msg)
             if got is not None and self.pipeline.offer_speed(*got):
                 self._hand_over()  # the estimator's thread evaluates the newest state
 
-    def _on_accel(self, msg) -> None:
-        if not self._active:
-            self._ignored_inactive += 1
-            return
+    def _on_accel(self, msg, info) -> None:
         with self._cond:
+            self._count_lost("accel", info)
+            if not self._active:
+                self._ignored_inactive += 1
+                return
             self._record_input(self.params.accel_topic, self._accel_in.name, msg)
             if self.pipeline.road is not None:  # road_class auto: the IMU's vertical axis too
                 intake.offer_imu_vertical(
@@ -602,10 +743,13 @@ class _RideComfortCore:
             accel_type=self._accel_in.name if self._accel_in else "",
             stale_timeout_s=p.stale_timeout_s, max_lag_s=p.max_lag_s, engine_error=self.engine_error,
             table_source=e.table_source if e else "", provenance=e.provenance if e else {},
-            method=p.method, n_frequencies=p.n_frequencies, seats=e.estimator.seats if e else (),
+            method=self._engine_params.method, n_frequencies=self._engine_params.n_frequencies,
+            seats=e.estimator.seats if e else (),
             last_metrics=self.last_metrics, wrong_types=wrong_types,
             out_of_order_warn_fraction=p.out_of_order_warn_fraction,
-            cost_s_per_state=self._cost.s_per_state if self._cost else math.nan)
+            cost_s_per_state=self._cost.s_per_state if self._cost else math.nan,
+            engine_change=self._engine_note, engine_change_failures=self._engine_failures,
+            lost_counted=self.message_info)
         msg = diagnostics_msg(self.diag.build(snap), self.get_clock().now().to_msg())
         self._diag_pub.publish(msg)
         if self._mcap is not None:  # rclpy's own CDR: its `byte` fields do not convert field-wise
@@ -695,10 +839,12 @@ class ManagedRideComfortNode(_RideComfortCore, LifecycleNode):
             self._ignored_inactive = 0
 
 
-def make_executor(context):
+def make_executor(context, message_info: bool = False):
     """The C++ EventsExecutor when this rclpy has it (several times less overhead per message
-    than the Python SingleThreadedExecutor; needed for 1 kHz input), else SingleThreadedExecutor."""
-    if EventsExecutor is None:
+    than the Python SingleThreadedExecutor; needed for 1 kHz input), else SingleThreadedExecutor;
+    SingleThreadedExecutor too with `message_info` (subscription callbacks that take the
+    MessageInfo: rclpy 7.1.5's EventsExecutor raises SystemError on them)."""
+    if EventsExecutor is None or message_info:
         return SingleThreadedExecutor(context=context)
     return EventsExecutor(context=context)
 
@@ -721,7 +867,7 @@ def main(args: list[str] | None = None, managed: bool = False) -> int:
         print(f"ride-comfort node: error: {exc}", file=sys.stderr)
         rclpy.try_shutdown(context=context)
         return 2
-    executor = make_executor(context)
+    executor = make_executor(context, node.message_info)
     executor.add_node(node)
     try:
         # spin_once in a loop: the signal handler shuts the context down, which ends the loop
