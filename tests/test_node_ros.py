@@ -183,6 +183,10 @@ def test_bad_inputs_missing_table_wrong_type_and_parameters(tmp_path):
         # fixing the table at run time recovers: '' = bundled/default table
         res = ros.set_parameters("/ride_comfort", {"table_path": ""}, timeout_s=60.0)
         assert res[0].successful, res[0].reason
+        # the service answers at once; the estimator is built meanwhile, then swapped in
+        ok = ros.spin_until(lambda: latest("ride_comfort: estimator")[2].get(
+            "engine_change", "").startswith("applied"), 60.0)
+        assert ok, latest("ride_comfort: estimator")
         for k in range(5):
             pub.publish(Float64(data=12.0 + k))
             ros.spin(0.05)
