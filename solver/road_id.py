@@ -43,6 +43,7 @@ import numpy as np
 import scipy.signal
 import scipy.stats
 
+from .comfort import comfort_label
 from .kernels import BACKENDS
 from .pem import (
     EvolutionaryEngine,
@@ -158,8 +159,6 @@ def scaled_metrics(metrics, estimate: RoadEstimate, configured_gd_n0_m3: float):
     """``solver.estimator.Metrics`` computed for the configured road, rescaled to the level of
     ``estimate``: every response variance is linear in G_d(n0), so a_w and a_v scale by
     √(Ĝ/G_c), the PSD by Ĝ/G_c; comfort labels are re-read; ``road`` is set to the estimate."""
-    from .comfort import comfort_label
-
     ratio = float(estimate.gd_n0_m3) / float(configured_gd_n0_m3)
     k = math.sqrt(ratio)
     a_w = {seat: {ax: v * k for ax, v in axes.items()} for seat, axes in metrics.a_w.items()}

@@ -180,14 +180,20 @@ class _TableBase:
 class PoleResidueTable(_TableBase):
     """Pole-residue FRF table ``H(s) = sum_r R_r/(s - lam_r) + D0 + D1 s + D2 s^2``.
 
-    Attributes:
-        poles: (r,) complex, rad/s; complex poles appear with their conjugates (the conjugate
-            pole carries the conjugate residue), real poles carry real residues.
-        residues: (r, n_out, n_in) complex.
-        direct: (3, n_out, n_in) real: D0, D1 (s), D2 (s^2) in output units per m.
-        band_hz: the band used to select the modes, or None.
-        modes: one dict per kept mode (``natural_frequency_hz``, ``damping_ratio``).
-        inputs, input_positions_m, outputs, provenance: see module docstring.
+    Attributes
+    ----------
+    poles : (r,) complex ndarray
+        rad/s; complex poles appear with their conjugates (the conjugate pole carries the
+        conjugate residue), real poles carry real residues.
+    residues : (r, n_out, n_in) complex ndarray
+    direct : (3, n_out, n_in) ndarray
+        D0, D1 (s), D2 (s^2) in output units per m.
+    band_hz : tuple of 2 float or None
+        The band used to select the modes.
+    modes : list of dict
+        One dict per kept mode (``natural_frequency_hz``, ``damping_ratio``).
+    inputs, input_positions_m, outputs, provenance
+        See the module docstring.
     """
 
     poles: np.ndarray = None  # type: ignore[assignment]
@@ -286,13 +292,20 @@ class PoleResidueTable(_TableBase):
 class TabulatedTable(_TableBase):
     """FRF table from a frequency grid (quasi-stationary use only).
 
-    Attributes:
-        f_hz: (G,) strictly increasing grid, Hz (>= 0).
-        H: (G, n_out, n_in) complex FRF on the grid.
-        fit_poles: number of poles of the rational fit (even); None picks the smallest of
-            4, 8, ... 60 reaching ``fit_tol``.
-        fit_tol: target relative RMS misfit of the fit on the grid.
+    Attributes
+    ----------
+    f_hz : (G,) ndarray
+        Strictly increasing grid, Hz (>= 0).
+    H : (G, n_out, n_in) complex ndarray
+        FRF on the grid.
+    fit_poles : int or None
+        Number of poles of the rational fit (even); None picks the smallest of 4, 8, ... 60
+        reaching ``fit_tol``.
+    fit_tol : float
+        Target relative RMS misfit of the fit on the grid.
 
+    Notes
+    -----
     ``frf(f)`` evaluates a common-pole rational model fitted to all grid FRFs by vector
     fitting (:func:`solver.vectorfit.vector_fit`), which is exact to ``fit_rms_error`` at the grid points and
     follows resonance peaks between them. Frequencies outside ``[f_hz[0], f_hz[-1]]`` raise

@@ -17,11 +17,6 @@ def test_ruff_check_is_clean():
     assert res.returncode == 0, res.stdout + res.stderr
 
 
-#: files with function-local imports of the project's own modules still to be moved to module
-#: level: other engineers were editing them when the rule was enforced (session 3)
-PENDING_LOCAL_IMPORTS = ("solver/fe/", "solver/road_id.py")
-
-
 def _local_own_imports(path: Path):
     """(line, module) of each import of solver / ride_comfort_node inside a function."""
     tree = ast.parse(path.read_text())
@@ -54,14 +49,11 @@ def test_own_modules_are_imported_at_module_level():
             while not said and k > 0 and lines[k - 1].strip().startswith("#"):
                 k -= 1
                 said = "# lazy:" in lines[k]
-            if not said and not rel.startswith(PENDING_LOCAL_IMPORTS):
+            if not said:
                 bad.append(f"{rel}:{lineno} {mod}")
     assert not bad, "function-local imports without a '# lazy:' reason: " + ", ".join(bad)
 
 
-#: files with docstrings still in the Google style: other engineers were editing them when
-#: numpydoc was enforced (session 3)
-PENDING_GOOGLE_DOCSTRINGS = ("solver/fe/", "solver/table.py")
 _GOOGLE_SECTION = re.compile(
     r"^\s*(Args|Arguments|Attributes|Parameters|Returns|Raises|Yields|Examples?|Notes?):\s*$", re.M)
 
@@ -83,7 +75,7 @@ def test_docstring_sections_are_numpydoc():
                 continue
             doc = ast.get_docstring(node, clean=False) or ""
             name = getattr(node, "name", "<module>")
-            if _GOOGLE_SECTION.search(doc) and not rel.startswith(PENDING_GOOGLE_DOCSTRINGS):
+            if _GOOGLE_SECTION.search(doc):
                 bad.append(f"{rel}:{getattr(node, 'lineno', 1)} {name}")
     assert not bad, "Google-style docstring sections (use numpydoc): " + ", ".join(bad)
 

@@ -57,15 +57,25 @@ class FEModel:
     ``M z'' + B z' + K z = -(M_fp u_p'' + B_fp u_p' + K_fp u_p)``, full DOFs
     ``u_all = T_f z + T_p u_p``. Units SI (N/m, kg, N·s/m; rotations rad).
 
-    Attributes:
-        K, M, B: (nf, nf) csr free-free matrices.
-        K_fp, B_fp, M_fp: (nf, np) coupling to the prescribed DOFs.
-        red: the constraint :class:`~solver.fe.constraints.Reduction`.
-        grid_ids: (ng,) sorted grid ids; xyz: (ng, 3) basic positions (m);
-        beta: (ng, 3, 3) rows = CD axes in basic.
-        grounded: element id -> (full DOF index, stiffness N/m, damping N·s/m) of scalar
-            springs/dampers with one grounded end.
-        info: counts of cards, DOFs, AUTOSPC'd DOFs, mass option, WTMASS.
+    Attributes
+    ----------
+    K, M, B : (nf, nf) csr_matrix
+        Free-free matrices.
+    K_fp, B_fp, M_fp : (nf, np) csr_matrix
+        Coupling to the prescribed DOFs.
+    red : Reduction
+        The constraint :class:`~solver.fe.constraints.Reduction`.
+    grid_ids : (ng,) ndarray
+        Sorted grid ids.
+    xyz : (ng, 3) ndarray
+        Basic positions, m.
+    beta : (ng, 3, 3) ndarray
+        Rows = CD axes in basic.
+    grounded : dict
+        Element id -> (full DOF index, stiffness N/m, damping N·s/m) of scalar
+        springs/dampers with one grounded end.
+    info : dict
+        Counts of cards, DOFs, AUTOSPC'd DOFs, mass option, WTMASS.
     """
 
     K: sp.csr_matrix

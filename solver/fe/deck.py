@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .cardtext import take_cards
+from .nsm import nsm_set_ids
 
 __all__ = [
     "IGNORED_CARDS", "HONOURED_PARAMS", "TEXT_CARDS", "DeckError", "Deck", "CaseControl", "EigenRequest",
@@ -272,6 +273,7 @@ def deck_from_model(model, supported=None, path=None, files=(), xref: bool = Fal
     ``xref`` cross-references it after the reference checks; ``text_cards`` the
     :data:`TEXT_CARDS` read from the deck's text (:func:`solver.fe.cardtext.take_cards`)."""
     if supported is None:
+        # lazy: solver.fe.assemble imports this module (an import cycle at module level)
         from .assemble import SUPPORTED_CARDS as supported
     path = Path(path) if path is not None else Path("<model>")
     counts = Counter({k: int(v) for k, v in model.card_count.items() if v})
@@ -314,8 +316,6 @@ def deck_from_model(model, supported=None, path=None, files=(), xref: bool = Fal
         ignored[f"DMIG {name} (not selected by K2GG/M2GG/B2GG)"] = "dmig"
     used_nsm = set()
     if case.nsm is not None:
-        from .nsm import nsm_set_ids
-
         try:
             used_nsm = set(nsm_set_ids(model, case.nsm)) | {case.nsm}
         except ValueError as exc:

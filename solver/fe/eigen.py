@@ -42,11 +42,16 @@ __all__ = ["Modes", "ShiftedFactor", "block_lanczos", "cholmod_blas", "default_s
 class Modes:
     """Mass-normalised real modes: Φᵀ M Φ = I, Φᵀ K Φ = diag(ω²).
 
-    Attributes:
-        freq_hz: (m,) natural frequencies, Hz (negative round-off eigenvalues give 0).
-        eigenvalues: (m,) ω² in (rad/s)².
-        phi: (n, m) mode shapes over the free DOFs.
-        info: solver, shift, factor and solve times (s), number of requests.
+    Attributes
+    ----------
+    freq_hz : (m,) ndarray
+        Natural frequencies, Hz (negative round-off eigenvalues give 0).
+    eigenvalues : (m,) ndarray
+        ω² in (rad/s)².
+    phi : (n, m) ndarray
+        Mode shapes over the free DOFs.
+    info : dict
+        Solver, shift, factor and solve times (s), number of requests.
     """
 
     freq_hz: np.ndarray

@@ -28,6 +28,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import elements as el
+from .coords import coord_axes
+from .elements_quadratic import solid_matrices_q
 from .scatter import node_dofs
 
 __all__ = ["FAMILIES", "ElementBatch", "Family", "GatherContext", "family_cards", "mat1"]
@@ -73,8 +75,6 @@ class GatherContext:
         (3,) where their axes are taken (solver.fe.coords)."""
         if at is not None and cid not in (None, 0) and cid in self.model.coords and \
                 self.model.coords[cid].type[-1] in "CS":
-            from .coords import coord_axes
-
             return coord_axes(self.model.coords[cid], np.asarray(at, float)[None])[0]
         return coord_beta(self.model, cid, what)
 
@@ -444,6 +444,7 @@ def _gather_shell(ctx: GatherContext, cards, family: str, nn: int,
         raise ValueError(f"{etype} {lam[0].eid}: property {lam[0].pid} is "
                          f"{lam[0].pid_ref.type}; {etype} is supported on PSHELL only")
     if lam:  # laminates: their own batch (A, B, D, H arrays), see solver.fe.families_more
+        # lazy: solver.fe.families_more imports this module at its end (an import cycle)
         from .families_more import gather_laminate_shells
 
         rest = [e for e in cards if e.pid_ref.type not in ("PCOMP", "PCOMPG")]
@@ -517,8 +518,6 @@ def _solid_q_kernel(kind, nn):
     idx = (6 * np.arange(nn)[:, None] + np.arange(3)[None]).ravel()
 
     def matrices(X, props, mass):
-        from .elements_quadratic import solid_matrices_q
-
         K, M = solid_matrices_q(kind, X, props["E"], props["nu"], props["rho"], mass)
         return {"K": K[:, idx[:, None], idx[None, :]], "M": M[:, idx[:, None], idx[None, :]]}
 
@@ -567,16 +566,16 @@ FAMILIES: tuple[Family, ...] = (
 
 
 def _more_families() -> tuple:
-    # rods, scalar masses, CONM1 (solver.fe.families_more imports this module's classes,
-    # which are defined above, so the import is done here, after them)
+    # rods, scalar masses, CONM1
+    # lazy: solver.fe.families_more uses this module's classes, defined above (an import cycle)
     from .families_more import more_families
 
     return more_families()
 
 
 def _shell_families() -> tuple:
-    # CQUAD8/CTRIA6, CQUADR/CTRIAR, CSHEAR (solver.fe.families_shell uses this module's
-    # classes and shell gather, defined above)
+    # CQUAD8/CTRIA6, CQUADR/CTRIAR, CSHEAR
+    # lazy: solver.fe.families_shell uses this module's classes and shell gather (a cycle)
     from .families_shell import shell_families
 
     return shell_families()

@@ -16,6 +16,7 @@ import numpy as np
 from . import elements_mass as em
 from . import elements_rod as er
 from . import fastener
+from .coords import coord_axes
 
 if TYPE_CHECKING:  # the registry module imports this one at its end: no import cycle
     from .families import ElementBatch, GatherContext
@@ -344,6 +345,7 @@ def _gather_cfast(ctx: GatherContext, cards) -> list[ElementBatch]:
 
 
 def _fam():
+    # lazy: solver.fe.families imports this module at its end (an import cycle)
     from . import families
 
     return families
@@ -397,8 +399,6 @@ def _mcid_angle(ctx: GatherContext, e, X, mcid: int) -> float:
         coord = ctx.model.coords.get(mcid)
         if coord is None:
             raise ValueError(f"{e.type} {e.eid}: MCID {mcid} is not a defined coordinate system")
-        from .coords import coord_axes
-
         axis = coord_axes(coord, X.mean(axis=0)[None])[0, 0]
     p = axis - (axis @ ez) * ez
     if np.linalg.norm(p) < 1e-9:

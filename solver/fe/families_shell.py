@@ -17,6 +17,7 @@ __all__ = ["shell_families"]
 
 
 def _fam():
+    # lazy: solver.fe.families imports this module at its end (an import cycle)
     from . import families
 
     return families

@@ -153,18 +153,31 @@ def seven_dof_deck(params: dict, seats: list[dict], e_body_pa: float = 9e14,
                    cg_height_m: float = 0.55) -> tuple[str, str]:
     """BDF text and TOML sidecar text of the FE twin of a lumped 7-DOF car.
 
-    Args:
-        params: the ``[parameters]`` table of a ``full_car_7dof`` model file (same keys:
-            ``sprung_mass_kg``, ``pitch_inertia_kg_m2``, ``roll_inertia_kg_m2``,
-            ``cg_to_front_axle_m``, ``cg_to_rear_axle_m``, ``track_front_m``,
-            ``track_rear_m``, and ``front``/``rear`` axle tables).
-        seats: the ``[[seats]]`` list (``name``, ``x_m``, ``y_m`` from the CG, ``h_m`` above it).
-        e_body_pa: Young's modulus of the body beams, Pa (large: the body is rigid).
-        box_m: PBEAML BOX dimensions (width, height, wall t1, wall t2), m.
-        cg_height_m: height of the CG above the road grids, m (geometry only: the lumped
-            model's pitch and roll axes pass through the CG, and so do the FE ones because the
-            CG grid is the only body grid with mass and the suspension acts vertically).
+    Parameters
+    ----------
+    params : dict
+        The ``[parameters]`` table of a ``full_car_7dof`` model file (same keys:
+        ``sprung_mass_kg``, ``pitch_inertia_kg_m2``, ``roll_inertia_kg_m2``,
+        ``cg_to_front_axle_m``, ``cg_to_rear_axle_m``, ``track_front_m``,
+        ``track_rear_m``, and ``front``/``rear`` axle tables).
+    seats : list of dict
+        The ``[[seats]]`` list (``name``, ``x_m``, ``y_m`` from the CG, ``h_m`` above it).
+    e_body_pa : float
+        Young's modulus of the body beams, Pa (large: the body is rigid).
+    box_m : tuple of 4 float
+        PBEAML BOX dimensions (width, height, wall t1, wall t2), m.
+    cg_height_m : float
+        Height of the CG above the road grids, m (geometry only: the lumped model's pitch
+        and roll axes pass through the CG, and so do the FE ones because the CG grid is the
+        only body grid with mass and the suspension acts vertically).
 
+    Returns
+    -------
+    bdf, sidecar : str
+        The BDF text and the TOML sidecar text.
+
+    Notes
+    -----
     Constraints (SPC1 set 1): the CG grid is held in x, y and yaw (components 1, 2, 6), the
     wheel grids move only vertically (1, 2, 4, 5, 6 held), the road grids are held in all six
     components. The massless suspension-top and seat grids follow the CG through the beams.
@@ -531,14 +544,22 @@ def _free(fmt: str, rows) -> str:
 def generate_vehicle(density: float = 5.0, spec: VehicleSpec | None = None) -> VehicleDeck:
     """Generate the flexible full-vehicle model.
 
-    Args:
-        density: mesh density, elements per metre (element size <= 1/density m); 1..250.
-            About 5 gives a few thousand DOF, about 48 some 300k DOF, 87.5 about 1 M and
-            152 about 3 M (DOF grow with density squared: a shell body).
-        spec: design data (defaults: a 4.5 m x 1.8 m x 1.45 m saloon of about 1.5 t).
+    Parameters
+    ----------
+    density : float
+        Mesh density, elements per metre (element size <= 1/density m); 1..250. About 5
+        gives a few thousand DOF, about 48 some 300k DOF, 87.5 about 1 M and 152 about 3 M
+        (DOF grow with density squared: a shell body).
+    spec : VehicleSpec, optional
+        Design data (defaults: a 4.5 m x 1.8 m x 1.45 m saloon of about 1.5 t).
 
-    Returns a :class:`VehicleDeck`; call ``.write(path)`` to store it.
+    Returns
+    -------
+    VehicleDeck
+        Call ``.write(path)`` to store it.
 
+    Notes
+    -----
     Grid numbering: body lattice grids 1..n; the other grids (wheels, road, powertrain,
     seats) from ``base = 10**ceil(log10(n + 1))`` on. Road grids
     ``base + 31..34`` [LF, RF, LR, RR] are the tyre springs' grounded ends.
@@ -817,20 +838,32 @@ def classify_vehicle_modes(fe, freq_hz: np.ndarray, phi: np.ndarray, params: dic
                            spec: VehicleSpec | None = None) -> list[dict]:
     """Label the modes of a :func:`generate_vehicle` model (a design check, not a solver).
 
-    Args:
-        fe: assembled model (``grid_ids``, ``xyz``, ``red.T_f`` mapping free to full DOFs).
-        freq_hz, phi: natural frequencies (m,) and mode shapes (n_free, m).
-        params: ``VehicleDeck.params`` (grid groups).
+    Parameters
+    ----------
+    fe : FEModel
+        Assembled model (``grid_ids``, ``xyz``, ``red.T_f`` mapping free to full DOFs).
+    freq_hz, phi : ndarray
+        Natural frequencies (m,) and mode shapes (n_free, m).
+    params : dict
+        ``VehicleDeck.params`` (grid groups).
+    spec : VehicleSpec, optional
+        The design data the model was generated from (default ``VehicleSpec()``).
 
+    Returns
+    -------
+    list of dict
+        ``{"mode", "freq_hz", "label", "shares", "score"}`` per mode; labels: bounce, pitch,
+        roll, body_horizontal, seat, seat_horizontal, powertrain, wheel_hop,
+        wheel_horizontal, torsion, bending, local, mixed.
+
+    Notes
+    -----
     Each mode's translational kinetic energy is split between the body, powertrain,
     occupants and wheels (CONM2 masses; body mass spread evenly over its grids). A body mode
     is rigid when a plane ``z = c0 + c1 x + c2 y`` fits its vertical motion on the frame lines
     (sills and rails at floor level) to 90 %; otherwise its residual is correlated with a
     twist ``(x - x_m) y`` (torsion) and a parabola ``(x - x_m)^2`` (vertical bending), and the
     residual must be a sizeable share of the whole body's motion (else "local": panels).
-    Returns dicts ``{"mode", "freq_hz", "label", "shares", "score"}``; labels: bounce, pitch,
-    roll, body_horizontal, seat, seat_horizontal, powertrain, wheel_hop, wheel_horizontal,
-    torsion, bending, local, mixed.
     """
     s = spec if spec is not None else VehicleSpec()
     base = params["grid_base"]

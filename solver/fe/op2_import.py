@@ -74,13 +74,19 @@ __all__ = ["OP2Modes", "model_from_op2", "read_op2_modes", "table_from_op2"]
 class OP2Modes:
     """Real modes read from an OP2, mass-normalised.
 
-    Attributes:
-        grid_ids: (ng,) grid ids with eigenvector output, ascending.
-        phi: (ng, 6, m) mode shapes (T1 T2 T3 R1 R2 R3 in each grid's CD system; m, rad
-            per unit modal coordinate), scaled so that φᵀ M φ = 1.
-        eigenvalues: (m,) ω² in (rad/s)².
-        mode_numbers: (m,) Nastran mode numbers.
-        info: file name, sha256, subcase, table names, generalized masses read.
+    Attributes
+    ----------
+    grid_ids : (ng,) ndarray
+        Grid ids with eigenvector output, ascending.
+    phi : (ng, 6, m) ndarray
+        Mode shapes (T1 T2 T3 R1 R2 R3 in each grid's CD system; m, rad per unit modal
+        coordinate), scaled so that φᵀ M φ = 1.
+    eigenvalues : (m,) ndarray
+        ω² in (rad/s)².
+    mode_numbers : (m,) ndarray
+        Nastran mode numbers.
+    info : dict
+        File name, sha256, subcase, table names, generalized masses read.
     """
 
     grid_ids: np.ndarray
