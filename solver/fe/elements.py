@@ -20,10 +20,13 @@ __all__ = [
     "beam_section",
     "bush_matrix",
     "conm2_matrix",
+    "isotropic_elasticity",
     "rigid_offset",
     "shell_matrices",
     "skew",
     "solid_matrices",
+    "solid_strain_matrix",
+    "translations_to_six",
 ]
 
 
@@ -330,27 +333,12 @@ def solid_matrices(kind, X, E, nu, rho, mass="consistent"):
     else:
         raise ValueError(f"unknown solid kind {kind!r}")
     E, nu, rho = (np.broadcast_to(np.asarray(a, float), (e,)) for a in (E, nu, rho))
-    lam = E * nu / ((1 + nu) * (1 - 2 * nu))
-    mu = E / (2 * (1 + nu))
-    D = np.zeros((e, 6, 6))
-    D[:, :3, :3] = lam[:, None, None]
-    D[:, [0, 1, 2], [0, 1, 2]] += 2 * mu[:, None]
-    D[:, [3, 4, 5], [3, 4, 5]] = mu[:, None]
+    D = isotropic_elasticity(E, nu)
     K3 = np.zeros((e, 3 * nn, 3 * nn))
     M3 = np.zeros((e, 3 * nn, 3 * nn))
     for q in range(len(w)):
-        Jm = np.einsum("ai,eaj->eij", dN[q], X)  # (e, 3, 3): d x_j / d xi_i
-        detJ = np.linalg.det(Jm)
-        if np.any(detJ <= 0):
-            raise ValueError("solid element with non-positive Jacobian (check node order)")
-        dx = np.linalg.solve(Jm, np.broadcast_to(dN[q].T, (e, 3, nn)))  # (e, 3, nn)
-        B = np.zeros((e, 6, 3 * nn))
-        B[:, 0, 0::3] = dx[:, 0]
-        B[:, 1, 1::3] = dx[:, 1]
-        B[:, 2, 2::3] = dx[:, 2]
-        B[:, 3, 0::3], B[:, 3, 1::3] = dx[:, 1], dx[:, 0]
-        B[:, 4, 1::3], B[:, 4, 2::3] = dx[:, 2], dx[:, 1]
-        B[:, 5, 0::3], B[:, 5, 2::3] = dx[:, 2], dx[:, 0]
+        B, detJ = solid_strain_matrix(dN[q], X, "solid element with non-positive Jacobian "
+                                      "(check node order)")
         wd = w[q] * detJ
         K3 += np.einsum("e,eki,ekl,elj->eij", wd, B, D, B)
         if mass == "consistent":
@@ -361,12 +349,68 @@ def solid_matrices(kind, X, E, nu, rho, mass="consistent"):
                                                        np.eye(3))[None]
     if mass not in ("consistent", "lumped"):
         raise ValueError(f"mass must be 'consistent' or 'lumped', got {mass!r}")
+    return translations_to_six(K3), translations_to_six(M3)
+
+
+def isotropic_elasticity(E, nu) -> np.ndarray:
+    """Isotropic 3-D elasticity matrices D (e, 6, 6) from E (Pa) and nu arrays (e,).
+
+    Strain order xx, yy, zz, xy, yz, zx with engineering shear strains (the order of
+    :func:`solid_strain_matrix`).
+    """
+    lam = E * nu / ((1 + nu) * (1 - 2 * nu))
+    mu = E / (2 * (1 + nu))
+    D = np.zeros((E.shape[0], 6, 6))
+    D[:, :3, :3] = lam[:, None, None]
+    D[:, [0, 1, 2], [0, 1, 2]] += 2 * mu[:, None]
+    D[:, [3, 4, 5], [3, 4, 5]] = mu[:, None]
+    return D
+
+
+def solid_strain_matrix(dN, X, bad_jacobian: str) -> tuple[np.ndarray, np.ndarray]:
+    """Strain-displacement matrices of isoparametric solids at one integration point.
+
+    Parameters
+    ----------
+    dN : (nn, 3) ndarray
+        Shape-function derivatives with respect to the parent coordinates at the point.
+    X : (e, nn, 3) ndarray
+        Node positions, m.
+    bad_jacobian : str
+        The ValueError message when a Jacobian determinant is not positive.
+
+    Returns
+    -------
+    B : (e, 6, 3 nn) ndarray
+        Strains (xx, yy, zz, xy, yz, zx) from the nodes' translations (x, y, z per node).
+    detJ : (e,) ndarray
+        Jacobian determinants.
+    """
+    e, nn, _ = X.shape
+    Jm = np.einsum("ai,eaj->eij", dN, X)  # (e, 3, 3): d x_j / d xi_i
+    detJ = np.linalg.det(Jm)
+    if np.any(detJ <= 0):
+        raise ValueError(bad_jacobian)
+    dx = np.linalg.solve(Jm, np.broadcast_to(dN.T, (e, 3, nn)))  # (e, 3, nn)
+    B = np.zeros((e, 6, 3 * nn))
+    B[:, 0, 0::3] = dx[:, 0]
+    B[:, 1, 1::3] = dx[:, 1]
+    B[:, 2, 2::3] = dx[:, 2]
+    B[:, 3, 0::3], B[:, 3, 1::3] = dx[:, 1], dx[:, 0]
+    B[:, 4, 1::3], B[:, 4, 2::3] = dx[:, 2], dx[:, 1]
+    B[:, 5, 0::3], B[:, 5, 2::3] = dx[:, 2], dx[:, 0]
+    return B, detJ
+
+
+def translations_to_six(A3: np.ndarray) -> np.ndarray:
+    """(e, 3nn, 3nn) matrices over the nodes' translations as (e, 6nn, 6nn) over all six
+    components of each node, the rotation rows and columns zero."""
+    e, n3, _ = A3.shape
+    nn = n3 // 3
     idx = (6 * np.arange(nn)[:, None] + np.arange(3)[None]).ravel()
-    K = np.zeros((e, 6 * nn, 6 * nn))
-    M = np.zeros((e, 6 * nn, 6 * nn))
-    K[:, idx[:, None], idx[None, :]] = K3
-    M[:, idx[:, None], idx[None, :]] = M3
-    return K, M
+    A = np.zeros((e, 6 * nn, 6 * nn))
+    A[:, idx[:, None], idx[None, :]] = A3
+    return A
 
 
 # --------------------------------------------------------------------------- shells

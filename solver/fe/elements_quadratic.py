@@ -30,6 +30,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .elements import isotropic_elasticity, solid_strain_matrix, translations_to_six
+
 __all__ = ["hexa20_rule", "penta15_rule", "solid_matrices_q", "tetra10_rule"]
 
 _TET_EDGES = ((0, 1), (1, 2), (2, 0), (0, 3), (1, 3), (2, 3))
@@ -168,28 +170,12 @@ def solid_matrices_q(kind: str, X, E, nu, rho, mass: str = "consistent"):
     if N.shape[1] != nn:
         raise ValueError(f"{kind}: {nn} nodes given, {N.shape[1]} needed")
     E, nu, rho = (np.broadcast_to(np.asarray(a, float), (e,)) for a in (E, nu, rho))
-    lam = E * nu / ((1 + nu) * (1 - 2 * nu))
-    mu = E / (2 * (1 + nu))
-    D = np.zeros((e, 6, 6))
-    D[:, :3, :3] = lam[:, None, None]
-    D[:, [0, 1, 2], [0, 1, 2]] += 2 * mu[:, None]
-    D[:, [3, 4, 5], [3, 4, 5]] = mu[:, None]
+    D = isotropic_elasticity(E, nu)
     K3 = np.zeros((e, 3 * nn, 3 * nn))
     Ms = np.zeros((e, nn, nn))                      # scalar mass, per unit density
     for q in range(len(w)):
-        Jm = np.einsum("ai,eaj->eij", dN[q], X)
-        detJ = np.linalg.det(Jm)
-        if np.any(detJ <= 0):
-            raise ValueError(f"{kind} element with non-positive Jacobian (node order or "
-                             "mid-side node placement)")
-        dx = np.linalg.solve(Jm, np.broadcast_to(dN[q].T, (e, 3, nn)))
-        B = np.zeros((e, 6, 3 * nn))
-        B[:, 0, 0::3] = dx[:, 0]
-        B[:, 1, 1::3] = dx[:, 1]
-        B[:, 2, 2::3] = dx[:, 2]
-        B[:, 3, 0::3], B[:, 3, 1::3] = dx[:, 1], dx[:, 0]
-        B[:, 4, 1::3], B[:, 4, 2::3] = dx[:, 2], dx[:, 1]
-        B[:, 5, 0::3], B[:, 5, 2::3] = dx[:, 2], dx[:, 0]
+        B, detJ = solid_strain_matrix(dN[q], X, f"{kind} element with non-positive Jacobian "
+                                      "(node order or mid-side node placement)")
         wd = w[q] * detJ
         K3 += np.einsum("e,eki,ekl,elj->eij", wd, B, D, B)
         Ms += (rho * wd)[:, None, None] * np.outer(N[q], N[q])[None]
@@ -200,9 +186,4 @@ def solid_matrices_q(kind: str, X, E, nu, rho, mass: str = "consistent"):
     elif mass != "consistent":
         raise ValueError(f"mass must be 'consistent' or 'lumped', got {mass!r}")
     M3 = np.einsum("eab,ij->eaibj", Ms, np.eye(3)).reshape(e, 3 * nn, 3 * nn)
-    idx = (6 * np.arange(nn)[:, None] + np.arange(3)[None]).ravel()
-    K = np.zeros((e, 6 * nn, 6 * nn))
-    M = np.zeros((e, 6 * nn, 6 * nn))
-    K[:, idx[:, None], idx[None, :]] = K3
-    M[:, idx[:, None], idx[None, :]] = M3
-    return K, M
+    return translations_to_six(K3), translations_to_six(M3)

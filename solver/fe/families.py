@@ -32,7 +32,8 @@ from .coords import coord_axes
 from .elements_quadratic import solid_matrices_q
 from .scatter import node_dofs
 
-__all__ = ["FAMILIES", "ElementBatch", "Family", "GatherContext", "family_cards", "mat1"]
+__all__ = ["FAMILIES", "ElementBatch", "Family", "GatherContext", "family_cards", "gather_scalar",
+           "mat1"]
 
 _RECT = ("CORD1R", "CORD2R")
 
@@ -156,9 +157,11 @@ def _by_property(cards):
 
 # --------------------------------------------------------------------------- scalar
 
-def _gather_scalar(ctx: GatherContext, cards, family: str, value) -> list[ElementBatch]:
-    """CELAS1/2, CDAMP1/2: one or two (grid, component) ends in CD components; a batch of
-    two-ended and one of grounded (one-ended) elements."""
+def gather_scalar(ctx: GatherContext, cards, family: str, value,
+                  what: str | None = None) -> list[ElementBatch]:
+    """CELAS1/2, CDAMP1/2, CMASS1/2: one or two (grid, component) ends in CD components; a
+    batch of two-ended and one of grounded (one-ended) elements, ``props["value"]`` the
+    float ``value(card)``; ``what`` (default ``family``) names them in the unknown-grid error."""
     two, one = [], []
     for e in cards:
         ends = []
@@ -180,7 +183,7 @@ def _gather_scalar(ctx: GatherContext, cards, family: str, value) -> list[Elemen
         eids = np.array([r[0] for r in rows])
         grids = np.array([[g for g, _ in r[1]] for r in rows])
         comps = np.array([[c for _, c in r[1]] for r in rows])
-        nodes = ctx.index(grids, family)
+        nodes = ctx.index(grids, what or family)
         out.append(ElementBatch(family, eids, nodes, 6 * nodes + comps,
                                 {"value": np.array([r[2] for r in rows], dtype=float)}, "cd"))
     return out
@@ -194,13 +197,13 @@ def _scalar_matrix(X, props):
 
 
 def _gather_celas(ctx, cards):
-    return _gather_scalar(ctx, cards, "celas",
-                          lambda e: float(e.pid_ref.k) if e.type == "CELAS1" else float(e.k))
+    return gather_scalar(ctx, cards, "celas",
+                         lambda e: float(e.pid_ref.k) if e.type == "CELAS1" else float(e.k))
 
 
 def _gather_cdamp(ctx, cards):
-    return _gather_scalar(ctx, cards, "cdamp",
-                          lambda e: float(e.pid_ref.b) if e.type == "CDAMP1" else float(e.b))
+    return gather_scalar(ctx, cards, "cdamp",
+                         lambda e: float(e.pid_ref.b) if e.type == "CDAMP1" else float(e.b))
 
 
 # --------------------------------------------------------------------------- CBUSH

@@ -71,35 +71,15 @@ def _rod_kernel(X, props, mass):
 
 def _gather_cmass(ctx: GatherContext, cards) -> list[ElementBatch]:
     """CMASS1 (PMASS) / CMASS2: scalar mass on one or between two (grid, component)."""
-    two, one = [], []
-    for e in cards:
-        m = float(e.pid_ref.mass) if e.type == "CMASS1" else float(e.mass)
-        ends = []
-        for g, c in zip(e.nodes, (e.c1, e.c2)):
-            if g in (None, 0):
-                continue
-            if g in ctx.model.spoints:          # scalar point: component 0 or blank
-                c = 1
-            if not c or int(c) == 0:
-                raise ValueError(f"{e.type} {e.eid}: grid {g} needs a component 1..6")
-            ends.append((g, int(c) - 1))
-        if not ends:
-            raise ValueError(f"{e.type} {e.eid}: no grid")
-        (two if len(ends) == 2 else one).append((e.eid, ends, m))
-    out = []
-    for rows in (two, one):
-        if rows:
-            grids = np.array([[g for g, _ in r[1]] for r in rows])
-            comps = np.array([[c for _, c in r[1]] for r in rows])
-            nodes = ctx.index(grids, "CMASS")
-            out.append(_fam().ElementBatch("cmass", np.array([r[0] for r in rows]), nodes,
-                                    6 * nodes + comps,
-                                    {"m": np.array([r[2] for r in rows])}, "cd"))
-    return out
+    return _fam().gather_scalar(ctx, cards, "cmass", _cmass_kg, what="CMASS")
+
+
+def _cmass_kg(e) -> float:
+    return float(e.pid_ref.mass) if e.type == "CMASS1" else float(e.mass)
 
 
 def _cmass_kernel(X, props, mass):
-    return {"M": em.scalar_mass_matrices(props["m"], X.shape[1] == 2)}
+    return {"M": em.scalar_mass_matrices(props["value"], X.shape[1] == 2)}
 
 
 # --------------------------------------------------------------------------- CONM1
