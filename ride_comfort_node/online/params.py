@@ -91,16 +91,19 @@ class NodeParams:
     # are counted (dropped.overload_skipped); False: every state is evaluated in order (a
     # recording that must hold every state; the latency grows under overload)
     newest_state_only: bool = True
-    # --- policy ---------------------------------------------------------------------------
-    max_speed_mps: float = 100.0
-    max_accel_mps2: float = 30.0
-    negative_speed_tolerance_mps: float = 0.05  # -tol <= v < 0 is repaired to 0
-    max_gap_s: float = 1.0  # a longer gap between states resets the estimator
-    backwards_reset_s: float = 1.0  # a jump back in time by more than this resets (bag loop, sim restart)
-    min_interval_s: float = 0.0  # bursts: states closer than this to the last one are dropped
+    # --- policy (the defaults are PolicyConfig's, see the rule table of policy.py) ---------
+    max_speed_mps: float = PolicyConfig.max_speed_mps
+    max_accel_mps2: float = PolicyConfig.max_accel_mps2
+    # -tol <= v < 0 is repaired to 0
+    negative_speed_tolerance_mps: float = PolicyConfig.negative_speed_tolerance_mps
+    max_gap_s: float = PolicyConfig.max_gap_s  # a longer gap between states resets the estimator
+    # a jump back in time by more than this resets (bag loop, sim restart)
+    backwards_reset_s: float = PolicyConfig.backwards_reset_s
+    # bursts: states closer than this to the last one are dropped
+    min_interval_s: float = PolicyConfig.min_interval_s
     # a stamp further than this from the node's clock (system time, /clock with use_sim_time;
-    # the log time in replay) is rejected and counted as stamp_far (policy.py)
-    stamp_tolerance_s: float = 5.0
+    # the log time in replay) is rejected and counted as stamp_far
+    stamp_tolerance_s: float = PolicyConfig.stamp_tolerance_s
     # --- outputs and diagnostics -----------------------------------------------------------
     psd_rate_hz: float = 1.0  # 0 = no PSD output
     # True: also the unstamped std_msgs outputs (Float64 a_w/x|y|z|total, Float64MultiArray
@@ -206,12 +209,8 @@ class NodeParams:
 
     def policy_config(self) -> PolicyConfig:
         """The input policy's thresholds."""
-        return PolicyConfig(
-            max_speed_mps=self.max_speed_mps, max_accel_mps2=self.max_accel_mps2,
-            negative_speed_tolerance_mps=self.negative_speed_tolerance_mps,
-            max_gap_s=self.max_gap_s, backwards_reset_s=self.backwards_reset_s,
-            min_interval_s=self.min_interval_s, stamp_tolerance_s=self.stamp_tolerance_s,
-        )
+        return PolicyConfig(**{f.name: getattr(self, f.name)
+                               for f in dataclasses.fields(PolicyConfig)})
 
     def fusion_filter(self) -> SpeedAccelFilter:
         """A fresh speed/acceleration filter with these noise levels and timeout."""

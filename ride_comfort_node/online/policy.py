@@ -88,7 +88,8 @@ class Decision:
 
 @dataclass
 class PolicyConfig:
-    """Thresholds of the policy (see the module table); defaults match `NodeParams`."""
+    """Thresholds of the policy (see the module table); the node's defaults (`NodeParams` takes
+    its policy parameters, same names, from here)."""
 
     max_speed_mps: float = 100.0
     max_accel_mps2: float = 30.0
