@@ -145,6 +145,10 @@ def hexa20_rule(n: int = 3):
     return N, dN, wt
 
 
+#: the integration rule (shape functions, their derivatives, weights) of each quadratic solid
+_RULES = {"tetra10": tetra10_rule, "hexa20": hexa20_rule, "penta15": penta15_rule}
+
+
 def solid_matrices_q(kind: str, X, E, nu, rho, mass: str = "consistent"):
     """K, M (e, 6nn, 6nn), basic system, of quadratic solids.
 
@@ -159,14 +163,9 @@ def solid_matrices_q(kind: str, X, E, nu, rho, mass: str = "consistent"):
     """
     X = np.asarray(X, dtype=float)
     e, nn, _ = X.shape
-    if kind == "tetra10":
-        N, dN, w = tetra10_rule()
-    elif kind == "hexa20":
-        N, dN, w = hexa20_rule()
-    elif kind == "penta15":
-        N, dN, w = penta15_rule()
-    else:
+    if kind not in _RULES:
         raise ValueError(f"unknown quadratic solid {kind!r}")
+    N, dN, w = _RULES[kind]()
     if N.shape[1] != nn:
         raise ValueError(f"{kind}: {nn} nodes given, {N.shape[1]} needed")
     E, nu, rho = (np.broadcast_to(np.asarray(a, float), (e,)) for a in (E, nu, rho))
