@@ -13,10 +13,13 @@ import os
 import subprocess
 import sys
 import time
+from contextlib import contextmanager
+from pathlib import Path
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 
+from ride_comfort_node.messages.registry import message_class
 from ride_comfort_node.ros.process import domain_for, ros_env, start_node, stop_process, wait_until  # noqa: F401
 
 _OFFSETS = iter(range(1, 10_000))
@@ -113,10 +116,61 @@ class RosTestContext:
         req = ChangeState.Request(transition=Transition(id=transition_id))
         return self.call(ChangeState, f"{node_name}/change_state", req, timeout_s).success
 
+    def wait_for_publishers(self, topics, timeout_s: float = 30.0, log_path=None) -> None:
+        """Spin until every topic of `topics` has a publisher (AssertionError with the text of
+        `log_path`, the node's log, when they do not come)."""
+        up = self.spin_until(lambda: all(self.node.count_publishers(t) > 0 for t in topics),
+                             timeout_s)
+        assert up, Path(log_path).read_text() if log_path else f"no publisher on {topics}"
+
     def close(self) -> None:
         self.executor.shutdown()
         self.node.destroy_node()
         self.rclpy.try_shutdown(context=self.context)
+
+
+@contextmanager
+def node_with_probe(domain_id: int, params: dict, tmp_path, **start):
+    """The node in a child process (log in ``tmp_path / "node.log"``, `start` as for
+    `start_node`) and a probe `RosTestContext` in this one, both on `domain_id`; yields
+    ``(node, probe)``. On leaving, the probe is closed and the node stopped with SIGTERM; when
+    the body succeeded, the node must then exit with 0 (AssertionError with its log)."""
+    log = Path(tmp_path) / "node.log"
+    node = start_node(domain_id, params, log_path=str(log), **start)
+    ros = RosTestContext(domain_id)
+    try:
+        yield node, ros
+    finally:
+        ros.close()
+        rc = stop_process(node)
+    assert rc == 0, f"node exit {rc} (SIGTERM must stop it cleanly): " + log.read_text()
+
+
+@contextmanager
+def play_log(domain_id: int, log, rate: float, wait_s: float | None = 30.0):
+    """``ride-comfort play LOG --rate RATE --clock [--wait WAIT_S]`` in a child process on
+    `domain_id` (the log's time on /clock); yields the process, killed on leaving if it still
+    runs. ``--wait``: on a loaded machine discovery of the node can take longer than play's
+    default 2 s."""
+    cmd = [sys.executable, "-m", "ride_comfort_node.cli", "play", str(log), "--rate", str(rate),
+           "--clock", *(["--wait", str(wait_s)] if wait_s is not None else [])]
+    player = subprocess.Popen(cmd, env=ros_env(domain_id), stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, text=True)
+    try:
+        yield player
+    finally:
+        if player.poll() is None:
+            player.kill()
+
+
+def player_done(ros: RosTestContext, player: subprocess.Popen, done=lambda: True,
+                timeout_s: float = 60.0, settle_s: float = 0.5) -> None:
+    """Spin until `done()` holds and `player` has exited, `settle_s` more for the last
+    messages; then the player must have succeeded (exit 0, AssertionError with its output)."""
+    assert ros.spin_until(lambda: done() and player.poll() is not None, timeout_s), (
+        done(), player.poll())
+    ros.spin(settle_s)
+    assert player.returncode == 0, player.stdout.read()
 
 
 def diag_values(arr, name: str) -> tuple[int, str, dict] | None:
@@ -159,8 +213,6 @@ def player_main(spec_path: str) -> int:
     "period_s": float, "reliable": bool}; sample k of every stream, then sleep period_s."""
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-
-    from ride_comfort_node.messages.registry import message_class
 
     with open(spec_path) as f:
         spec = json.load(f)

@@ -28,7 +28,10 @@ from pathlib import Path
 
 import pytest
 import yaml
+from ros_helpers import RosTestContext, new_domain, ros_env, stop_process
 
+from ride_comfort_node.cli import build_parser
+from ride_comfort_node.messages.registry import ACCEL_TYPES, SPEED_TYPES
 from ride_comfort_node.online.params import NodeParams, defaults
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -60,8 +63,6 @@ def _imported_ros_packages() -> set[str]:
 def test_package_xml_is_valid_format_3_and_declares_what_the_code_uses():
     pytest.importorskip("catkin_pkg")  # installed with colcon-common-extensions (test extra)
     from catkin_pkg.package import parse_package
-
-    from ride_comfort_node.messages.registry import ACCEL_TYPES, SPEED_TYPES
 
     pkg = parse_package(str(ROOT / "package.xml"))
     pkg.validate()  # raises InvalidPackage with the reason
@@ -251,8 +252,6 @@ def _check_node(node, ev: _Evaluator) -> dict:
 
 
 def test_launch_files_name_only_what_the_package_installs_and_the_node_declares(monkeypatch):
-    from ride_comfort_node.cli import build_parser
-
     installed = _installed_files(monkeypatch)
     scripts = _pyproject()["project"]["scripts"]  # setup.cfg installs them in lib/<package>
     launch_files = sorted((ROOT / "launch").glob("*.launch.py"))
@@ -318,7 +317,6 @@ def test_colcon_builds_the_package_and_the_installed_executable_runs_the_node(tm
         # the test extra installs it: under CI a missing colcon is a failure, not a skip
         assert not os.environ.get("CI"), "colcon missing from the test environment"
         pytest.skip("colcon not installed (test extra: colcon-common-extensions)")
-    from ros_helpers import RosTestContext, new_domain, ros_env, stop_process
 
     ws = tmp_path / "ws"
     src = ws / "src" / "ride_comfort"

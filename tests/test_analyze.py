@@ -8,7 +8,7 @@ from ride_comfort_node.cli import main
 from solver import pem
 from solver.modal import build_table
 from solver.models import load_model
-from solver.profile import load_profile_csv
+from solver.profile import SpeedProfile, load_profile_csv
 from solver.road import Road
 
 
@@ -27,7 +27,6 @@ def test_analyze_csv_writes_what_the_engine_computes(tmp_path):
     # independent of the CLI plumbing: the engine on the same resampled profile
     prof = load_profile_csv(csv)
     t = np.arange(0.0, 8.0 + 1e-9, 0.1)
-    from solver.profile import SpeedProfile
 
     prof = SpeedProfile(t, np.interp(t, prof.t_s, prof.v_mps), np.interp(t, prof.t_s, prof.a_mps2))
     road = Road.from_class("C")

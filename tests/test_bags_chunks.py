@@ -9,7 +9,7 @@ import pytest
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
-from ride_comfort_node.recording.drivelog import iter_raw
+from ride_comfort_node.recording.drivelog import iter_raw, read_drive_log
 from ride_comfort_node.recording.mcap_copy import ChunkSpan, copy_mcap
 
 BAGS = Path(__file__).resolve().parents[1] / "bags"
@@ -113,8 +113,6 @@ def test_chunk_span_rule():
 def test_damaged_first_chunk_loses_its_messages_only(tmp_path):
     """The first chunk holds the channel definitions; when it fails its CRC, the summary's copy
     of them lets the later chunks be read (only the first chunk's messages are lost)."""
-    from ride_comfort_node.recording.drivelog import read_drive_log
-
     src = BAGS / "paper_accel_0_30.mcap"
     with open(src, "rb") as fh:
         summary = make_reader(fh).get_summary()

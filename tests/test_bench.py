@@ -8,8 +8,12 @@ import json
 import numpy as np
 import pytest
 
+import ride_comfort_node
 from ride_comfort_node.bench import config, machine, markdown, rates, suite, tables, timing
 from ride_comfort_node.cli import main
+from solver.estimator import Estimator, EstimatorConfig
+from solver.road import Road
+from solver.weighting import weighting
 
 SUBSET = ("gemm", "estimator/quasi-stationary/7dof/N256", "estimator/evolutionary/7dof/N256",
           "frf/60-mode/F512/1-thread", "build/lumped", "batch")
@@ -63,8 +67,6 @@ def test_machine_info_matches_the_machine(quick_result):
 
     import scipy
 
-    import ride_comfort_node
-
     m = quick_result["machine"]
     assert (m["cores"], m["python"], m["numpy"], m["scipy"]) == (
         os.cpu_count(), platform.python_version(), np.__version__, scipy.__version__)
@@ -113,10 +115,6 @@ def test_work_count_follows_the_table_and_weighting_shapes():
     """Independent count: pairs = half the table's complex poles (plus half of each distinct
     ISO weighting's in the evolutionary form, none in the quasi-stationary one, where |W|²
     multiplies), O outputs x I = 4 road inputs x J = 2 pseudo-excitations, N = grid size."""
-    from solver.estimator import Estimator, EstimatorConfig
-    from solver.road import Road
-    from solver.weighting import weighting
-
     table = tables.seven_dof_table()
     metas = {o["name"]: o for o in table.outputs}
     n_complex = int(np.sum(np.abs(table.poles.imag) > 0))

@@ -6,6 +6,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ride_comfort_node.cli import main
+from ride_comfort_node.recording.replay import replay
+
 pytest.importorskip("rclpy")
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(180)]
@@ -15,9 +18,6 @@ BAGS = Path(__file__).resolve().parents[1] / "bags"
 def test_demo_records_what_the_node_computed(tmp_path):
     import rerun.chunk as rc
     from rosbags.highlevel import AnyReader
-
-    from ride_comfort_node.cli import main
-    from ride_comfort_node.recording.replay import replay
 
     log = BAGS / "hard_braking_autoware.mcap"
     assert main(["demo", str(log), "--out", str(tmp_path), "--rate", "4"]) == 0
@@ -60,8 +60,6 @@ def test_demo_uses_the_acceleration_of_a_carla_style_log(tmp_path, capsys):
     is the reference."""
     import rerun.chunk as rc
     from rosbags.highlevel import AnyReader
-
-    from ride_comfort_node.cli import main
 
     log = BAGS / "paper_accel_0_30.mcap"
     assert main(["demo", str(log), "--out", str(tmp_path), "--rate", "4"]) == 0

@@ -20,6 +20,7 @@ from solver.fe.deck import read_deck
 from solver.fe.eigen import solve_modes
 from solver.fe.laminate import Ply, laminate, q_orthotropic
 from solver.fe.sol103 import requested_band, solve_requested_modes
+from solver.fe.weight import weight_summary
 
 DATA = Path(__file__).parent / "data" / "fe" / "vendor"
 
@@ -187,7 +188,6 @@ ENDDATA
     w2 = np.sort(np.linalg.eigvals(np.linalg.solve(M, K)).real)
     f = solve_modes(fe.K, fe.M, fmax_hz=100.0).freq_hz
     assert np.allclose(f, np.sqrt(w2) / (2 * np.pi), rtol=1e-10)
-    from solver.fe.weight import weight_summary
 
     w = weight_summary(fe.M_all, fe.xyz, fe.beta, fe.grid_ids, 0, 1.0, fe.info["spoints"])
     assert np.allclose(w.mass, 7.0)                               # the CONM2 only
@@ -459,7 +459,6 @@ EIGRL,1,,,4
     f0 = solve_requested_modes(*(lambda fe: (fe.K, fe.M))(assemble(d0)),
                                requested_band(d0.eigen)).freq_hz
     fe = assemble(d1)
-    from solver.fe.weight import weight_summary
 
     w = weight_summary(fe.M_all, fe.xyz, fe.beta, fe.grid_ids, 0)
     area = 0.4 * 0.4
@@ -510,7 +509,6 @@ def test_conm2_conm1_in_a_cylindrical_cid(tmp_path):
     cells = [repr(float(M6[i, j])) for i in range(6) for j in range(i + 1)]
     conm1 = head + "CONM1,1,1,3," + ",".join(cells[:5]) + "\n," + ",".join(cells[5:13]) + \
         "\n," + ",".join(cells[13:21]) + "\nENDDATA\n"
-    from solver.fe.weight import weight_summary
 
     mo = []
     for name, text in (("cyl", cyl), ("rect", rect), ("conm1", conm1)):

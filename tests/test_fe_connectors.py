@@ -12,7 +12,7 @@ import pytest
 import scipy.sparse as sp
 
 from solver.fe.assemble import assemble
-from solver.fe.deck import read_deck
+from solver.fe.deck import DeckError, read_deck
 from solver.fe.sol103 import requested_band, solve_requested_modes
 
 
@@ -233,8 +233,6 @@ def test_cweld_in_a_pynastran_model_is_refused(tmp_path):
     """A pyNastran BDF object cannot carry a CWELD (1.3.4 does not parse it): one line
     asking for the deck's file, rather than a joint silently left out."""
     from pyNastran.bdf.bdf import BDF
-
-    from solver.fe.deck import DeckError
 
     model = BDF(debug=None)
     model.read_bdf(str(_align_deck(tmp_path / "w.bdf", "free")), xref=False)

@@ -14,6 +14,7 @@ import pytest
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from ride_comfort_node.bench.fe_scaling import exponents, extrapolate, stage_table
 from solver.fe.eigen import (
     block_lanczos,
     default_shift,
@@ -156,8 +157,6 @@ def test_fe_table_json_stages_and_too_large_exit_2(tmp_path):
 
 def test_stage_table_extrapolates_each_stage_by_its_own_power_law():
     """Rows following exact power laws (closed form) are extrapolated exactly."""
-    from ride_comfort_node.bench.fe_scaling import exponents, extrapolate, stage_table
-
     law = {"assemble_s": (2.0, 1.0), "factor_s": (0.5, 1.5), "lanczos_s": (3.0, 1.1),
            "reduce_s": (0.1, 1.0)}
 

@@ -19,6 +19,7 @@ from pyNastran.bdf.bdf import BDF
 
 from solver.fe import elements as el
 from solver.fe.assemble import assemble
+from solver.fe.eigen import solve_modes
 from solver.fe.reduce import rigid_vectors
 
 E, NU, RHO = 70e9, 0.33, 2700.0
@@ -357,8 +358,6 @@ def test_tria_nafems_fv12_free_plate(tmp_path):
     meshed with 12 x 12 quads each split into two CTRIA3, assembled from a BDF. Reference
     modes 4-9 (thin-plate theory): 1.622, 2.360, 2.922, 4.233, 4.233, 7.416 Hz; consistent
     mass; tolerance 2 %."""
-    from solver.fe.eigen import solve_modes
-
     n, L = 12, 10.0
     b = BDF(debug=None)
     for j in range(n + 1):

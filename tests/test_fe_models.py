@@ -11,6 +11,9 @@ import pytest
 import scipy.linalg as sla
 
 from solver.fe import generator as gen
+from solver.fe.assemble import assemble
+from solver.fe.eigen import solve_modes
+from solver.models import load_model
 
 DATA = Path(gen.__file__).resolve().parent.parent / "data"
 FE_DIR = DATA / "fe"
@@ -40,8 +43,6 @@ def _tolerance(e_pa=9e14, box=(0.2, 0.2, 0.01, 0.01)):
 
 
 def _fe_7dof(path):
-    from solver.fe.assemble import assemble
-
     return assemble(path, prescribed=[(31 + i, 3) for i in range(4)])
 
 
@@ -56,8 +57,6 @@ def _condensed_frequencies(fe):
 
 
 def _lumped():
-    from solver.models import load_model
-
     return load_model("full_car_7dof")
 
 
@@ -203,9 +202,6 @@ def test_bundled_vehicle_is_small_and_has_the_design_mass():
 
 @pytest.fixture(scope="module")
 def vehicle_modes():
-    from solver.fe.assemble import assemble
-    from solver.fe.eigen import solve_modes
-
     deck = gen.generate_vehicle(5.0)
     fe = assemble(FE_DIR / "full_vehicle.bdf",
                   prescribed=[(deck.params["grid_base"] + 31 + k, 3) for k in range(4)])

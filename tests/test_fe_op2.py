@@ -18,11 +18,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ride_comfort_node.cli import main
 from solver.fe.assemble import assemble
 from solver.fe.eigen import solve_modes
 from solver.fe.op2_import import model_from_op2, read_op2_modes, table_from_op2
 from solver.fe.reduce import load_declaration, prescribed_dofs, table_from_bdf
+from solver.modal import build_table
 from solver.models import G_STANDARD, quarter_car
+from solver.table import load
 
 QC_BDF = Path("tests/data/fe/quarter_car.bdf")
 QC_DECL = Path("tests/data/fe/quarter_car.fe.toml")
@@ -130,7 +133,6 @@ def test_quarter_car_op2_without_bdf_equals_lumped(tmp_path):
             "dampers": [{"grid": 1, "component": 3, "grid2": 2, "c_Ns_per_m": 1500.0}],
             "outputs": load_declaration(QC_DECL)["outputs"]}
     model, _ = model_from_op2(p, decl)
-    from solver.modal import build_table
 
     t = build_table(model, band_hz=(0.05, 50.0), residual=False)
     lumped = quarter_car({"sprung_mass_kg": 400.0, "unsprung_mass_kg": 40.0,
@@ -209,7 +211,6 @@ def test_modal_damping_ratio_sets_pole_damping(tmp_path):
     decl = {"contacts": [{"name": "LF", "grid": 2, "k_t_N_per_m": 2e5, "static_load_N": 1.0,
                           "x_m": 0.0, "y_m": 0.0}],
             "outputs": [{"name": "body.z", "quantity": "acceleration", "grid": 1}]}
-    from solver.modal import build_table
 
     model, _ = model_from_op2(p, decl, modal_damping_ratio=0.05)
     t = build_table(model, band_hz=None, residual=False)
@@ -220,9 +221,6 @@ def test_modal_damping_ratio_sets_pole_damping(tmp_path):
 
 
 def test_cli_fe_import_op2(tmp_path, capsys):
-    from ride_comfort_node.cli import main
-    from solver.table import load
-
     p = tmp_path / "qc.op2"
     _op2_of_bdf(QC_BDF, QC_DECL, p)
     out = tmp_path / "t.npz"

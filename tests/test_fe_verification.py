@@ -11,6 +11,9 @@ from pyNastran.bdf.bdf import BDF
 
 from solver.fe.assemble import assemble
 from solver.fe.eigen import solve_modes
+from solver.fe.reduce import model_from_bdf
+from solver.modal import build_table
+from solver.models import quarter_car
 
 
 def _report(case, f, ref):
@@ -99,10 +102,6 @@ def test_quarter_car_bdf_matches_lumped_model():
     """tests/data/fe/quarter_car.bdf (CONM2, CBUSH K3/B3, CELAS2/CDAMP2 tyre to an SPC'd road
     grid) reduced to modal coordinates: FRFs of body acceleration, suspension deflection and
     tyre force against the lumped 2-DOF model of solver.models (direct solve)."""
-    from solver.fe.reduce import model_from_bdf
-    from solver.modal import build_table
-    from solver.models import quarter_car
-
     model, _, modes = model_from_bdf("tests/data/fe/quarter_car.bdf", fmax_hz=100.0)
     lumped = quarter_car({"sprung_mass_kg": 400.0, "unsprung_mass_kg": 40.0,
                           "suspension_stiffness_N_per_m": 2e4,

@@ -19,13 +19,21 @@ import pytest
 pytest.importorskip("distributed")
 pq = pytest.importorskip("pyarrow.parquet")
 
+from ride_comfort_node.cli import main
+from ride_comfort_node.messages.cdr import typestore
+from ride_comfort_node.online.engine import build_estimator
 from ride_comfort_node.recording.fleet import (
+    QUIET_WORKER_CONFIG,
     FleetConfig,
     FleetError,
+    _warm_up,
     content_hash,
     expand_logs,
     run_fleet,
 )
+from ride_comfort_node.recording.fleet_report import fleet_report
+from ride_comfort_node.recording.mcap_sink import McapSink
+from ride_comfort_node.recording.replay import replay
 from ride_comfort_node.sim.cycles import write_simulated_log
 
 BAGS = Path(__file__).resolve().parents[1] / "bags"
@@ -42,9 +50,6 @@ QS = FleetConfig(method="quasi-stationary")  # v0 m/s, a m/s^2, duration s of th
 
 def _ramp_log(path: Path) -> Path:
     """v = v0 + a t exactly, TwistStamped 10 Hz + AccelStamped 20 Hz, written by McapSink."""
-    from ride_comfort_node.messages.cdr import typestore
-    from ride_comfort_node.recording.mcap_sink import McapSink
-
     T = typestore().types
     v0, a, dur = RAMP
     t0 = 1_700_000_000 * 10**9
@@ -75,8 +80,6 @@ def _ramp_log(path: Path) -> Path:
 
 
 def _no_speed_log(path: Path) -> Path:
-    from ride_comfort_node.recording.mcap_sink import McapSink
-
     with McapSink(path, psd_period_s=None) as sink:
         for k in range(20):
             sink.write_input("/chatter", "std_msgs/msg/String", 10**18 + k * 10**8, {"data": "hi"})
@@ -121,7 +124,6 @@ def _sumo_logs(folder: Path) -> None:
         import libsumo  # noqa: F401
     except ImportError:
         return
-    from ride_comfort_node.cli import main
 
     assert main(["sim", "sumo", "--out", str(folder), "--vehicles", "3", "--duration", "30",
                  "--grid", "3", "--seed", "3"]) == 0
@@ -133,8 +135,6 @@ def client():
     processes are covered by the `dask worker` test and the CLI test's embedded cluster)."""
     import dask
     from distributed import Client, LocalCluster
-
-    from ride_comfort_node.recording.fleet import QUIET_WORKER_CONFIG
 
     with dask.config.set(QUIET_WORKER_CONFIG), \
             LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
@@ -153,8 +153,6 @@ def local_run(logs, client, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def engine():
-    from ride_comfort_node.online.engine import build_estimator
-
     return build_estimator(QS.params())
 
 
@@ -215,8 +213,6 @@ def test_rows_equal_direct_replay(logs, local_run, engine):
     """Every good row against `replay()` of the same log in this process, 1e-9; the series
     dataset against the replay's time histories; the band shares recomputed interval by
     interval from the ISO limits."""
-    from ride_comfort_node.recording.replay import replay
-
     rows = local_run["rows"]
     params = QS.params()
     assert local_run["run"].done == len(logs["good"]) + len(logs["bad"])
@@ -255,8 +251,6 @@ def test_rows_equal_direct_replay(logs, local_run, engine):
 
 def test_row_equals_the_replay_command(local_run, capsys):
     """The `ride-comfort replay --json` output of one log, field by field."""
-    from ride_comfort_node.cli import main
-
     row = local_run["rows"]["paper.mcap"]
     assert main(["replay", row["path"], "--method", QS.method, "--json", "--no-progress"]) == 0
     ref = json.loads(capsys.readouterr().out)
@@ -345,6 +339,24 @@ def _wait_file(path: Path, timeout: float = 60.0) -> None:
         time.sleep(0.1)
 
 
+def _start_scheduler(procs: list, tmp_path: Path) -> Path:
+    """`dask scheduler` on 127.0.0.1 (port chosen by the OS), appended to `procs`; returns its
+    scheduler file once written."""
+    sched_file = tmp_path / "scheduler.json"
+    procs.append(_start([str(DASK), "scheduler", "--host", "127.0.0.1", "--port", "0",
+                         "--no-dashboard", "--scheduler-file", str(sched_file)],
+                        tmp_path / "scheduler.log"))
+    _wait_file(sched_file)
+    return sched_file
+
+
+def _start_worker(procs: list, sched_file: Path, log: Path, *extra: str) -> None:
+    """A one-thread `dask worker` (no nanny) of that scheduler, appended to `procs`."""
+    procs.append(_start([str(DASK), "worker", "--scheduler-file", str(sched_file),
+                         "--host", "127.0.0.1", "--nthreads", "1", "--no-nanny",
+                         "--no-dashboard", *extra], log))
+
+
 def _stop(procs) -> None:
     """SIGTERM the started Dask processes (newest first), SIGKILL any still alive after 15 s."""
     for p in procs[::-1]:
@@ -364,17 +376,11 @@ def test_dask_scheduler_and_workers_kill_one_mid_run(logs, local_run, tmp_path):
     local cluster's."""
     from distributed import Client
 
-    sched_file = tmp_path / "scheduler.json"
     procs = []
     try:
-        procs.append(_start([str(DASK), "scheduler", "--host", "127.0.0.1", "--port", "0",
-                             "--no-dashboard", "--scheduler-file", str(sched_file)],
-                            tmp_path / "scheduler.log"))
-        _wait_file(sched_file)
+        sched_file = _start_scheduler(procs, tmp_path)
         for k in range(2):
-            procs.append(_start([str(DASK), "worker", "--scheduler-file", str(sched_file),
-                                 "--host", "127.0.0.1", "--nthreads", "1", "--no-nanny",
-                                 "--no-dashboard", "--name", f"w{k}"], tmp_path / f"worker{k}.log"))
+            _start_worker(procs, sched_file, tmp_path / f"worker{k}.log", "--name", f"w{k}")
         addr = json.loads(sched_file.read_text())["address"]
         assert addr.startswith("tcp://127.0.0.1:")
         with Client(addr, timeout="30s") as watcher:
@@ -456,8 +462,6 @@ def test_sigint_leaves_a_valid_parquet_and_resume_completes(logs, client, tmp_pa
 
 
 def test_cli_errors_are_one_line(tmp_path, capsys):
-    from ride_comfort_node.cli import main
-
     assert main(["fleet", str(tmp_path / "nope.mcap"), "--out", str(tmp_path / "r.parquet")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "does not exist" in err
@@ -469,8 +473,6 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
 
 def test_fleet_report(local_run, tmp_path):
     import matplotlib.image as mpimg
-
-    from ride_comfort_node.recording.fleet_report import fleet_report
 
     written = fleet_report(local_run["out"] / "results.parquet", tmp_path / "rep", worst=3)
     names = {p.name for p in written}
@@ -495,8 +497,6 @@ def test_fleet_report(local_run, tmp_path):
 def test_a_scheduler_without_workers_is_a_one_line_error():
     from distributed import Client, LocalCluster
 
-    from ride_comfort_node.recording.fleet import _warm_up
-
     with LocalCluster(n_workers=0, processes=False, dashboard_address="127.0.0.1:0") as cluster, \
             Client(cluster) as c:
         with pytest.raises(FleetError, match="has no worker after 1 s"):
@@ -510,17 +510,10 @@ def test_a_worker_of_another_version_is_refused(tmp_path):
 
     preload = tmp_path / "other_version.py"
     preload.write_text("import solver\nsolver.__version__ = '0.0.0+other'\n")
-    sched_file = tmp_path / "scheduler.json"
     procs = []
     try:
-        procs.append(_start([str(DASK), "scheduler", "--host", "127.0.0.1", "--port", "0",
-                             "--no-dashboard", "--scheduler-file", str(sched_file)],
-                            tmp_path / "scheduler.log"))
-        _wait_file(sched_file)
-        procs.append(_start([str(DASK), "worker", "--scheduler-file", str(sched_file),
-                             "--host", "127.0.0.1", "--nthreads", "1", "--no-nanny",
-                             "--no-dashboard", "--preload", str(preload)],
-                            tmp_path / "worker.log"))
+        sched_file = _start_scheduler(procs, tmp_path)
+        _start_worker(procs, sched_file, tmp_path / "worker.log", "--preload", str(preload))
         addr = json.loads(sched_file.read_text())["address"]
         with Client(addr, timeout="30s") as c:
             c.wait_for_workers(1, timeout=60)
@@ -536,6 +529,4 @@ def test_a_worker_of_another_version_is_refused(tmp_path):
 
 
 def _warm_up_only(client):
-    from ride_comfort_node.recording.fleet import _warm_up
-
     _warm_up(client, FleetConfig(), wait_s=30.0)

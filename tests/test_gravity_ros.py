@@ -9,16 +9,17 @@ from the compensated one, so the agreement below is not that of two runs that ig
 """
 
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 pytest.importorskip("rclpy")
-from ros_helpers import RosTestContext, new_domain, ros_env, start_node, stop_process
+from ros_helpers import new_domain, node_with_probe, play_log, player_done
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
+
+from ride_comfort_node.online.params import NodeParams
+from ride_comfort_node.recording.replay import replay
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(150)]
 G = 9.80665
@@ -69,9 +70,6 @@ def test_node_and_replay_agree_with_imu_gravity_compensation(tmp_path):
     from rosgraph_msgs.msg import Clock  # noqa: F401 - the ROS message packages are there
     from std_msgs.msg import Float64
 
-    from ride_comfort_node.online.params import NodeParams
-    from ride_comfort_node.recording.replay import replay
-
     log = tmp_path / "grade"
     _write_grade_log(log)
     params = {"speed_topic": "/vehicle/twist", "speed_type": "geometry_msgs/msg/TwistStamped",
@@ -90,30 +88,15 @@ def test_node_and_replay_agree_with_imu_gravity_compensation(tmp_path):
     domain = new_domain()
     # the node on sim time from play's /clock: its receive times are the log times, as in the
     # replay (the pipeline compares the two inputs' receive-time lags)
-    node = start_node(domain, params | {"use_sim_time": True}, log_path=str(tmp_path / "node.log"))
-    ros = RosTestContext(domain)
-    player = None
-    try:
+    with node_with_probe(domain, params | {"use_sim_time": True}, tmp_path) as (node, ros):
         total = ros.collect(Float64, "/ride_comfort/driver_seat/a_w/total")
-        assert ros.spin_until(
-            lambda: ros.node.count_publishers("/ride_comfort/driver_seat/a_w/total") > 0, 30.0
-        ), (tmp_path / "node.log").read_text()
-        player = subprocess.Popen(
-            [sys.executable, "-m", "ride_comfort_node.cli", "play", str(log), "--rate", "4",
-             "--clock", "--wait", "30"], env=ros_env(domain), stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT, text=True)
-        assert ros.spin_until(lambda: len(total) >= n and player.poll() is not None, 90.0), (
-            len(total), n, player.poll())
-        ros.spin(0.5)
-        assert player.returncode == 0, player.stdout.read()
+        ros.wait_for_publishers(["/ride_comfort/driver_seat/a_w/total"],
+                                log_path=tmp_path / "node.log")
+        with play_log(domain, log, rate=4) as player:
+            player_done(ros, player, lambda: len(total) >= n, 90.0)
         got = np.array([m.data for m in total])
         assert got.size == n
         # equal stamps of speed and Imu can arrive in either order over DDS, which moves the
         # acceleration held at a state by one sample: 1e-4 relative, far below the 1e-3 the
         # compensation makes
         np.testing.assert_allclose(got, off.a_v["driver_seat"], rtol=1e-4, atol=1e-9)
-    finally:
-        if player is not None and player.poll() is None:
-            player.kill()
-        ros.close()
-        assert stop_process(node) == 0

@@ -23,7 +23,8 @@ from solver.estimator import Estimator, EstimatorConfig
 from solver.modal import build_table
 from solver.models import load_model
 from solver.road import Road
-from solver.table import default_table_path, load
+from solver.table import TabulatedTable, default_table_path, load
+from solver.weighting import weighting
 
 numba_only = pytest.mark.skipif(kernels.NUMBA is None, reason="numba not installed")
 
@@ -62,8 +63,6 @@ def test_compiled_kernel_equals_numpy_path(table, method):
 
 @numba_only
 def test_compiled_kernel_equals_numpy_path_for_a_tabulated_table():
-    from solver.table import TabulatedTable
-
     sub = load_model("full_car_7dof").select(["driver_seat.z", "driver_seat.x"])
     grid = np.linspace(0.0, 40.0, 161)
     tab = TabulatedTable(sub.input_names, sub.input_positions_m,
@@ -97,8 +96,6 @@ def test_compiled_kernel_equals_numpy_path_for_one_road_input(method):
 
 def test_quasi_stationary_weighting_is_exact_near_standstill(table):
     """At 1 mm/s all of f = v·n lies below 3 mHz, deep in the high-pass of Wk/Wd."""
-    from solver.weighting import weighting
-
     road = Road.from_class("B")
     v = 1e-3
     names = ["driver_seat.z", "driver_seat.x"]

@@ -15,25 +15,22 @@ import pytest
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
+from ride_comfort_node.online.engine import build_estimator
+from ride_comfort_node.online.params import NodeParams
 from ride_comfort_node.recording.drivelog import ReadReport, iter_raw
 from ride_comfort_node.recording.mcap_sink import McapSink
+from ride_comfort_node.recording.replay import replay
 
 BAGS = Path(__file__).resolve().parents[1] / "bags"
 
 
 @pytest.fixture(scope="module")
 def engine():
-    from ride_comfort_node.online.engine import build_estimator
-    from ride_comfort_node.online.params import NodeParams
-
     return build_estimator(NodeParams())
 
 
 @pytest.fixture(scope="module")
 def run(engine, tmp_path_factory):
-    from ride_comfort_node.online.params import NodeParams
-    from ride_comfort_node.recording.replay import replay
-
     out = tmp_path_factory.mktemp("mcap") / "run.mcap"
     res = replay(BAGS / "paper_accel_0_30.mcap", engine=engine, out_mcap=out,
                  params=NodeParams(psd_rate_hz=1000.0))

@@ -11,6 +11,7 @@ import yaml
 from ride_comfort_node.online import diagnostics as diag
 from ride_comfort_node.online.params import ESTIMATOR_KEYS, READ_ONLY, NodeParams, defaults
 from ride_comfort_node.online.pipeline import Pipeline
+from solver.estimator import Metrics
 
 PARAMS_YAML = os.path.join(os.path.dirname(__file__), "..", "ride_comfort_node", "config",
                            "params.yaml")
@@ -64,8 +65,6 @@ def _by_name(statuses):
 
 class Const:
     def update(self, t, v, a):
-        from solver.estimator import Metrics
-
         return Metrics(t, v, a, {"driver_seat": {"z": 0.4}}, {"driver_seat": 0.4},
                        {"driver_seat": "a little uncomfortable"}, None)
 

@@ -7,18 +7,18 @@ import math
 import numpy as np
 import pytest
 
+from ride_comfort_node.online.diagnostics import WARN, DiagnosticsBuilder, Snapshot
 from ride_comfort_node.online.engine import build_estimator
 from ride_comfort_node.online.fusion import SpeedAccelFilter
 from ride_comfort_node.online.params import NodeParams
 from ride_comfort_node.online.pipeline import Pipeline, RateMeter, percentile
 from ride_comfort_node.online.policy import PolicyConfig
+from solver.modal import build_table
+from solver.models import load_model
 
 
 @pytest.fixture(scope="module")
 def table():
-    from solver.modal import build_table
-    from solver.models import load_model
-
     return build_table(load_model("full_car_7dof"))
 
 
@@ -107,8 +107,6 @@ def test_mixed_clocks_are_detected_and_the_acceleration_is_used(table):
     """A speed timed on receipt (2026) beside an Imu keeping a log's stamps (2024, ~6.3e7 s
     earlier), as the demo played them: the acceleration must reach the estimator, and the
     offset must be reported. Reference: the same samples with both inputs on one clock."""
-    from ride_comfort_node.online.diagnostics import WARN, DiagnosticsBuilder, Snapshot
-
     offset = 63_072_000.0  # two years, s
     t0 = 1.8e9
     mixed = Pipeline(_engine(table).estimator, fusion=SpeedAccelFilter(accel_timeout_s=0.2))

@@ -19,10 +19,15 @@ from ros_helpers import (
     RosTestContext,
     diag_values,
     new_domain,
+    node_with_probe,
     start_node,
     start_player,
     stop_process,
 )
+
+from ride_comfort_node.online.engine import build_estimator
+from ride_comfort_node.online.params import NodeParams
+from ride_comfort_node.ros.process import node_command, ros_env
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
 
@@ -38,9 +43,6 @@ def _profile(n: int, dt: float):
 def test_e2e_matches_offline_estimator(tmp_path):
     from std_msgs.msg import Float64, Float64MultiArray
 
-    from ride_comfort_node.online.engine import build_estimator
-    from ride_comfort_node.online.params import NodeParams
-
     domain = new_domain()
     params = {"speed_topic": "/veh/speed", "speed_type": "geometry_msgs/msg/TwistStamped",
               "accel_topic": "/veh/accel", "accel_type": "geometry_msgs/msg/AccelStamped",
@@ -49,9 +51,7 @@ def test_e2e_matches_offline_estimator(tmp_path):
               # stamps of a synthetic clock (t = 100 s), not the node's: the tolerance rule
               # itself is tested in tests/test_stamps_ros.py
               "stamp_tolerance_s": 1e10}
-    node = start_node(domain, params, log_path=str(tmp_path / "node.log"))
-    ros = RosTestContext(domain)
-    try:
+    with node_with_probe(domain, params, tmp_path) as (node, ros):
         engine = build_estimator(NodeParams(**params).validate())  # same table as the node
         seats = engine.estimator.seats
         # a seat publishes only the axes the table has for it, and always the total
@@ -81,10 +81,6 @@ def test_e2e_matches_offline_estimator(tmp_path):
         ros.spin(0.3)
         assert player.wait(timeout=20) == 0
         assert node.poll() is None, "node died"
-    finally:
-        ros.close()
-        rc = stop_process(node)
-    assert rc == 0, "node did not shut down cleanly on SIGTERM"
 
     # the processed states are the played speed samples (σ_v = 0: speed taken as exact) with
     # the acceleration of the latest fresh accel sample (same stamp or one period before)
@@ -205,8 +201,6 @@ def test_bad_inputs_missing_table_wrong_type_and_parameters(tmp_path):
 def test_invalid_startup_parameter_exits_with_reason(tmp_path):
     import subprocess
 
-    from ride_comfort_node.ros.process import node_command, ros_env
-
     out = subprocess.run(node_command({"method": "magic"}), env=ros_env(new_domain()),
                          capture_output=True, text=True, timeout=60, check=False)
     assert out.returncode == 2 and "method must be one of" in out.stderr
@@ -225,18 +219,12 @@ def test_params_file_is_accepted(tmp_path):
     path = os.path.join(os.path.dirname(__file__), "..", "ride_comfort_node", "config",
                         "params.yaml")
     domain = new_domain()
-    node = start_node(domain, {"n_frequencies": 16, "no_such_parameter": 3}, params_file=path,
-                      log_path=str(tmp_path / "node.log"))
-    ros = RosTestContext(domain)
-    try:
+    params = {"n_frequencies": 16, "no_such_parameter": 3}
+    with node_with_probe(domain, params, tmp_path, params_file=path) as (node, ros):
         diags = ros.collect(DiagnosticArray, "/diagnostics")
         assert ros.spin_until(lambda: bool(diags), 30.0), (tmp_path / "node.log").read_text()
         names = {s.name for s in diags[-1].status}
         assert {"ride_comfort: inputs", "ride_comfort: estimator"} <= names
-    finally:
-        ros.close()
-        rc = stop_process(node)
-    assert rc == 0
     log = (tmp_path / "node.log").read_text()
     # one start-up line naming what runs, and the unknown parameter named (rclpy drops it quietly)
     started = [ln for ln in log.splitlines() if "started: table" in ln]
@@ -252,11 +240,9 @@ def test_sim_time_receive_stamps_follow_clock(tmp_path):
     from std_msgs.msg import Float64, Float64MultiArray
 
     domain = new_domain()
-    node = start_node(domain, {"use_sim_time": True, "speed_topic": "/spd",
-                               "qos_reliability": "reliable", "n_frequencies": 16},
-                      log_path=str(tmp_path / "node.log"))
-    ros = RosTestContext(domain)
-    try:
+    params = {"use_sim_time": True, "speed_topic": "/spd",
+              "qos_reliability": "reliable", "n_frequencies": 16}
+    with node_with_probe(domain, params, tmp_path) as (node, ros):
         states = ros.collect(Float64MultiArray, "/ride_comfort/state")
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         clock = ros.node.create_publisher(Clock, "/clock", qos)
@@ -278,7 +264,3 @@ def test_sim_time_receive_stamps_follow_clock(tmp_path):
         assert ros.spin_until(lambda: len(states) >= 5, 10.0), len(states)
         got = [m.data[0] for m in states]
         np.testing.assert_allclose(got, sent, rtol=0, atol=1e-6)
-    finally:
-        ros.close()
-        rc = stop_process(node)
-    assert rc == 0

@@ -16,7 +16,17 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
-from ros_helpers import RosTestContext, new_domain, start_node, start_player, stop_process
+from ros_helpers import (
+    RosTestContext,
+    new_domain,
+    node_with_probe,
+    start_node,
+    start_player,
+    stop_process,
+)
+
+from ride_comfort_node.online.engine import build_estimator, load_table
+from ride_comfort_node.online.params import NodeParams
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(150)]
 
@@ -54,18 +64,13 @@ def test_stamped_a_w_a_v_and_psd_carry_the_state_time_and_the_seat(tmp_path):
     from sensor_msgs.msg import Image
     from std_msgs.msg import Float64
 
-    from ride_comfort_node.online.engine import build_estimator, load_table
-    from ride_comfort_node.online.params import NodeParams
-
     params = {"speed_topic": "/veh/speed", "speed_type": "geometry_msgs/msg/TwistStamped",
               "n_frequencies": 48, "qos_reliability": "reliable", "qos_depth": 1000,
               "psd_rate_hz": 20.0, "speed_noise_mps": 0.0,
               # stamps of a synthetic clock, not the node's (tests/test_stamps_ros.py tests the rule)
               "stamp_tolerance_s": 1e10}
     domain = new_domain()
-    node = start_node(domain, params, log_path=str(tmp_path / "node.log"))
-    ros = RosTestContext(domain)
-    try:
+    with node_with_probe(domain, params, tmp_path) as (node, ros):
         p = NodeParams(**params).validate()
         engine = build_estimator(p)  # the same table and grid as the node, offline
         est = engine.estimator
@@ -90,10 +95,6 @@ def test_stamped_a_w_a_v_and_psd_carry_the_state_time_and_the_seat(tmp_path):
         ros.spin(0.3)
         assert player.wait(timeout=20) == 0
         assert node.poll() is None, "node died"
-    finally:
-        ros.close()
-        rc = stop_process(node)
-    assert rc == 0, (tmp_path / "node.log").read_text()
 
     offline = [est.update(ti, vi) for ti, vi in zip(t, v)]
     table, _ = load_table(p)

@@ -16,10 +16,12 @@ from scipy.integrate import quad, solve_ivp
 
 from solver import kernels, montecarlo, pem
 from solver.estimator import Estimator, EstimatorConfig
+from solver.frf import RealForm, UnpairedPolesError
 from solver.modal import build_table
 from solver.models import load_model
 from solver.profile import SpeedProfile, constant_acceleration
 from solver.road import Road
+from solver.table import TabulatedTable
 from solver.weighting import weighting
 
 
@@ -220,8 +222,6 @@ def test_quarter_car_single_track_equals_direct_integration():
 def test_real_form_equals_model_frf_and_rejects_unpaired_poles(car):
     """The paired real form (the table's one evaluator) equals the unreduced model's direct
     FRF; a non-real system (residues not conjugate) is refused with the reason."""
-    from solver.frf import RealForm, UnpairedPolesError
-
     model, table = car
     names = ["driver_seat.z", "driver_seat.x", "body_cg.z", "relative_wheel_load.LF"]
     form = pem.table_response(table, names)
@@ -239,8 +239,6 @@ def test_real_form_equals_model_frf_and_rejects_unpaired_poles(car):
 def test_tabulated_table_runs_quasi_stationary_within_its_grid(car, road):
     """Measured-style FRFs (the 7-DOF car's direct FRF on a 0-60 Hz grid, every 0.25 Hz) as a
     table: the online estimator on it gives the seat a_w of the direct FRF integrated by quad."""
-    from solver.table import TabulatedTable
-
     model, _ = car
     names = ["driver_seat.z", "driver_seat.x", "driver_seat.y"]
     sub = model.select(names)

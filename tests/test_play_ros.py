@@ -1,8 +1,6 @@
 """`ride-comfort play` over real DDS: a bundled log played into ROS reaches the node, and the
 node's metrics follow the offline replay of the same log (the full online chain)."""
 
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +8,10 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from ros_helpers import RosTestContext, new_domain, ros_env, start_node, stop_process
+from ros_helpers import new_domain, node_with_probe, play_log, player_done
+
+from ride_comfort_node.online.params import NodeParams
+from ride_comfort_node.recording.replay import replay
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
 BAGS = Path(__file__).resolve().parents[1] / "bags"
@@ -19,9 +20,6 @@ BAGS = Path(__file__).resolve().parents[1] / "bags"
 def test_play_into_the_node_matches_offline_replay(tmp_path):
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64
-
-    from ride_comfort_node.online.params import NodeParams
-    from ride_comfort_node.recording.replay import replay
 
     log = BAGS / "hard_braking_autoware.mcap"
     params = {"speed_topic": "/localization/kinematic_state", "speed_type": "nav_msgs/msg/Odometry",
@@ -34,28 +32,17 @@ def test_play_into_the_node_matches_offline_replay(tmp_path):
     n = off.t_s.size
     domain = new_domain()
     # the log's 2024 stamps are judged against the node's clock: the node runs on play's /clock
-    node = start_node(domain, params | {"use_sim_time": True}, log_path=str(tmp_path / "node.log"))
-    ros = RosTestContext(domain)
-    player = None
-    try:
+    with node_with_probe(domain, params | {"use_sim_time": True}, tmp_path) as (node, ros):
         total = ros.collect(Float64, "/ride_comfort/driver_seat/a_w/total")
         clock = ros.collect(Clock, "/clock")
-        assert ros.spin_until(
-            lambda: ros.node.count_publishers("/ride_comfort/driver_seat/a_w/total") > 0, 30.0
-        ), (tmp_path / "node.log").read_text()
+        ros.wait_for_publishers(["/ride_comfort/driver_seat/a_w/total"],
+                                log_path=tmp_path / "node.log")
         ros.spin(1.0)
-        player = subprocess.Popen(
-            [sys.executable, "-m", "ride_comfort_node.cli", "play", str(log), "--rate", "3",
-             "--clock", "--wait", "30"], env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-            text=True)
-        assert ros.spin_until(lambda: len(total) >= n and player.poll() is not None, 60.0), (
-            len(total), n, player.poll())
-        ros.spin(0.5)
-        assert player.returncode == 0, player.stdout.read()
+        with play_log(domain, log, rate=3) as player:
+            player_done(ros, player, lambda: len(total) >= n, 60.0)
         # every recorded speed message was published and reached the node: one state each. (No
         # probe on the input topics: play starts once each topic has a subscriber, and a probe
-        # matched before the node would let the node miss the first messages; --wait 30: on a
-        # loaded machine discovery of the node can take longer than play's default 2 s.)
+        # matched before the node would let the node miss the first messages.)
         assert n == off.log.speed.t_s.size
         assert clock, "--clock published no /clock"
         # same states, same numbers (arrival order of speed vs acceleration with equal stamps can
@@ -63,8 +50,3 @@ def test_play_into_the_node_matches_offline_replay(tmp_path):
         got = np.array([m.data for m in total])
         assert got.size == n
         np.testing.assert_allclose(got, off.a_v["driver_seat"], rtol=1e-4, atol=1e-9)
-    finally:
-        if player is not None and player.poll() is None:
-            player.kill()
-        ros.close()
-        assert stop_process(node) == 0

@@ -6,16 +6,23 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ride_comfort_node.cli import main
+from ride_comfort_node.messages.cdr import typestore
+from ride_comfort_node.online.engine import build_estimator, load_table, make_road
+from ride_comfort_node.online.params import NodeParams
+from ride_comfort_node.recording import mcap_sink
+from ride_comfort_node.recording.fleet import Layout, band_shares, summary_columns
+from ride_comfort_node.recording.mcap_sink import McapSink
 from ride_comfort_node.recording.replay import replay
+from solver import pem
+from solver.comfort import vdv_from_sigma
+from solver.profile import SpeedProfile
 
 BAGS = Path(__file__).resolve().parents[1] / "bags"
 
 
 @pytest.fixture(scope="module")
 def engine():
-    from ride_comfort_node.online.engine import build_estimator
-    from ride_comfort_node.online.params import NodeParams
-
     return build_estimator(NodeParams())
 
 
@@ -41,11 +48,6 @@ def test_replay_matches_the_batch_pem_on_the_logged_speeds():
     the quasi-stationary form (a_v depends on v only), the replay's a_v at every state is the
     batch PEM's (solver.pem.transient_psd, a separate implementation: complex pole-residue
     FRFs and its own weighting and integration) on the profile of the log's speed samples."""
-    from ride_comfort_node.online.engine import build_estimator, load_table, make_road
-    from ride_comfort_node.online.params import NodeParams
-    from solver import pem
-    from solver.profile import SpeedProfile
-
     p = NodeParams(method="quasi-stationary", speed_noise_mps=0.0, n_frequencies=64).validate()
     res = replay(BAGS / "paper_accel_0_30.mcap", params=p, engine=build_estimator(p))
     # the reference profile read by another reader: rosbags (Float32 speedometer, no header:
@@ -77,8 +79,6 @@ def test_paper_run_speeds_follow_log(engine):
 
 
 def test_cli_replay_json_and_report(tmp_path, capsys):
-    from ride_comfort_node.cli import main
-
     out = tmp_path / "out.mcap"
     rc = main(["replay", str(BAGS / "hard_braking_autoware.mcap"), "--out-mcap", str(out),
                "--json", "--no-progress"])
@@ -92,8 +92,6 @@ def test_cli_replay_json_and_report(tmp_path, capsys):
 
 
 def test_cli_malformed(tmp_path, capsys):
-    from ride_comfort_node.cli import main
-
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 50)
     assert main(["replay", str(bad), "--no-progress"]) == 2
@@ -114,8 +112,6 @@ def test_output_folders_are_created_or_the_error_is_reported_first(tmp_path):
 
 def test_sink_process_error_reaches_the_caller(tmp_path, monkeypatch):
     """An error inside the recording child process is raised in the parent, with its cause."""
-    from ride_comfort_node.recording import mcap_sink
-
     def broken(self, *a, **k):
         raise OSError("disk full (simulated)")
 
@@ -126,9 +122,6 @@ def test_sink_process_error_reaches_the_caller(tmp_path, monkeypatch):
 
 def test_a_log_with_no_valid_state_is_an_error(tmp_path, capsys):
     import math
-
-    from ride_comfort_node.cli import main
-    from ride_comfort_node.recording.mcap_sink import McapSink
 
     log = tmp_path / "nan.mcap"
     with McapSink(log) as s:
@@ -145,11 +138,6 @@ def test_a_log_whose_clock_jumps_back_is_summarised_per_run(tmp_path, engine):
     keep increasing). The replay restarts there and its figures integrate over the two runs of
     driving, never across the jump: the energy average and VDV from per-run trapezoids of the
     histories, distance = 10 m/s x the two runs' spans (closed form), time shares summing to 1."""
-    from ride_comfort_node.messages.cdr import typestore
-    from ride_comfort_node.recording.fleet import Layout, band_shares, summary_columns
-    from ride_comfort_node.recording.mcap_sink import McapSink
-    from solver.comfort import vdv_from_sigma
-
     T = typestore().types
     t0, v = 1_700_000_000 * 10**9, 10.0
     log = tmp_path / "looped.mcap"
@@ -167,8 +155,6 @@ def test_a_log_whose_clock_jumps_back_is_summarised_per_run(tmp_path, engine):
     # the recorder's clock (log time) keeps running while the stamps loop back 10 s: beyond
     # stamp_tolerance_s of it, so the stamp rule (issue 16) would reject the second run; a loop
     # played with /clock has its log time loop too. Lifted here: this test is about the summary.
-    from ride_comfort_node.online.params import NodeParams
-
     res = replay(log, speed_topic="/vehicle/twist", engine=engine,
                  params=NodeParams(stamp_tolerance_s=1e10).validate())
     t = res.t_s

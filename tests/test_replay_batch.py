@@ -34,6 +34,8 @@ from ride_comfort_node.recording.drivelog import read_drive_log
 from ride_comfort_node.recording.mcap_sink import McapSink
 from ride_comfort_node.recording.replay import replay
 from solver.estimator import Estimator, EstimatorConfig
+from solver.modal import build_table
+from solver.models import load_model
 from solver.pem import METHODS
 
 BAGS_DIR = Path(__file__).resolve().parents[1] / "bags"
@@ -44,9 +46,6 @@ TOL = 1e-12
 
 @pytest.fixture(scope="module")
 def table():
-    from solver.modal import build_table
-    from solver.models import load_model
-
     return build_table(load_model("full_car_7dof"))
 
 

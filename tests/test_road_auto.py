@@ -9,17 +9,19 @@ level is known; nothing here compares the estimator with its own earlier output.
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from ros_helpers import diag_values, new_domain, node_with_probe, play_log, player_done
 
 from ride_comfort_node.cli import main
+from ride_comfort_node.online import diagnostics as diag
 from ride_comfort_node.online.engine import build_estimator
 from ride_comfort_node.online.params import NodeParams
+from ride_comfort_node.online.pipeline import Pipeline
 from ride_comfort_node.recording.replay import replay
+from ride_comfort_node.recording.road_drive import simulate_road_drive, write_drive_log
 from solver.road import ISO8608_GD_N0
 from solver.road_id import RoadIdError
 
@@ -30,8 +32,6 @@ LOG = BAGS / "road_change_imu.mcap"  # class B for 600 m (32 s), then class D; 7
 @pytest.fixture(scope="module")
 def short_log(tmp_path_factory):
     """A 24 s Monte Carlo drive on a class D road at 18 m/s (Odometry 50 Hz + Imu 100 Hz)."""
-    from ride_comfort_node.recording.road_drive import simulate_road_drive, write_drive_log
-
     drive = simulate_road_drive(["D"], [], np.array([0.0, 24.0]), np.array([18.0, 18.0]), seed=5)
     return write_drive_log(drive, tmp_path_factory.mktemp("drive") / "d.mcap")
 
@@ -135,9 +135,6 @@ def test_log_without_imu_keeps_the_configured_road_and_says_so():
 
 
 def test_diagnostics_warn_without_vertical_content():
-    from ride_comfort_node.online import diagnostics as diag
-    from ride_comfort_node.online.pipeline import Pipeline
-
     p = NodeParams(road_class="auto", table_path="full_car_7dof").validate()
     eng = build_estimator(p)
     pipe = Pipeline.from_params(p, eng.estimator, road=eng.road_id)
@@ -155,16 +152,7 @@ def test_diagnostics_warn_without_vertical_content():
 @pytest.mark.timeout(180)
 def test_node_publishes_the_identified_road_over_dds(tmp_path, short_log):
     pytest.importorskip("rclpy")
-    sys.path.insert(0, str(Path(__file__).parent))
     from diagnostic_msgs.msg import DiagnosticArray
-    from ros_helpers import (
-        RosTestContext,
-        diag_values,
-        new_domain,
-        ros_env,
-        start_node,
-        stop_process,
-    )
     from std_msgs.msg import Float64, String
 
     log = short_log
@@ -176,29 +164,15 @@ def test_node_publishes_the_identified_road_over_dds(tmp_path, short_log):
               # the log's 2024 stamps are judged against the node's clock: play it on /clock
               "use_sim_time": True}
     domain = new_domain()
-    node = start_node(domain, params, log_path=str(tmp_path / "node.log"))
-    ros = RosTestContext(domain)
-    player = None
-    try:
+    with node_with_probe(domain, params, tmp_path) as (node, ros):
         gd = ros.collect(Float64, "/ride_comfort/road/gd_n0")
         cls = ros.collect(String, "/ride_comfort/road/class")
         diags = ros.collect(DiagnosticArray, "/diagnostics")
-        assert ros.spin_until(lambda: ros.node.count_publishers("/ride_comfort/road/class") > 0,
-                              30.0), (tmp_path / "node.log").read_text()
+        ros.wait_for_publishers(["/ride_comfort/road/class"], log_path=tmp_path / "node.log")
         ros.spin(1.0)
-        player = subprocess.Popen(
-            [sys.executable, "-m", "ride_comfort_node.cli", "play", str(log), "--rate", "4",
-             "--clock"],
-            env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        assert ros.spin_until(lambda: player.poll() is not None, 90.0)
-        ros.spin(1.5)
-        assert player.returncode == 0, player.stdout.read()
+        with play_log(domain, log, rate=4, wait_s=None) as player:
+            player_done(ros, player, timeout_s=90.0, settle_s=1.5)
         assert cls and cls[-1].data == "D identified", [m.data for m in cls[-3:]]
         assert 1 / 1.5 < gd[-1].data / ISO8608_GD_N0["D"] < 1.5
         road = [diag_values(a, "ride_comfort: road") for a in diags]
         assert any(r is not None and r[2].get("class") == "D" for r in road)
-    finally:
-        if player is not None and player.poll() is None:
-            player.kill()
-        ros.close()
-        assert stop_process(node) == 0

@@ -15,20 +15,25 @@ import numpy as np
 import pytest
 import scipy.stats
 
+from solver.estimator import Estimator
 from solver.modal import build_table
 from solver.models import load_model
 from solver.montecarlo import simulate_time_series
+from solver.pem import trapezoid_weights
 from solver.profile import SpeedProfile
 from solver.road import ISO8608_GD_N0, Road
 from solver.road_id import (
     G_MPS2,
+    RoadEstimate,
     RoadIdConfig,
     RoadIdentifier,
     RoadIdError,
     class_of,
     default_imu_output,
+    scaled_metrics,
     vertical_acceleration,
 )
+from solver.table import default_table_path, load
 
 IMU_HZ = 100.0
 STATE_EVERY = 10  # one speed state per 10 IMU samples (10 Hz)
@@ -177,9 +182,6 @@ def test_class_of_uses_the_iso_limits():
 def test_scaled_metrics_equal_the_estimator_run_at_the_identified_level(car):
     """Linearity in G_d(n0): metrics for class A rescaled to an identified 3.7e-4 m^3 equal
     the estimator's own metrics on a road of that level (a second, independent run)."""
-    from solver.estimator import Estimator
-    from solver.road_id import RoadEstimate, scaled_metrics
-
     _, table = car
     g = 3.7e-4
     est = RoadEstimate(1.0, g, (2e-4, 6e-4), class_of(g), 50.0, "identified", 0.9, 1.0, 1.0)
@@ -200,9 +202,6 @@ def test_unit_prediction_at_steady_speed_equals_the_frf_quadrature(car, name):
     """σ₁² and ∫G₁(f)²df of the prediction (the estimator's evolutionary engine and compiled
     kernels) at a steady 18 m/s equal the quadrature of |W_band(i2πvn) H(i2πvn) X(n)|² on the
     same grid, H from the table's own FRF evaluator and W from the band filter's response."""
-    from solver.pem import trapezoid_weights
-    from solver.table import default_table_path, load
-
     table = car[1] if name == "7dof" else load(default_table_path())
     road = Road.from_class("C")
     rid = RoadIdentifier(table, road)

@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ride_comfort_node.recording.drivelog import iter_raw
 from ride_comfort_node.sim.encode import G_MPS2, TraceEncoder, yaw_from_sumo_angle
 from ride_comfort_node.sim.mcap_block import Stream, write_drive_log
 
@@ -43,8 +44,6 @@ def test_sumo_heading_to_ros_yaw():
 
 def test_block_writer_merges_streams_and_indexes_chunks(tmp_path):
     from mcap.reader import make_reader
-
-    from ride_comfort_node.recording.drivelog import iter_raw
 
     rng = np.random.default_rng(1)
     t1 = np.arange(1, 301) * 10_000_000  # 100 Hz

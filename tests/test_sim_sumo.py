@@ -19,7 +19,10 @@ pytest.importorskip("libsumo")
 pytest.importorskip("sumo")
 
 from ride_comfort_node.cli import main
-from ride_comfort_node.sim.sumo import SumoStartError, binary
+from ride_comfort_node.recording.drivelog import read_drive_log
+from ride_comfort_node.sim.fleet import write_fleet
+from ride_comfort_node.sim.scenario import ScenarioSettings
+from ride_comfort_node.sim.sumo import Session, SumoStartError, binary
 
 DURATION_S = 150.0
 ROOT = Path(__file__).resolve().parents[1]
@@ -145,8 +148,6 @@ def test_metadata_and_no_wall_clock_stamp(fleet, logs):
 
 def test_replay_reads_a_fleet_log(fleet):
     """The fleet consumer's path: auto-detected topics, one state per sample."""
-    from ride_comfort_node.recording.drivelog import read_drive_log
-
     out, index, ref, _ = fleet
     v = index["vehicles"][0]
     log = read_drive_log(out / v["file"])
@@ -182,7 +183,6 @@ def test_sumo_failing_to_start_is_a_one_line_error(tmp_path):
     # libsumo itself on a config whose network does not exist: SUMO's own error line
     cfg = tmp_path / "x.sumocfg"
     cfg.write_text('<configuration><input><net-file value="missing.net.xml"/></input></configuration>')
-    from ride_comfort_node.sim.sumo import Session
 
     with pytest.raises(SumoStartError) as info:
         Session(cfg)
@@ -208,9 +208,6 @@ def test_teleported_vehicle_log_ends_before_the_jump(tmp_path):
     """SUMO teleports a vehicle that waits longer than time-to-teleport (here 3 s: any red
     light); its log ends at the last step before the jump that SUMO's FCD shows."""
     from mcap.reader import make_reader
-
-    from ride_comfort_node.sim.fleet import write_fleet
-    from ride_comfort_node.sim.scenario import ScenarioSettings
 
     res = write_fleet(ScenarioSettings(grid_n=4, vehicles=6, duration_s=120.0, seed=3,
                                        time_to_teleport_s=3.0), tmp_path)

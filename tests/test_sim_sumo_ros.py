@@ -9,6 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ride_comfort_node.cli import main
+from ride_comfort_node.recording.replay import replay
+
 pytest.importorskip("rclpy")
 pytest.importorskip("libsumo")
 
@@ -18,9 +21,6 @@ DURATION_S = 150.0
 
 def test_live_cosimulation_equals_offline_replay_of_its_recording(tmp_path):
     from rosbags.highlevel import AnyReader
-
-    from ride_comfort_node.cli import main
-    from ride_comfort_node.recording.replay import replay
 
     assert main(["demo", "--sim", "sumo", "--out", str(tmp_path), "--rate", "10", "--vehicles", "6",
                  "--duration", str(DURATION_S), "--grid", "4", "--seed", "3", "--step", "0.1"]) == 0

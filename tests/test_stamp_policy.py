@@ -19,8 +19,10 @@ from hypothesis import strategies as st
 
 from ride_comfort_node.messages.registry import stamp_seconds
 from ride_comfort_node.online.diagnostics import WARN, DiagnosticsBuilder, Snapshot
+from ride_comfort_node.online.params import NodeParams
 from ride_comfort_node.online.pipeline import Pipeline
-from ride_comfort_node.online.policy import InputPolicy, PolicyConfig
+from ride_comfort_node.online.policy import ACCEPT, REJECT, InputPolicy, PolicyConfig, decide_stream
+from ride_comfort_node.recording.replay import replay
 
 NOW0 = 1.8e9  # 2027, s
 TOL = 5.0
@@ -194,9 +196,6 @@ def test_replay_judges_stamps_against_the_log_time(tmp_path):
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
-    from ride_comfort_node.online.params import NodeParams
-    from ride_comfort_node.recording.replay import replay
-
     ts = get_typestore(Stores.ROS2_JAZZY)
     T = ts.types
     folder = tmp_path / "sim_log"
@@ -224,8 +223,6 @@ def test_replay_judges_stamps_against_the_log_time(tmp_path):
 def test_the_batch_policy_applies_the_stamp_rules_as_the_per_sample_one(stream):
     """policy.decide_stream (the replay's batch form) on increasing stamps with one far: the
     same decisions and counts as InputPolicy (the vectorised path must see the far stamp)."""
-    from ride_comfort_node.online.policy import ACCEPT, REJECT, decide_stream
-
     t = NOW0 + 0.02 * np.arange(50)
     now = t + 0.001
     t[-1] += 3600.0  # the last: the stamps still increase (the vectorised path)

@@ -21,7 +21,7 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
-from ros_helpers import RosTestContext, diag_values, start_node, stop_process  # noqa: E402
+from ros_helpers import diag_values, node_with_probe
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(150)]
 
@@ -54,9 +54,7 @@ def test_far_and_invalid_stamps_are_rejected_counted_and_never_freeze_the_output
               "accel_topic": "/st/imu", "accel_type": "sensor_msgs/msg/Imu",
               "n_frequencies": 32, "qos_reliability": "reliable", "qos_depth": 1000,
               "output_qos_depth": 1000, "diagnostics_rate_hz": 5.0, "speed_noise_mps": 0.0}
-    node = start_node(domain, params, log_path=str(tmp_path / "node.log"))
-    ros = RosTestContext(domain)
-    try:
+    with node_with_probe(domain, params, tmp_path) as (node, ros):
         states = ros.collect(Float64MultiArray, "/ride_comfort/state")
         diags = ros.collect(DiagnosticArray, "/diagnostics")
         speed = ros.node.create_publisher(TwistStamped, "/st/speed", _reliable())
@@ -114,10 +112,6 @@ def test_far_and_invalid_stamps_are_rejected_counted_and_never_freeze_the_output
         assert any("stamped more than 5 s from the node's clock" in m for m in seen), seen
         assert any("invalid stamp" in m for m in seen), seen
         assert node.poll() is None
-    finally:
-        ros.close()
-        rc = stop_process(node)
-    assert rc == 0
 
 
 def test_under_use_sim_time_the_tolerance_follows_clock(tmp_path):
@@ -129,13 +123,11 @@ def test_under_use_sim_time_the_tolerance_follows_clock(tmp_path):
     from std_msgs.msg import Float64MultiArray
 
     domain = 61
-    node = start_node(domain, {"use_sim_time": True, "speed_topic": "/sim/speed",
-                               "speed_type": "geometry_msgs/msg/TwistStamped", "n_frequencies": 32,
-                               "qos_reliability": "reliable", "qos_depth": 1000,
-                               "output_qos_depth": 1000, "diagnostics_rate_hz": 5.0},
-                      log_path=str(tmp_path / "node.log"))
-    ros = RosTestContext(domain)
-    try:
+    params = {"use_sim_time": True, "speed_topic": "/sim/speed",
+              "speed_type": "geometry_msgs/msg/TwistStamped", "n_frequencies": 32,
+              "qos_reliability": "reliable", "qos_depth": 1000,
+              "output_qos_depth": 1000, "diagnostics_rate_hz": 5.0}
+    with node_with_probe(domain, params, tmp_path) as (node, ros):
         states = ros.collect(Float64MultiArray, "/ride_comfort/state")
         diags = ros.collect(DiagnosticArray, "/diagnostics")
         clock = ros.node.create_publisher(Clock, "/clock", 10)
@@ -170,9 +162,6 @@ def test_under_use_sim_time_the_tolerance_follows_clock(tmp_path):
         ros.spin(0.3)
         np.testing.assert_allclose([m.data[0] for m in states], sim, rtol=0, atol=1e-9)
         assert _inputs_status(diags)[2]["policy.stamp_far"] == "1"
-    finally:
-        ros.close()
-        stop_process(node)
 
 
 
@@ -185,15 +174,13 @@ def test_out_of_order_states_beyond_the_fraction_turn_diagnostics_warn(tmp_path)
     from sensor_msgs.msg import Imu
 
     domain = 62
-    node = start_node(domain, {"speed_topic": "/oo/speed",
-                               "speed_type": "geometry_msgs/msg/TwistStamped",
-                               "accel_topic": "/oo/imu", "accel_type": "sensor_msgs/msg/Imu",
-                               "fusion_trigger": "any", "n_frequencies": 32,
-                               "qos_reliability": "reliable", "qos_depth": 1000,
-                               "output_qos_depth": 1000, "diagnostics_rate_hz": 2.0},
-                      log_path=str(tmp_path / "node.log"))
-    ros = RosTestContext(domain)
-    try:
+    params = {"speed_topic": "/oo/speed",
+              "speed_type": "geometry_msgs/msg/TwistStamped",
+              "accel_topic": "/oo/imu", "accel_type": "sensor_msgs/msg/Imu",
+              "fusion_trigger": "any", "n_frequencies": 32,
+              "qos_reliability": "reliable", "qos_depth": 1000,
+              "output_qos_depth": 1000, "diagnostics_rate_hz": 2.0}
+    with node_with_probe(domain, params, tmp_path) as (node, ros):
         diags = ros.collect(DiagnosticArray, "/diagnostics")
         speed = ros.node.create_publisher(TwistStamped, "/oo/speed", _reliable())
         imu = ros.node.create_publisher(Imu, "/oo/imu", _reliable())
@@ -220,6 +207,3 @@ def test_out_of_order_states_beyond_the_fraction_turn_diagnostics_warn(tmp_path)
         assert warned and all(w[0] == 1 for w in warned), [estimator(d)[1] for d in diags]
         vals = estimator(diags[-1])[2]
         assert int(vals["dropped.out_of_order"]) > 0.25 * int(vals["states"]), vals
-    finally:
-        ros.close()
-        stop_process(node)

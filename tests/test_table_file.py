@@ -7,6 +7,7 @@ import zipfile
 import numpy as np
 import pytest
 
+from ride_comfort_node.cli import main
 from solver import table as tbl
 from solver.modal import build_table
 from solver.models import load_model
@@ -22,6 +23,13 @@ def car_table():
 def _arrays(path):
     with np.load(path, allow_pickle=False) as z:
         return {k: z[k] for k in z.files}
+
+
+def _saved(tmp_path, table):
+    """(path, arrays) of `table` saved as tmp_path / car.npz: the arrays to damage."""
+    p = tmp_path / "car.npz"
+    table.save(p)
+    return p, _arrays(p)
 
 
 def _write(path, arrays):
@@ -71,9 +79,7 @@ def test_truncated_file(tmp_path, car_table):
 
 
 def _mutate_header(tmp_path, car_table, **changes):
-    p = tmp_path / "car.npz"
-    car_table.save(p)
-    arrays = _arrays(p)
+    p, arrays = _saved(tmp_path, car_table)
     header = json.loads(str(arrays["header"]))
     for key, value in changes.items():
         if value is None:
@@ -113,9 +119,7 @@ def test_output_count_mismatch(tmp_path, car_table):
 
 
 def test_shape_mismatch(tmp_path, car_table):
-    p = tmp_path / "car.npz"
-    car_table.save(p)
-    arrays = _arrays(p)
+    p, arrays = _saved(tmp_path, car_table)
     arrays["residues"] = arrays["residues"][:, :-1]
     _write(p, arrays)
     with pytest.raises(ValueError, match="array 'residues' has shape"):
@@ -131,9 +135,7 @@ def test_shape_mismatch(tmp_path, car_table):
 
 
 def test_missing_array(tmp_path, car_table):
-    p = tmp_path / "car.npz"
-    car_table.save(p)
-    arrays = _arrays(p)
+    p, arrays = _saved(tmp_path, car_table)
     del arrays["poles"]
     _write(p, arrays)
     with pytest.raises(ValueError, match="missing array 'poles'"):
@@ -141,9 +143,7 @@ def test_missing_array(tmp_path, car_table):
 
 
 def test_pickle_is_refused(tmp_path, car_table):
-    p = tmp_path / "car.npz"
-    car_table.save(p)
-    arrays = _arrays(p)
+    p, arrays = _saved(tmp_path, car_table)
     arrays["header"] = np.array([{"format": "ride-comfort-table"}], dtype=object)
     buf = io.BytesIO()
     np.savez(buf, **arrays)  # object array -> pickled inside the npz
@@ -162,8 +162,6 @@ def test_not_a_zip(tmp_path):
 
 
 def test_cli_build_and_info(tmp_path, capsys):
-    from ride_comfort_node.cli import main
-
     out = tmp_path / "q.npz"
     assert main(["table", "build", "quarter_car", "-o", str(out), "--band", "0.1", "5"]) == 0
     assert main(["table", "info", str(out), "--json"]) == 0
@@ -178,10 +176,6 @@ def test_table_import_cli_from_measured_style_frfs(tmp_path):
     """`ride-comfort table import`: grid FRFs + metadata in, a loadable table out whose FRF
     between grid points follows the model the data came from."""
     import numpy as np
-
-    from ride_comfort_node.cli import main
-    from solver import table as tbl
-    from solver.models import load_model
 
     m = load_model("full_car_7dof").select(["driver_seat.z", "body_cg.z"])
     grid = np.linspace(0.0, 40.0, 161)

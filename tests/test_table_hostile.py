@@ -14,6 +14,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from ride_comfort_node.fuzz.tables import with_npy_claim
+from ride_comfort_node.online.engine import build_estimator
+from ride_comfort_node.online.params import NodeParams
 from solver import table as tbl
 from solver.modal import build_table
 from solver.models import load_model
@@ -221,9 +223,6 @@ def test_cli_exit_2_one_line(tmp_path, quarter):
 
 def test_node_engine_refuses_with_one_line(tmp_path, quarter):
     """The node's table loading (online.engine) gets the same one-line ValueError."""
-    from ride_comfort_node.online.engine import build_estimator
-    from ride_comfort_node.online.params import NodeParams
-
     fifo = tmp_path / "f.npz"
     os.mkfifo(fifo)
     with pytest.raises(ValueError, match="a FIFO") as info:

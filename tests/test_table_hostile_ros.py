@@ -8,7 +8,7 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
-from ros_helpers import RosTestContext, diag_values, start_node, stop_process  # noqa: E402
+from ros_helpers import diag_values, node_with_probe
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
 
@@ -20,11 +20,9 @@ def test_node_with_fifo_table_runs_and_refuses_dev_zero(tmp_path):
 
     fifo = tmp_path / "table.npz"
     os.mkfifo(fifo)
-    node = start_node(DOMAIN, {"speed_topic": "/spd", "table_path": str(fifo),
-                               "diagnostics_rate_hz": 5.0, "n_frequencies": 16},
-                      log_path=str(tmp_path / "node.log"))
-    ros = RosTestContext(DOMAIN)
-    try:
+    params = {"speed_topic": "/spd", "table_path": str(fifo),
+              "diagnostics_rate_hz": 5.0, "n_frequencies": 16}
+    with node_with_probe(DOMAIN, params, tmp_path) as (node, ros):
         diags = ros.collect(DiagnosticArray, "/diagnostics")
 
         def estimator():
@@ -40,9 +38,5 @@ def test_node_with_fifo_table_runs_and_refuses_dev_zero(tmp_path):
         assert "\n" not in res[0].reason
         ros.spin(0.5)
         assert node.poll() is None
-    finally:
-        ros.close()
-        rc = stop_process(node)
-    assert rc == 0
     log = (tmp_path / "node.log").read_text()
     assert "Traceback" not in log, log

@@ -6,6 +6,7 @@ import numpy as np
 
 from ride_comfort_node.cli import main
 from solver import paper
+from solver.models import load_model
 from solver.profile import constant_acceleration
 
 
@@ -43,9 +44,6 @@ def test_quasi_stationary_departure_grows_with_the_rate_of_speed_change(tmp_path
 
 def test_verification_figures_carry_units(tmp_path, monkeypatch):
     """Each RMS panel and PSD colour bar names its response's unit, read from the model."""
-    from solver import paper
-    from solver.models import load_model
-
     v = paper.run(20, "A", 32, 2e-3, 0)
     units = {r.name: r.unit for r in load_model("full_car_7dof").responses}
     assert v.units == tuple(units[k] for k in v.names)
