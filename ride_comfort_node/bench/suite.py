@@ -8,8 +8,6 @@ import os
 import time
 from pathlib import Path
 
-import numpy as np
-
 from ride_comfort_node.bench.cases_build import case_build
 from ride_comfort_node.bench.cases_fleet import case_fleet
 from ride_comfort_node.bench.cases_kernel import case_estimator, case_frf, case_gemm
@@ -20,6 +18,7 @@ from ride_comfort_node.bench.config import FORMAT, VERSION, BenchConfig
 from ride_comfort_node.bench.machine import machine_info
 from ride_comfort_node.bench.markdown import one_line
 from ride_comfort_node.bench.timing import describe_error, unavailable
+from ride_comfort_node.recording.mcap_sink import json_default
 
 __all__ = ["CASES", "run_suite", "write_json"]
 
@@ -67,14 +66,6 @@ def run_suite(config: BenchConfig | None = None, log=print) -> dict:
 
 
 def write_json(result: dict, path) -> None:
-    Path(path).write_text(json.dumps(result, indent=2, default=_json_default) + "\n")
+    Path(path).write_text(json.dumps(result, indent=2, default=json_default) + "\n")
 
 
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, Path):
-        return str(o)
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")

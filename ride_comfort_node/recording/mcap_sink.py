@@ -59,7 +59,8 @@ from ride_comfort_node.recording.mcap_copy import ChunkSpan
 from solver import __version__
 from solver.seats import AXES
 
-__all__ = ["McapSink", "PsdLayout", "float64_cdr", "to_rosbags"]
+__all__ = ["McapSink", "PsdLayout", "float64_cdr", "json_default", "metadata_record",
+           "to_rosbags"]
 _CDR_LE = b"\x00\x01\x00\x00"  # CDR encapsulation header, little endian
 
 #: QoS offered by our publishers, as rosbag2 (Jazzy) serialises it in channel metadata.
@@ -228,10 +229,7 @@ class McapSink:
         self._next_psd_t = -np.inf
         self.messages_written = 0
 
-        md = {"software_version": __version__}
-        for k, v in (metadata or {}).items():
-            md[str(k)] = v if isinstance(v, str) else json.dumps(v, default=_json_default)
-        self._writer.add_metadata("ride_comfort", md)
+        self._writer.add_metadata("ride_comfort", metadata_record(metadata))
         if psd_layout is not None:
             self._write_layout(psd_layout)
 
@@ -441,14 +439,33 @@ class McapSink:
         self.close()
 
 
-def _json_default(o):
+def json_default(o):
+    """``json.dumps(default=...)`` for numpy arrays and scalars and paths (lists, Python
+    numbers, strings); TypeError for anything else."""
     if isinstance(o, np.ndarray):
         return o.tolist()
     if isinstance(o, np.generic):
         return o.item()
     if isinstance(o, Path):
         return str(o)
-    return repr(o)
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def _metadata_json(o):
+    try:
+        return json_default(o)
+    except TypeError:
+        return repr(o)  # metadata keeps any value given, as its text
+
+
+def metadata_record(metadata: Mapping | None) -> dict[str, str]:
+    """The ``ride_comfort`` MCAP metadata record of a drive log: the software version and each
+    entry of `metadata`, a string as it is, anything else as JSON (numpy values as lists and
+    numbers, other objects as their repr)."""
+    md = {"software_version": __version__}
+    for k, v in (metadata or {}).items():
+        md[str(k)] = v if isinstance(v, str) else json.dumps(v, default=_metadata_json)
+    return md
 
 
 def to_rosbags(ts, msgtype: str, src):

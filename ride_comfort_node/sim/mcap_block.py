@@ -19,7 +19,6 @@ the format allows). Readers: the ``mcap`` indexed and streaming readers, rosbags
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,7 +27,7 @@ import numpy as np
 
 from ride_comfort_node.messages.cdr import typestore
 from ride_comfort_node.messages.registry import normalise_type
-from ride_comfort_node.recording.mcap_sink import DEFAULT_QOS_YAML
+from ride_comfort_node.recording.mcap_sink import DEFAULT_QOS_YAML, metadata_record
 from solver import __version__
 
 __all__ = ["Stream", "write_drive_log"]
@@ -115,14 +114,6 @@ def _message_index(channel_id: int, t_ns: np.ndarray, offsets: np.ndarray) -> by
     return head.tobytes() + body
 
 
-def _json(v):
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, np.generic):
-        return v.item()
-    return str(v)
-
-
 def write_drive_log(path: str | Path, streams: Sequence[Stream], metadata: Mapping | None = None,
                     *, chunk_bytes: int = 1 << 20, zstd_level: int = 1) -> int:
     """Write ``streams`` as one ROS 2 MCAP file at ``path``; returns the number of messages.
@@ -167,9 +158,7 @@ def write_drive_log(path: str | Path, streams: Sequence[Stream], metadata: Mappi
         channels.append(Channel(id=len(channels) + 1, topic=s.topic, message_encoding="cdr",
                                 metadata={"offered_qos_profiles": DEFAULT_QOS_YAML},
                                 schema_id=schemas[mt].id))
-    md = {"software_version": __version__}
-    for k, v in (metadata or {}).items():
-        md[str(k)] = v if isinstance(v, str) else json.dumps(v, default=_json)
+    md = metadata_record(metadata)
 
     data, src, start, t_sorted = (
         _interleave([(c.id, np.asarray(s.t_ns, dtype=np.int64), np.ascontiguousarray(s.rows, dtype=np.uint8))
