@@ -148,7 +148,7 @@ def test_the_fuzz_delivers_every_message_through_the_nodes_intake(monkeypatch):
 
 def test_the_node_decodes_through_the_same_intake(monkeypatch):
     pytest.importorskip("rclpy")
-    from ride_comfort_node.ros.node import _RideComfortCore
+    from ride_comfort_node.ros.node import _RideComfortCore  # lazy: needs rclpy (skipped above)
 
     calls = _spy(monkeypatch)
     clock = NS(now=lambda: NS(nanoseconds=5_000_000_000))

@@ -39,7 +39,7 @@ def test_own_modules_are_imported_at_module_level():
     import (a module that needs rclpy, rerun, numba ...) says why in a ``# lazy:`` comment on
     its line or in the comment lines right above it."""
     bad = []
-    for path in sorted(p for pkg in ("solver", "ride_comfort_node", "scripts")
+    for path in sorted(p for pkg in ("solver", "ride_comfort_node", "scripts", "tests")
                        for p in (ROOT / pkg).rglob("*.py")):
         rel = path.relative_to(ROOT).as_posix()
         lines = path.read_text().splitlines()

@@ -27,6 +27,7 @@ from ros_helpers import (
 
 from ride_comfort_node.online.engine import build_estimator, load_table
 from ride_comfort_node.online.params import NodeParams
+from ride_comfort_node.ros.stamped import fill_a_v, seat_vector
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(150)]
 
@@ -45,8 +46,6 @@ def _sent_ns(t_s: float) -> int:
 
 def test_a_v_vector_length_is_the_total_value_with_health_factors():
     """k = 1.4, 1.4, 1 (ISO 2631-1 health, seat surface): |a_v vector| = ISO 2631-1 eq. (10)."""
-    from ride_comfort_node.ros.stamped import fill_a_v, seat_vector
-
     a_w = {"x": 0.31, "y": 0.17, "z": 0.52}
     k = {"x": 1.4, "y": 1.4, "z": 1.0}
     msg = fill_a_v(seat_vector("driver_seat"), 12.5, a_w, k)
