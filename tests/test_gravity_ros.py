@@ -88,7 +88,10 @@ def test_node_and_replay_agree_with_imu_gravity_compensation(tmp_path):
     domain = new_domain()
     # the node on sim time from play's /clock: its receive times are the log times, as in the
     # replay (the pipeline compares the two inputs' receive-time lags)
-    with node_with_probe(domain, params | {"use_sim_time": True}, tmp_path) as (node, ros):
+    # every state evaluated in order (newest_state_only false): this compares states one for one
+    # with the replay, and a short stall of a shared machine would otherwise skip a few
+    with node_with_probe(domain, params | {"use_sim_time": True, "newest_state_only": False},
+                         tmp_path) as (node, ros):
         total = ros.collect(Float64, "/ride_comfort/driver_seat/a_w/total")
         ros.wait_for_publishers(["/ride_comfort/driver_seat/a_w/total"],
                                 log_path=tmp_path / "node.log")

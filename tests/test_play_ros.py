@@ -32,7 +32,10 @@ def test_play_into_the_node_matches_offline_replay(tmp_path):
     n = off.t_s.size
     domain = new_domain()
     # the log's 2024 stamps are judged against the node's clock: the node runs on play's /clock
-    with node_with_probe(domain, params | {"use_sim_time": True}, tmp_path) as (node, ros):
+    # every state evaluated in order (newest_state_only false): this compares states one for one
+    # with the replay, and a short stall of a shared machine would otherwise skip a few
+    with node_with_probe(domain, params | {"use_sim_time": True, "newest_state_only": False},
+                         tmp_path) as (node, ros):
         total = ros.collect(Float64, "/ride_comfort/driver_seat/a_w/total")
         clock = ros.collect(Clock, "/clock")
         ros.wait_for_publishers(["/ride_comfort/driver_seat/a_w/total"],
