@@ -19,7 +19,6 @@ from .kernels import BACKENDS
 from .pem import (
     METHODS,
     EvolutionaryEngine,
-    Interval,
     QuasiStationaryEngine,
     apply_weightings,
     check_n_frequencies,
@@ -48,7 +47,8 @@ class EstimatorConfig:
         table output names to evaluate; None = every weighted acceleration output at a
         seat (`solver.seats`: driver_seat, not driver_seat_floor).
     max_substep_s
-        largest evolutionary sub-step, s.
+        longest evolutionary sub-step, s (where the speed changes the steps are made as
+        short as `solver.kernels.step_plan` needs).
     backend
         per-state kernels: "auto" (compiled with numba when importable), "numba" or
         "numpy" (the reference path; same numbers to rounding).
@@ -57,7 +57,7 @@ class EstimatorConfig:
     method: str = "evolutionary"
     n_frequencies: int = 256
     outputs: tuple[str, ...] | None = None
-    max_substep_s: float = 0.01
+    max_substep_s: float = 0.1
     backend: str = "auto"
 
     def __post_init__(self):
@@ -130,6 +130,7 @@ class Estimator:
             self._engine = EvolutionaryEngine(apply_weightings(h, ws), self.n_cycles_per_m, x,
                                               config.backend)
         self.backend = self._engine.backend
+        self._max_substep_s = float(config.max_substep_s)
         # the compiled kernels load from their cache (or compile, once per machine) here, at
         # start-up, rather than on the first state the node receives
         self._engine.warm_up()
@@ -252,18 +253,18 @@ class Estimator:
     def _psd(self, t, v, a):
         """Weighted PSD (O, N) and its integral over n (O,) at the state (fresh arrays)."""
         eng = self._engine
-        psd, aw2 = eng.new_outputs()
+        psd, aw2 = np.empty(self.psd_shape), np.empty(self.psd_shape[0])
         if self.config.method == "quasi-stationary":
             eng.evaluate(v, psd, aw2)
-        else:
-            if self._last is None:
-                self._state = eng.start(v)
-            else:
-                t0, v0, a0 = self._last
-                given = (a0, a) if a0 is not None and a is not None else (None, None)
-                eng.advance(self._state, Interval(t0, t, v0, v, *given),
-                            self.config.max_substep_s)
+        elif self._last is None:
+            self._state = eng.start(v)
             eng.evaluate(self._state, v, 0.0 if a is None else a, psd, aw2)
+        else:
+            t0, v0, a0 = self._last
+            has = a0 is not None and a is not None
+            eng.step(self._state, t0, t, v0, v, float(a0) if has else 0.0,
+                     float(a) if has else 0.0, has, self._max_substep_s,
+                     0.0 if a is None else float(a), psd, aw2)
         self._last = (t, v, a)
         return psd, aw2
 

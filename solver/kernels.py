@@ -22,12 +22,22 @@ complex; ``coef_t`` (O·I, m); product ``h_t`` (O·I, 2N) or ``hc`` (O·I, N); r
 ``xr``, ``xi`` (I, J, N); weightings ``sections`` (K, S, 6), ``w2`` (K, N) and ``widx`` (O,)
 (row of w2 per output, −1 unweighted); trapezoid weights ``q`` (N,); scratch ``ybuf`` (2, N);
 outputs ``psd`` (O, N) and ``aw2`` (O,); mode states z1, z2 (2, P, N) ([Re; Im] of the upper
-pair members and of their conjugates) and zr (2, Q, N) (real poles); ``scratch`` (7, N).
+pair members and of their conjugates) and zr (2, Q, N) (real poles); ``scratch``
+(SCRATCH_ROWS, N).
 
 The forced part of an exact step over h of g' = λg + e^{iΩs(t)} with s linear in t is
 w₀(e^{iωh} − e^{λh})/(iω − λ) = w₀·h·e^{λh}·φ₁(x), x = (iω − λ)h. The quotient loses about
 ε/|x| digits, so for |x| < 1e-2 both paths use the series of φ₁ (6 terms: truncation below
 1e-16) instead.
+
+The speed between two states is linear or the cubic Hermite of their accelerations, so s(t)
+is its chord s_a + v̄τ plus a deviation δ(τ) that vanishes at both ends. A plain step drops δ
+(a phase error Ω·|δ| ≤ Ω·h²/8·max|dv/dt|); a *corrected* step keeps e^{iΩδ} to first order,
+1 + iΩδ, integrated exactly (by parts: a short polynomial in 1/(iω − λ) per point, one
+division as in the plain step; a series where |x| is small), leaving (Ω·δ)²/2. Per interval
+:func:`step_plan` takes plain steps where their phase error stays below :data:`PHASE_TOL` at
+the grid's top frequency (constant speed: one step, exact), else corrected steps, as many as
+keep (Ω·δ)²/2 below it: one step per state interval at the usual accelerations.
 """
 
 from __future__ import annotations
@@ -38,11 +48,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["BACKENDS", "NUMBA", "NUMPY", "SERIES_SWITCH", "Kernels", "kernels", "real_basis",
-           "substeps", "weighting_sections"]
+__all__ = ["BACKENDS", "CF_SIZE", "NUMBA", "NUMPY", "N_SERIES", "PHASE_TOL", "SCRATCH_ROWS",
+           "SERIES_SWITCH", "Kernels", "correction_coefficients", "kernels", "real_basis",
+           "speed_coefficients", "step_plan", "sub_geometry", "substeps", "weighting_sections"]
 
 #: |x| below which φ₁(x) = (e^x − 1)/x is summed as a series (both backends)
 SERIES_SWITCH = 1e-2
+#: bound on the phase term an evolutionary step leaves out, relative, at the grid's top 2πn
+#: (:func:`step_plan`)
+PHASE_TOL = 1e-5
+#: most terms of the series of a corrected step's forced term (:func:`correction_coefficients`)
+N_SERIES = 20
+#: size of the coefficient array of a corrected step
+CF_SIZE = 11 + N_SERIES
+#: rows of the evolutionary scratch array (N,) each
+SCRATCH_ROWS = 13
+#: rounding the cancelling terms of a corrected step are held to, relative to h
+_CANCEL_TOL = 1e-14
 BACKENDS = ("numba", "numpy")
 
 
@@ -59,8 +81,8 @@ class Kernels:
         the same for a complex pole–residue form (tabulated tables).
     evo_advance(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t0, t1, v0, v1, a0, a1,
                 has_a, max_step)
-        exact sub-steps (≤ max_step, s) of the mode states from one vehicle state to the
-        next; returns the distance travelled, m.
+        exact sub-steps (≤ max_step, s; as many as :func:`step_plan` needs) of the mode
+        states from one vehicle state to the next; returns the distance travelled, m.
     evo_state(z1, z2, zr, two_pi_n, s, v, a, powers, coef_t, xr, xi, widx, w2, q,
               phi, h_t, ybuf, psd, aw2)
         PSD and a_w² from the mode states at distance s, speed v, acceleration a: the pair
@@ -68,7 +90,8 @@ class Kernels:
     qs_real_run(two_pi_n, v, sig, wd, c, lr, powers, sections, coef_t, xr, xi, widx, q,
                 phi, h_t, w2, ybuf, psd, aw2)
         ``qs_real`` for the T speeds v (T,) in one call: a_w² into aw2 (T, O); psd (T, O, N)
-        keeps every state's PSD, psd (1, O, N) is scratch.
+        keeps every state's PSD, psd (1, O, N) is scratch. A state at the speed of the one
+        before it copies that one's result (the same steady state).
     evo_run(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t, v, a, has_a, k0,
             max_step, powers, coef_t, xr, xi, widx, w2, q, phi, h_t, ybuf, psd, aw2)
         ``evo_advance`` + ``evo_state`` along the states t, v, a, has_a (T,) from distance s0:
@@ -77,6 +100,11 @@ class Kernels:
         of aw2 (and of psd when it has T − k0 rows, else psd (1, O, N) is scratch); k0 = 0
         when state 0 is the start of the history, 1 when it is the state the modes are at.
         Returns the distance at the last state, m.
+    evo_step(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t0, t1, v0, v1, a0, a1,
+             has_a, max_step, v, a, powers, coef_t, xr, xi, widx, w2, q, phi, h_t, ybuf,
+             psd, aw2)
+        ``evo_advance`` from distance s0 then ``evo_state`` at speed v, acceleration a, in one
+        call (the online estimator's state: one dispatch); returns the distance travelled.
     """
 
     name: str
@@ -86,6 +114,7 @@ class Kernels:
     evo_state: Callable
     qs_real_run: Callable
     evo_run: Callable
+    evo_step: Callable
 
 
 def weighting_sections(weightings) -> np.ndarray:
@@ -102,25 +131,159 @@ def weighting_sections(weightings) -> np.ndarray:
     return out
 
 
-def substeps(t0, t1, v0, v1, max_step_s, a0=None, a1=None):
-    """Sub-step boundaries (times, distances from t0, speeds) between two states.
+def substeps(t0, t1, v0, v1, max_step_s, a0=None, a1=None, omega_max=0.0):
+    """Sub-step boundaries (times, distances from t0, speeds) between two states, as the
+    kernels take them, and whether the steps carry the phase correction.
 
-    Speed is linear between the states, or the cubic Hermite matching both accelerations when
-    a0 and a1 are given (unless that cubic would dip below zero). Distances integrate the speed
-    exactly (Simpson's rule is exact for cubics).
+    Speed follows :func:`speed_coefficients`; the number of sub-steps is
+    :func:`step_plan`'s for the grid's largest 2πn, ``omega_max`` (rad/m). Distances integrate
+    the speed exactly.
     """
-    m = max(1, int(math.ceil((t1 - t0) / max_step_s - 1e-9)))
-    frac = np.arange(2 * m + 1) / (2 * m)  # boundaries and midpoints
-    dt = t1 - t0
-    v = v0 + (v1 - v0) * frac
-    if a0 is not None and a1 is not None:
-        f2, f3 = frac * frac, frac * frac * frac
-        cubic = ((2 * f3 - 3 * f2 + 1) * v0 + (f3 - 2 * f2 + frac) * dt * a0
-                 + (-2 * f3 + 3 * f2) * v1 + (f3 - f2) * dt * a1)
-        if np.all(cubic >= 0):
-            v = cubic
-    ds = (v[:-2:2] + 4.0 * v[1:-1:2] + v[2::2]) * (dt / m) / 6.0
-    return t0 + dt * frac[::2], np.concatenate([[0.0], np.cumsum(ds)]), v[::2]
+    has_a = a0 is not None and a1 is not None
+    c = speed_coefficients(t1 - t0, v0, v1, a0 if has_a else 0.0, a1 if has_a else 0.0, has_a)
+    m, corrected = step_plan(t1 - t0, c[1], c[2], c[3], max_step_s, omega_max)
+    frac = np.arange(m + 1) / m
+    ds = [sub_geometry(t1 - t0, *c, k, m)[0] for k in range(m)]
+    v = c[0] + frac * (c[1] + frac * (c[2] + frac * c[3]))
+    return t0 + (t1 - t0) * frac, np.concatenate([[0.0], np.cumsum(ds)]), v, corrected
+
+
+# ----------------------------------------------------- the exact step: plan and coefficients
+# Plain Python on scalars, so that one source serves both backends (numba compiles the same
+# functions where the compiled kernels call them): the two paths decide the same sub-steps
+# and corrections.
+try:
+    import numba as _numba
+    from numba.extending import register_jitable as _jitable
+except ImportError:  # the numpy path then serves (numba is a main dependency)
+    _numba = None
+
+    def _jitable(fn):
+        return fn
+
+
+@_jitable
+def speed_coefficients(dt, v0, v1, a0, a1, has_a):
+    """(c0, c1, c2, c3) of the speed v(f) = c0 + c1·f + c2·f² + c3·f³, f ∈ [0, 1] the fraction
+    of the interval dt: the cubic Hermite matching the accelerations a0, a1 when given
+    (``has_a``) and non-negative over the interval, else linear between v0 and v1."""
+    if has_a:
+        c1 = dt * a0
+        c2 = -3.0 * v0 - 2.0 * dt * a0 + 3.0 * v1 - dt * a1
+        c3 = 2.0 * v0 + dt * a0 - 2.0 * v1 + dt * a1
+        if _cubic_min(v0, c1, c2, c3) >= 0.0:
+            return v0, c1, c2, c3
+    return v0, v1 - v0, 0.0, 0.0
+
+
+@_jitable
+def _cubic_min(c0, c1, c2, c3):
+    """Minimum of c0 + c1 f + c2 f² + c3 f³ over f ∈ [0, 1] (ends and interior critical points)."""
+    lo = min(c0, c0 + c1 + c2 + c3)
+    a, b, c = 3.0 * c3, 2.0 * c2, c1  # v'(f) = a f² + b f + c
+    r1 = r2 = -1.0  # critical points (−1: none)
+    if a == 0.0:
+        if b != 0.0:
+            r1 = -c / b
+    else:
+        disc = b * b - 4.0 * a * c
+        if disc >= 0.0:
+            sq = math.sqrt(disc)
+            r1, r2 = (-b - sq) / (2.0 * a), (-b + sq) / (2.0 * a)
+    for f in (r1, r2):
+        if 0.0 < f < 1.0:
+            lo = min(lo, c0 + f * (c1 + f * (c2 + f * c3)))
+    return lo
+
+
+@_jitable
+def _max_slope(c1, c2, c3):
+    """max |dv/df| = max |c1 + 2c2 f + 3c3 f²| over f ∈ [0, 1]."""
+    hi = max(abs(c1), abs(c1 + 2.0 * c2 + 3.0 * c3))
+    if c3 != 0.0:
+        f = -c2 / (3.0 * c3)
+        if 0.0 < f < 1.0:
+            hi = max(hi, abs(c1 + f * (2.0 * c2 + 3.0 * c3 * f)))
+    return hi
+
+
+@_jitable
+def step_plan(dt, c1, c2, c3, max_step, omega_max):
+    """(m, corrected): m equal sub-steps of the interval dt (at least dt/max_step of them) and
+    whether they carry the first-order phase correction.
+
+    A step of length h with the speed taken constant leaves out the phase Ω·δ, |δ| ≤
+    h²/8·max|dv/dt| (the distance's deviation from its chord); with the correction it leaves
+    out at most (Ω·δ)²/2. The plan keeps the left-out term at the grid's top Ω = omega_max
+    below :data:`PHASE_TOL`: plain steps when that holds at m = dt/max_step (constant speed:
+    always), else corrected steps, as many as the bound needs.
+    """
+    m0 = max(1, int(math.ceil(dt / max_step - 1e-9)))
+    g = omega_max * _max_slope(c1, c2, c3) * dt / 8.0  # θ(m) = g / m²
+    if g <= PHASE_TOL * m0 * m0:
+        return m0, False
+    m = int(math.ceil(math.sqrt(g / math.sqrt(2.0 * PHASE_TOL)) - 1e-9))
+    return max(m0, m), True
+
+
+@_jitable
+def sub_geometry(dt, c0, c1, c2, c3, k, m):
+    """(ds, D2, D3, D4) of sub-step k of m: its distance, m, and the coefficients of the
+    distance's deviation from its chord, δ(u) = D1·u + D2·u² + D3·u³ + D4·u⁴ (u ∈ [0, 1] along
+    the sub-step, D1 = −(D2 + D3 + D4) so that δ(0) = δ(1) = 0)."""
+    w = 1.0 / m
+    f = k * w
+    # v(f + w·u) = e0 + e1·u + e2·u² + e3·u³, then the distance dt·w·∫v du
+    e0 = c0 + f * (c1 + f * (c2 + f * c3))
+    e1 = w * (c1 + f * (2.0 * c2 + 3.0 * c3 * f))
+    e2 = w * w * (c2 + 3.0 * c3 * f)
+    e3 = w * w * w * c3
+    sc = dt * w
+    d1, d2, d3, d4 = sc * e0, sc * e1 / 2.0, sc * e2 / 3.0, sc * e3 / 4.0
+    return ((d1 + d2) + (d3 + d4)), d2, d3, d4
+
+
+@_jitable
+def correction_coefficients(h, d2, d3, d4, omega_max, cf):
+    """Fill cf (:data:`CF_SIZE`,) for a corrected step of length h with chord deviation
+    (d2, d3, d4) (:func:`sub_geometry`): [degree, |x| switch, series terms, α1..α4, β1..β4,
+    ρ0..], where the forced term is
+
+        F = (E − e)/d + iΩ·D·Σ_k D^k (α_k·E − β_k·e),  D = 1/d, d = iω − λ, E = e^{iωh}, e = e^{λh}
+
+    (integration by parts of ∫₀ʰ e^{λ(h−τ)} e^{iΩ(s_a + v̄τ)} (1 + iΩδ) dτ; α_k = (−h)^{−k}δ⁽ᵏ⁾(1),
+    β_k = (−h)^{−k}δ⁽ᵏ⁾(0)) and, where |x| = |d|h is below the switch (the terms cancel),
+    F = h·e·(φ₁(x) + iΩ·Σ_j ρ_j x^j), ρ_j = Σ_m D_m/((m + j + 1)·j!)."""
+    if omega_max * (abs(d3) + abs(d4)) < 1e-16:  # a linear speed up to rounding
+        d3 = d4 = 0.0
+    d1 = -((d2 + d3) + d4)
+    deg = 2.0 if d3 == 0.0 and d4 == 0.0 else 4.0
+    a_k = (d1 + 2.0 * d2 + 3.0 * d3 + 4.0 * d4, 2.0 * d2 + 6.0 * d3 + 12.0 * d4,
+           6.0 * d3 + 24.0 * d4, 24.0 * d4)
+    b_k = (d1, 2.0 * d2, 6.0 * d3, 24.0 * d4)
+    x_sw = SERIES_SWITCH
+    scale = 1.0
+    for k in range(4):
+        scale = -scale / h
+        cf[3 + k] = a_k[k] * scale
+        cf[7 + k] = b_k[k] * scale
+        # rounding of the k-th term, ε·Ω(|A_k| + |B_k|)/|x|^{k+1} (relative to h), held below
+        # _CANCEL_TOL: the |x| below which the series takes over
+        amp = 4.0 * 2.220446049250313e-16 * omega_max * (abs(a_k[k]) + abs(b_k[k]))
+        if amp > 0.0:
+            x_sw = max(x_sw, (amp / _CANCEL_TOL) ** (1.0 / (k + 2)))
+    n_terms = 6
+    term = x_sw ** 6 / 720.0
+    while term > 1e-18 and n_terms < N_SERIES:
+        n_terms += 1
+        term *= x_sw / n_terms
+    fact = 1.0
+    for j in range(N_SERIES):
+        if j:
+            fact *= j
+        r = (d1 / (j + 2) + d2 / (j + 3)) + (d3 / (j + 4) + d4 / (j + 5))
+        cf[11 + j] = r / fact
+    cf[0], cf[1], cf[2] = deg, x_sw, float(n_terms)
 
 
 # --------------------------------------------------------------------------- numpy backend
@@ -205,22 +368,56 @@ def _np_forced(lam, iw, e_lam, e_iw, h):
     return np.where(small, h * e_lam * phi1, quotient)
 
 
+def _np_forced_corrected(lam, iw, e_lam, e_iw, h, two_pi_n, cf):
+    """The forced term of a corrected step (:func:`correction_coefficients`) for λ (r, 1) and
+    iω (1, N): the integration-by-parts form, the series where |x| is below cf[1]."""
+    d = iw - lam
+    x = d * h
+    small = np.abs(x) < cf[1]
+    dd = 1.0 / np.where(small, 1.0, d)
+    acc = 0.0
+    for k in range(int(cf[0]), 0, -1):  # Σ_k D^k (α_k E − β_k e), Horner in D
+        acc = (acc + (cf[2 + k] * e_iw - cf[6 + k] * e_lam)) * dd
+    big = (e_iw - e_lam) * dd + 1j * two_pi_n * dd * acc
+    xs = np.where(small, x, 0.0)
+    n_terms = int(cf[2])
+    p1 = np.zeros_like(xs)
+    r = np.zeros_like(xs)
+    for j in range(n_terms - 1, -1, -1):
+        p1 = p1 * xs + 1.0 / math.factorial(j + 1)
+        r = r * xs + cf[11 + j]
+    return np.where(small, h * e_lam * (p1 + 1j * two_pi_n * r), big)
+
+
 def _np_evo_advance(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t0, t1, v0, v1, a0,
                     a1, has_a, max_step):
-    tt, ss, _ = substeps(t0, t1, v0, v1, max_step, *((a0, a1) if has_a else (None, None)))
-    for k in range(tt.size - 1):
-        h = tt[k + 1] - tt[k]
-        sa, sb = s0 + ss[k], s0 + ss[k + 1]
-        iw = (1j * (two_pi_n * ((sb - sa) / h)))[None, :]
+    dt = t1 - t0
+    c0, c1, c2, c3 = speed_coefficients(dt, v0, v1, a0, a1, has_a)
+    omega_max = float(two_pi_n.max())
+    m, corrected = step_plan(dt, c1, c2, c3, max_step, omega_max)
+    h = dt / m
+    cf = np.zeros(CF_SIZE)
+    s_acc = 0.0
+    for k in range(m):
+        ds, d2, d3, d4 = sub_geometry(dt, c0, c1, c2, c3, k, m)
+        sa = s0 + s_acc
+        iw = (1j * (two_pi_n * (ds / h)))[None, :]
         w0 = np.exp(1j * (two_pi_n * sa))[None, :]
         e_iw = np.exp(iw * h)
+        if corrected:
+            correction_coefficients(h, d2, d3, d4, omega_max, cf)
         for z, poles in ((z1, lam), (z2, lam_conj), (zr, lr)):
             if poles.size:
                 e_lam = np.exp(poles * h)[:, None]
                 zc = z[0] + 1j * z[1]
-                zc = e_lam * zc + w0 * _np_forced(poles[:, None], iw, e_lam, e_iw, h)
+                if corrected:
+                    f = _np_forced_corrected(poles[:, None], iw, e_lam, e_iw, h, two_pi_n, cf)
+                else:
+                    f = _np_forced(poles[:, None], iw, e_lam, e_iw, h)
+                zc = e_lam * zc + w0 * f
                 z[0], z[1] = zc.real, zc.imag
-    return ss[-1]
+        s_acc += ds
+    return s_acc
 
 
 def _np_evo_state(z1, z2, zr, two_pi_n, s, v, a, powers, coef_t, xr, xi, widx, w2, q,
@@ -244,6 +441,11 @@ def _np_qs_real_run(two_pi_n, v, sig, wd, c, lr, powers, sections, coef_t, xr, x
                     phi, h_t, w2, ybuf, psd, aw2):
     keep = psd.shape[0] == v.size
     for k in range(v.size):
+        if k and v[k] == v[k - 1]:  # the same speed: the same steady state (standstill)
+            aw2[k] = aw2[k - 1]
+            if keep:
+                psd[k] = psd[k - 1]
+            continue
         _np_qs_real(two_pi_n, v[k], sig, wd, c, lr, powers, sections, coef_t, xr, xi, widx, q,
                     phi, h_t, w2, ybuf, psd[k if keep else 0], aw2[k])
 
@@ -264,15 +466,21 @@ def _np_evo_run(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t, v, a, h
     return s
 
 
+def _np_evo_step(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t0, t1, v0, v1, a0, a1,
+                 has_a, max_step, v, a, powers, coef_t, xr, xi, widx, w2, q, phi, h_t, ybuf,
+                 psd, aw2):
+    ds = _np_evo_advance(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t0, t1, v0, v1,
+                         a0, a1, has_a, max_step)
+    _np_evo_state(z1, z2, zr, two_pi_n, s0 + ds, v, a, powers, coef_t, xr, xi, widx, w2, q,
+                  phi, h_t, ybuf, psd, aw2)
+    return ds
+
+
 NUMPY = Kernels("numpy", _np_qs_real, _np_qs_complex, _np_evo_advance, _np_evo_state,
-                _np_qs_real_run, _np_evo_run)
+                _np_qs_real_run, _np_evo_run, _np_evo_step)
 
 
 # --------------------------------------------------------------------------- numba backend
-try:
-    import numba as _numba
-except ImportError:  # the numpy path then serves (numba is a main dependency)
-    _numba = None
 
 
 def _jit(fn):
@@ -454,33 +662,31 @@ def _nb_qs_complex(two_pi_n, v, poles, powers, sections, coef_t, xr, xi, widx, q
     _nb_contract(h_t, xr, xi, widx, w2, q, ybuf, psd, aw2)
 
 
-@_jit
-def _nb_hermite(f, dt, v0, v1, a0, a1):
-    f2 = f * f
-    f3 = f2 * f
-    return ((2 * f3 - 3 * f2 + 1) * v0 + (f3 - 2 * f2 + f) * dt * a0
-            + (-2 * f3 + 3 * f2) * v1 + (f3 - f2) * dt * a1)
+#: 1/(j + 1)!, the φ₁ series
+_INV_FACT = np.array([1.0 / math.factorial(j + 1) for j in range(N_SERIES)])
 
 
 @_jit
-def _nb_speed(f, dt, v0, v1, a0, a1, cubic):
-    if cubic:
-        return _nb_hermite(f, dt, v0, v1, a0, a1)
-    return v0 + (v1 - v0) * f
+def _nb_exp_poles(lam, h):
+    """e^{λh} of the poles lam (r,) as (2, r) [Re; Im]."""
+    el = np.empty((2, lam.size))
+    for k in range(lam.size):
+        mag = math.exp(lam[k].real * h)
+        el[0, k], el[1, k] = mag * math.cos(lam[k].imag * h), mag * math.sin(lam[k].imag * h)
+    return el
 
 
 @_jit
-def _nb_step(z, lam, sc, h):
-    """One exact sub-step over h of the mode states z (2, r, N) of the poles lam (r,);
-    sc holds ω, w₀ and e^{iωh} per frequency (rows 0-4)."""
+def _nb_step(z, lam, el, sc, h):
+    """One exact sub-step over h of the mode states z (2, r, N) of the poles lam (r,), el
+    (2, r) = e^{λh} ([Re; Im]); sc holds ω, w₀ and e^{iωh} per frequency (rows 0-4)."""
     nn = z.shape[2]
     om, w0r, w0i, er_, ei_ = sc[0], sc[1], sc[2], sc[3], sc[4]
     s2 = SERIES_SWITCH * SERIES_SWITCH
     h2 = h * h
     for k in range(lam.size):
         lr_, li = lam[k].real, lam[k].imag
-        mag = math.exp(lr_ * h)
-        elr, eli = mag * math.cos(li * h), mag * math.sin(li * h)
+        elr, eli = el[0, k], el[1, k]
         zr_, zi_ = z[0, k], z[1, k]
         dr = -lr_
         n_small = 0
@@ -518,38 +724,140 @@ def _nb_step(z, lam, sc, h):
 
 
 @_jit
+def _nb_step_corrected(z, lam, el, sc, h, two_pi_n, cf):
+    """One corrected exact sub-step (:func:`correction_coefficients`) of the mode states z
+    (2, r, N) of the poles lam (r,); el and sc rows 0-4 as in `_nb_step`, sc rows 5-12
+    α_k·E (Re, Im)."""
+    nn = z.shape[2]
+    om, w0r, w0i, er_, ei_ = sc[0], sc[1], sc[2], sc[3], sc[4]
+    quartic = cf[0] > 2.0
+    x_sw = cf[1]
+    s2 = x_sw * x_sw
+    h2 = h * h
+    hh = 0.5 * h
+    kap = cf[4]  # linear speed: α2 = a, the sub-step's acceleration (compact form)
+    b1, b2, b3, b4 = cf[7], cf[8], cf[9], cf[10]
+    ae1r, ae1i, ae2r, ae2i = sc[5], sc[6], sc[7], sc[8]
+    ae3r, ae3i, ae4r, ae4i = sc[9], sc[10], sc[11], sc[12]
+    for k in range(lam.size):
+        lr_, li = lam[k].real, lam[k].imag
+        elr, eli = el[0, k], el[1, k]
+        zr_, zi_ = z[0, k], z[1, k]
+        dr = -lr_
+        n_small = 0
+        if quartic:
+            for n in range(nn):
+                di = om[n] - li
+                d2 = dr * dr + di * di
+                inv = 1.0 / d2
+                pr, pi = dr * inv, -di * inv  # D = 1/d
+                nr = er_[n] - elr
+                ni = ei_[n] - eli
+                fr = nr * pr - ni * pi
+                fi = nr * pi + ni * pr
+                # Σ_k D^k (α_k E − β_k e), Horner in D; then F = f + iΩ·D·(that)
+                cr, ci = ae4r[n] - b4 * elr, ae4i[n] - b4 * eli
+                tr, ti = cr * pr - ci * pi, cr * pi + ci * pr
+                cr, ci = tr + ae3r[n] - b3 * elr, ti + ae3i[n] - b3 * eli
+                tr, ti = cr * pr - ci * pi, cr * pi + ci * pr
+                cr, ci = tr + ae2r[n] - b2 * elr, ti + ae2i[n] - b2 * eli
+                tr, ti = cr * pr - ci * pi, cr * pi + ci * pr
+                cr, ci = tr + ae1r[n] - b1 * elr, ti + ae1i[n] - b1 * eli
+                tr, ti = cr * pr - ci * pi, cr * pi + ci * pr
+                ur, ui = tr * pr - ti * pi, tr * pi + ti * pr
+                w = two_pi_n[n]
+                small = d2 * h2 < s2
+                gr = 0.0 if small else fr - w * ui
+                gi = 0.0 if small else fi + w * ur
+                n_small += small
+                a, b = zr_[n], zi_[n]
+                zr_[n] = elr * a - eli * b + (w0r[n] * gr - w0i[n] * gi)
+                zi_[n] = elr * b + eli * a + (w0r[n] * gi + w0i[n] * gr)
+        else:
+            for n in range(nn):
+                di = om[n] - li
+                d2 = dr * dr + di * di
+                inv = 1.0 / d2
+                pr, pi = dr * inv, -di * inv
+                nr = er_[n] - elr
+                ni = ei_[n] - eli
+                fr = nr * pr - ni * pi
+                fi = nr * pi + ni * pr
+                # linear speed: F = f + iΩ·a·D²·(f − (h/2)(E + e))
+                qr = fr - hh * (er_[n] + elr)
+                qi = fi - hh * (ei_[n] + eli)
+                p2r, p2i = pr * pr - pi * pi, 2.0 * pr * pi
+                ur, ui = p2r * qr - p2i * qi, p2r * qi + p2i * qr
+                w = two_pi_n[n] * kap
+                small = d2 * h2 < s2
+                gr = 0.0 if small else fr - w * ui
+                gi = 0.0 if small else fi + w * ur
+                n_small += small
+                a, b = zr_[n], zi_[n]
+                zr_[n] = elr * a - eli * b + (w0r[n] * gr - w0i[n] * gi)
+                zi_[n] = elr * b + eli * a + (w0r[n] * gi + w0i[n] * gr)
+        if n_small:
+            # where |x| = |iω − λ|·h is below the switch the terms above cancel: the forced
+            # term from the series instead, h·e·(φ₁(x) + iΩ·Σ_j ρ_j x^j)
+            n_terms = int(cf[2])
+            e = complex(elr, eli)
+            for n in range(nn):
+                di = om[n] - li
+                if (dr * dr + di * di) * h2 < s2:
+                    x = complex(dr * h, di * h)
+                    p1 = complex(0.0, 0.0)
+                    r = complex(0.0, 0.0)
+                    for j in range(n_terms - 1, -1, -1):
+                        p1 = p1 * x + _INV_FACT[j]
+                        r = r * x + cf[11 + j]
+                    f = h * e * (p1 + complex(0.0, two_pi_n[n]) * r)
+                    zn = complex(zr_[n], zi_[n]) + complex(w0r[n], w0i[n]) * f
+                    zr_[n] = zn.real
+                    zi_[n] = zn.imag
+
+
+@_jit
 def _nb_evo_advance(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t0, t1, v0, v1,
                     a0, a1, has_a, max_step):
     dt = t1 - t0
-    m = max(1, int(math.ceil(dt / max_step - 1e-9)))
-    cubic = has_a
-    if has_a:
-        for k in range(2 * m + 1):
-            if _nb_hermite(k / (2 * m), dt, v0, v1, a0, a1) < 0.0:
-                cubic = False
-                break
+    c0, c1, c2, c3 = speed_coefficients(dt, v0, v1, a0, a1, has_a)
     nn = two_pi_n.size
+    omega_max = 0.0
+    for n in range(nn):
+        omega_max = max(omega_max, two_pi_n[n])
+    m, corrected = step_plan(dt, c1, c2, c3, max_step, omega_max)
+    h = dt / m
+    cf = np.zeros(CF_SIZE)
+    # e^{λh} once per interval (the sub-steps are equal); a conjugate pole's is the conjugate
+    el1, el2, elr = _nb_exp_poles(lam, h), np.empty((2, lam.size)), _nb_exp_poles(lr, h)
+    for k in range(lam.size):
+        el2[0, k], el2[1, k] = el1[0, k], -el1[1, k]
     s_acc = 0.0
-    t_a = t0
     for k in range(m):
-        f0, fm, f1 = (2 * k) / (2 * m), (2 * k + 1) / (2 * m), (2 * k + 2) / (2 * m)
-        ds = (_nb_speed(f0, dt, v0, v1, a0, a1, cubic)
-              + 4.0 * _nb_speed(fm, dt, v0, v1, a0, a1, cubic)
-              + _nb_speed(f1, dt, v0, v1, a0, a1, cubic)) * (dt / m) / 6.0
-        t_b = t0 + dt * f1
-        h = t_b - t_a
-        sa, sb = s0 + s_acc, s0 + (s_acc + ds)
+        ds, d2, d3, d4 = sub_geometry(dt, c0, c1, c2, c3, k, m)
+        sa = s0 + s_acc
+        vbar = ds / h
         for n in range(nn):
-            om = two_pi_n[n] * ((sb - sa) / h)
+            om = two_pi_n[n] * vbar
             ph = two_pi_n[n] * sa
             scratch[0, n] = om
             scratch[1, n], scratch[2, n] = math.cos(ph), math.sin(ph)
             scratch[3, n], scratch[4, n] = math.cos(om * h), math.sin(om * h)
-        _nb_step(z1, lam, scratch, h)
-        _nb_step(z2, lam_conj, scratch, h)
-        _nb_step(zr, lr, scratch, h)
+        if corrected:
+            correction_coefficients(h, d2, d3, d4, omega_max, cf)
+            for j in range(4):
+                al = cf[3 + j]
+                for n in range(nn):
+                    scratch[5 + 2 * j, n] = al * scratch[3, n]
+                    scratch[6 + 2 * j, n] = al * scratch[4, n]
+            _nb_step_corrected(z1, lam, el1, scratch, h, two_pi_n, cf)
+            _nb_step_corrected(z2, lam_conj, el2, scratch, h, two_pi_n, cf)
+            _nb_step_corrected(zr, lr, elr, scratch, h, two_pi_n, cf)
+        else:
+            _nb_step(z1, lam, el1, scratch, h)
+            _nb_step(z2, lam_conj, el2, scratch, h)
+            _nb_step(zr, lr, elr, scratch, h)
         s_acc += ds
-        t_a = t_b
     return s_acc
 
 
@@ -592,6 +900,11 @@ def _nb_qs_real_run(two_pi_n, v, sig, wd, c, lr, powers, sections, coef_t, xr, x
                     phi, h_t, w2, ybuf, psd, aw2):
     keep = psd.shape[0] == v.size
     for k in range(v.size):
+        if k and v[k] == v[k - 1]:  # the same speed: the same steady state (standstill)
+            aw2[k] = aw2[k - 1]
+            if keep:
+                psd[k] = psd[k - 1]
+            continue
         _nb_qs_real(two_pi_n, v[k], sig, wd, c, lr, powers, sections, coef_t, xr, xi, widx, q,
                     phi, h_t, w2, ybuf, psd[k if keep else 0], aw2[k])
 
@@ -613,6 +926,17 @@ def _nb_evo_run(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t, v, a, h
     return s
 
 
+@_jit
+def _nb_evo_step(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t0, t1, v0, v1, a0, a1,
+                 has_a, max_step, v, a, powers, coef_t, xr, xi, widx, w2, q, phi, h_t, ybuf,
+                 psd, aw2):
+    ds = _nb_evo_advance(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t0, t1, v0, v1,
+                         a0, a1, has_a, max_step)
+    _nb_evo_state(z1, z2, zr, two_pi_n, s0 + ds, v, a, powers, coef_t, xr, xi, widx, w2, q,
+                  phi, h_t, ybuf, psd, aw2)
+    return ds
+
+
 def real_basis(omega, sig, wd, c, lr, powers, phi) -> None:
     """Real-form basis at s = iω, ω (N,) rad/s, into phi (m, 2, N): compiled when numba is
     there, else numpy (used by :meth:`solver.frf.RealForm.frf`)."""
@@ -624,7 +948,7 @@ def real_basis(omega, sig, wd, c, lr, powers, phi) -> None:
 
 NUMBA = (None if _numba is None else
          Kernels("numba", _nb_qs_real, _nb_qs_complex, _nb_evo_advance, _nb_evo_state,
-                 _nb_qs_real_run, _nb_evo_run))
+                 _nb_qs_real_run, _nb_evo_run, _nb_evo_step))
 
 
 def kernels(backend: str = "auto") -> Kernels:

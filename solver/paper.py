@@ -109,7 +109,7 @@ def run(
     seed: int = 0,
     profile: SpeedProfile | None = None,
     window_s: tuple[float, float] = (1.0, 15.0),
-    max_substep_s: float = 0.01,
+    max_substep_s: float = 0.1,
 ) -> Verification:
     """Run the verification; all methods are timed in this one run."""
     model = load_model("full_car_7dof")

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .frf import PoleResidue, RealForm
-from .kernels import kernels, substeps, weighting_sections
+from .kernels import SCRATCH_ROWS, kernels, substeps, weighting_sections
 from .profile import SpeedProfile
 from .seats import seat_totals
 from .weighting import weighting
@@ -337,7 +337,7 @@ class EvolutionaryEngine(_Engine):
         self._lam = np.ascontiguousarray(form.pair_poles, dtype=complex)
         self._lam_conj = np.ascontiguousarray(self._lam.conj())
         self._lr = np.ascontiguousarray(form.real_poles, dtype=complex)
-        self._scratch = np.zeros((7, self.n.size))
+        self._scratch = np.zeros((SCRATCH_ROWS, self.n.size))
         self._powers = np.array(form.direct_powers, dtype=np.int64)
         self._real_buffers(form.coef)
         self._widx = np.full(self.shape[0], -1, dtype=np.int64)
@@ -355,6 +355,7 @@ class EvolutionaryEngine(_Engine):
         state = self.start(1.0)
         self.advance(state, Interval(0.0, 1e-3, 1.0, 1.0, 0.0, 0.0), 1e-3)
         self.evaluate(state, 1.0, 0.0, *self.new_outputs())
+        self.step(state, 1e-3, 2e-3, 1.0, 1.0, 0.0, 0.0, True, 1e-3, 0.0, *self.new_outputs())
         self.run(state, np.array([0.0, 1e-3]), np.ones(2), np.zeros(2), np.ones(2, dtype=bool),
                  0, 1e-3, self.new_outputs((2,))[1])
 
@@ -387,6 +388,19 @@ class EvolutionaryEngine(_Engine):
                                 float(step.v1_mps), a0, a1, has_a, float(max_substep_s))
         state.s_m += ds
         return ds
+
+    def step(self, state: ModeState, t0_s: float, t1_s: float, v0_mps: float, v1_mps: float,
+             a0_mps2: float, a1_mps2: float, has_a: bool, max_substep_s: float, a_mps2: float,
+             psd, aw2) -> None:
+        """`advance` over (t0, t1, v0, v1, a0, a1; the accelerations used when ``has_a``) then
+        `evaluate` at speed v1 and acceleration ``a_mps2``, in one compiled call (floats in,
+        no `Interval`: the online estimator's per-state path)."""
+        state.s_m += self.k.evo_step(state.z1, state.z2, state.zr, self._lam, self._lam_conj,
+                                     self._lr, self._scratch, self.two_pi_n, state.s_m, t0_s,
+                                     t1_s, v0_mps, v1_mps, a0_mps2, a1_mps2, has_a,
+                                     max_substep_s, v1_mps, a_mps2, self._powers,
+                                     self._coef_t, self.xr, self.xi, self._widx, self._w2,
+                                     self.q, self._phi, self._h_t, self._ybuf, psd, aw2)
 
     def evaluate(self, state: ModeState, v_mps: float, a_mps2: float, psd, aw2) -> None:
         """(O, N) PSD at the state (speed v, acceleration a for the polynomial terms) into
@@ -518,7 +532,7 @@ def transient_psd(
     n_cycles_per_m: np.ndarray | None = None,
     method: str = "evolutionary",
     outputs=None,
-    max_substep_s: float = 0.01,
+    max_substep_s: float = 0.1,
     backend: str = "auto",
 ) -> TransientPSD:
     """Transient spatial PSD of the table's responses along a speed profile.

@@ -135,7 +135,8 @@ def test_work_count_follows_the_table_and_weighting_shapes():
     w_pairs = sum(len(weighting(k).poles_residues()[0]) for k in distinct) // 2
     assert we["pairs"] == n_complex // 2 + w_pairs
     r = 2 * we["pairs"] + we["real_poles"]
-    assert we["divide_real"] == 3 * 64 * r and we["cos"] == 3 * (4 * 64 + 3 * r)
+    assert we["divide_real"] == 3 * 64 * r
+    assert we["cos"] == 3 * 4 * 64 + 3 * (we["pairs"] + we["real_poles"])
     m = r + we["direct_terms"]
     assert we["flops"] > 2 * o * 4 * m * 2 * 64  # the real product alone
 

@@ -6,7 +6,9 @@
 * the same for a tabulated table (complex pole–residue form);
 * the quasi-stationary |W|² weighting near standstill (1 mm/s) against quad of the direct
   FRF times the analytic ISO weighting (where appending the weighting's poles lost 3e-5);
-* the exact step's φ₁ series against the quotient form computed in extended precision.
+* the exact step's φ₁ series against the quotient form computed in extended precision;
+* one phase-corrected step (linear and cubic Hermite speed, both backends) against
+  Gauss–Legendre quadrature of its first-order integrand, next to the pole and away from it.
 The numba kernels are cached on disk (cache=True): the first run on a machine compiles them
 (measured: see test_compiled_kernels_load_from_cache), later runs load them.
 """
@@ -42,19 +44,22 @@ def _drive():
     return t, v, a
 
 
-def _run(table, method, backend, n=128):
+def _run(table, method, backend, n=128, with_a=True):
     est = Estimator(table, Road.from_class("B"), EstimatorConfig(method, n, backend=backend))
     t, v, a = _drive()
-    ms = [est.update(*s) for s in zip(t, v, a)]
+    ms = [est.update(tk, vk, ak if with_a else None) for tk, vk, ak in zip(t, v, a)]
     return (np.array([[m.a_w[s][ax] for s in sorted(m.a_w) for ax in sorted(m.a_w[s])]
                       for m in ms]), np.stack([m.psd for m in ms]), est)
 
 
 @numba_only
-@pytest.mark.parametrize("method", pem.METHODS)
-def test_compiled_kernel_equals_numpy_path(table, method):
-    aw_nb, psd_nb, est = _run(table, method, "numba")
-    aw_np, psd_np, _ = _run(table, method, "numpy")
+@pytest.mark.parametrize("method, with_a", [("quasi-stationary", True), ("evolutionary", True),
+                                            ("evolutionary", False)])
+def test_compiled_kernel_equals_numpy_path(table, method, with_a):
+    """Evolutionary with accelerations: the cubic Hermite speed (quartic chord deviation);
+    without: linear speed (the compact form of the corrected step in the compiled path)."""
+    aw_nb, psd_nb, est = _run(table, method, "numba", with_a=with_a)
+    aw_np, psd_np, _ = _run(table, method, "numpy", with_a=with_a)
     assert est.backend == "numba"
     assert np.all(aw_np[20:100] > 0)  # moving: a real signal, not zeros on both sides
     np.testing.assert_allclose(aw_nb, aw_np, rtol=1e-12, atol=1e-12 * aw_np.max())
@@ -139,6 +144,58 @@ def test_series_branch_of_the_exact_step_matches_extended_precision():
         e_r, e_i = el * np.cos(ld(lam[0].imag) * ld(h)), el * np.sin(ld(lam[0].imag) * ld(h))
         ref = complex(float(e_r * q_r - e_i * q_i), float(e_r * q_i + e_i * q_r))
         assert abs(got[k] - ref) <= 1e-14 * abs(ref), k
+
+
+def _hermite_distance(dt, v0, v1, a0, a1):
+    """s(τ) of the cubic Hermite speed matching (v0, a0) at 0 and (v1, a1) at dt (linear
+    when a0 = a1 = None), as a numpy polynomial in τ: written out here, apart from the code."""
+    if a0 is None:
+        v = np.polynomial.Polynomial([v0, (v1 - v0) / dt])
+    else:
+        f = np.polynomial.Polynomial([0.0, 1.0 / dt])  # f = τ/dt
+        v = ((2 * f**3 - 3 * f**2 + 1) * v0 + (f**3 - 2 * f**2 + f) * dt * a0
+             + (-2 * f**3 + 3 * f**2) * v1 + (f**3 - f**2) * dt * a1)
+    return v.integ()
+
+
+def _first_order_forced(lam, big_omega, dt, s):
+    """∫₀^dt e^{λ(dt−τ)} e^{iΩ(v̄τ)}(1 + iΩδ(τ)) dτ, δ = s − v̄τ (s(0) = 0), by 40-point
+    Gauss–Legendre (the integrand is smooth over the step: exact to rounding)."""
+    vbar = s(dt) / dt
+    x, w = np.polynomial.legendre.leggauss(40)
+    tau = 0.5 * dt * (x + 1.0)
+    delta = s(tau) - vbar * tau
+    g = np.exp(lam * (dt - tau) + 1j * big_omega * vbar * tau) * (1.0 + 1j * big_omega * delta)
+    return complex(0.5 * dt * np.sum(w * g))
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"] if kernels.NUMBA else ["numpy"])
+@pytest.mark.parametrize("accel", [None, (1.2, -0.4)], ids=["linear", "hermite"])
+def test_corrected_step_equals_quadrature_of_its_integrand(backend, accel):
+    """One corrected exact step (40 ms, speed 5 -> 5.02 m/s) from zero mode states: its
+    forced term against Gauss–Legendre of e^{λ(h−τ)}e^{iΩv̄τ}(1 + iΩδ(τ)), the speed written out here,
+    at frequencies far from the pole (integration-by-parts form) and next to it (|x| = 0.02:
+    the series)."""
+    k = kernels.kernels(backend)
+    lam = np.array([-0.5 + 6.0j])
+    dt, v0, v1 = 0.04, 5.0, 5.02
+    a0, a1 = accel or (None, None)
+    s = _hermite_distance(dt, v0, v1, a0, a1)
+    vbar = s(dt) / dt
+    two_pi_n = np.array([0.3, 6.0 / vbar, 6.3 / vbar, 3.0, 17.8])
+    z1 = np.zeros((2, 1, two_pi_n.size))
+    z2 = np.zeros((2, 1, two_pi_n.size))
+    zr = np.zeros((2, 0, two_pi_n.size))
+    scratch = np.zeros((kernels.SCRATCH_ROWS, two_pi_n.size))
+    c = kernels.speed_coefficients(dt, v0, v1, a0 or 0.0, a1 or 0.0, accel is not None)
+    assert kernels.step_plan(dt, *c[1:], 1.0, two_pi_n.max()) == (1, True)
+    ds = k.evo_advance(z1, z2, zr, lam, lam.conj(), np.zeros(0, complex), scratch, two_pi_n,
+                       0.0, 0.0, dt, v0, v1, a0 or 0.0, a1 or 0.0, accel is not None, 1.0)
+    assert ds == pytest.approx(s(dt), rel=1e-15)
+    for i, w in enumerate(two_pi_n):
+        for z, pole in ((z1, lam[0]), (z2, lam[0].conjugate())):
+            ref = _first_order_forced(pole, w, dt, s)
+            assert abs(complex(z[0, 0, i], z[1, 0, i]) - ref) <= 1e-13 * abs(ref), (i, pole)
 
 
 @numba_only

@@ -13,6 +13,7 @@
 import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
+from scipy.interpolate import CubicHermiteSpline
 
 from solver import kernels, montecarlo, pem
 from solver.estimator import Estimator, EstimatorConfig
@@ -115,6 +116,38 @@ def test_evolutionary_equals_direct_time_integration(car, road, n):
     qs = pem.transient_psd(table, road, prof, np.array([n, 2 * n]), "quasi-stationary",
                            outputs=names).psd[:, :, 0]
     assert np.max(np.abs(qs[1:] - ref[1:]) / ref[1:].max(axis=0)) > 1e-3
+
+
+@pytest.mark.parametrize("speed", ["linear", "hermite"])
+def test_evolutionary_one_corrected_step_per_state_equals_direct_time_integration(car, road,
+                                                                                   speed):
+    """States 0.1 s apart with the default (longest) sub-step: the kernels take one or a few
+    phase-corrected steps per interval (solver.kernels.step_plan) and must still equal
+    solve_ivp of the unreduced model driven along the same speed: a start-up at 3 m/s²
+    (linear speed), and a speed with varying acceleration, v = 2t + 0.5 sin 4t, between the
+    states the cubic Hermite of their speeds and accelerations (scipy's CubicHermiteSpline,
+    apart from the code). Measured 1.5e-7 and 1.6e-7 of the largest value; the plain 10 ms
+    steps of before were off by 3.5e-4 and 5.4e-4."""
+    model, table = car
+    names = ["body_cg.z", "suspension_deflection.LF", "relative_wheel_load.RR"]
+    n = 0.3
+    t_eval = np.linspace(0.0, 4.0, 41)
+    if speed == "linear":
+        v, a = 3.0 * t_eval, np.full_like(t_eval, 3.0)
+    else:
+        v, a = 2.0 * t_eval + 0.5 * np.sin(4.0 * t_eval), 2.0 + 2.0 * np.cos(4.0 * t_eval)
+    spline = CubicHermiteSpline(t_eval, v, a)
+    dist = spline.antiderivative()
+    ref = _pseudo_response_ivp(model.select(names), road, n,
+                               lambda t: (float(dist(t)), float(spline(t)),
+                                          float(spline(t, 1))), t_eval)
+    prof = SpeedProfile(t_eval, v, a)
+    scale = ref.max(axis=0)
+    for backend in BACKENDS:
+        res = pem.transient_psd(table, road, prof, np.array([n, 2 * n, 2.83]), "evolutionary",
+                                outputs=names, backend=backend)
+        got = res.psd[:, :, 0]
+        np.testing.assert_allclose(got / scale, ref / scale, rtol=0, atol=1e-6)  # measured 1.6e-7
 
 
 def test_weighted_pole_residue_equals_analytic_weighting(car):

@@ -34,6 +34,7 @@ from ride_comfort_node.bench.timing import (
     unavailable,
 )
 from solver.estimator import Estimator, EstimatorConfig
+from solver.kernels import speed_coefficients, step_plan, sub_geometry
 from solver.road import Road
 
 __all__ = ["case_estimator", "case_frf", "case_gemm", "state_stream"]
@@ -170,8 +171,13 @@ def _estimator_case(name, cfg, ctx, road, method, table, tnote, n_freq, backend,
     t, v, a = state_stream(cfg.n_states + 5, dt)
     samples = time_calls(_stepper(est, t, v, a), cfg.n_states, warmup=5)
     eng = est._engine
-    nsub = max(1, int(np.ceil(dt / est.config.max_substep_s - 1e-9)))
-    work = estimator_work(eng, method, nsub, dt / nsub)
+    # the sub-steps the kernel takes between two states of the stream (solver.kernels.step_plan)
+    c = speed_coefficients(dt, v[0], v[1], a[0], a[1], True)
+    nsub, corrected = step_plan(dt, c[1], c[2], c[3], est.config.max_substep_s,
+                                float(eng.two_pi_n.max()))
+    quartic = corrected and float(eng.two_pi_n.max()) * sum(
+        abs(x) for x in sub_geometry(dt, *c, 0, nsub)[2:]) >= 1e-16
+    work = estimator_work(eng, method, nsub, dt / nsub, corrected, quartic)
     n, r = work["N"], work["r"]
     k = work["O"] * work["I"]
     # this machine's rate for the same-shape product: real (O·I x m) @ (m x 2N) on the real
@@ -188,6 +194,7 @@ def _estimator_case(name, cfg, ctx, road, method, table, tnote, n_freq, backend,
         params={"table": tnote, "outputs": list(est.output_names), "backend": est.backend,
                 "n_frequencies": n_freq, "state_interval_s": dt,
                 "substeps_per_state": nsub if method == "evolutionary" else 0,
+                "corrected_steps": bool(corrected) if method == "evolutionary" else False,
                 "poles_incl_weighting": r, "outputs_x_inputs": k},
         metrics={"work": work, "same_shape_gemm": g,
                  "floor_at_peak_gemm_s": (work["flops"] / (peak * 1e9) if peak else None),

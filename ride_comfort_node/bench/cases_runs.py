@@ -35,7 +35,7 @@ def case_batch(cfg: BenchConfig, ctx: dict) -> list[dict]:
                 "profile": f"0 -> {2 * dur:g} m/s at 2 m/s^2 over {dur:g} s, "
                            f"{profile.t_s.size} time points",
                 "n_frequencies": n.size, "mc_samples": cfg.n_mc, "mc_dt_s": 1e-3,
-                "evolutionary_max_substep_s": 0.01}
+                "evolutionary_max_substep_s": 0.1}
     out = []
     reps = 3 if cfg.quick else 15
     res = {}

@@ -74,7 +74,8 @@ def elementwise_rates(size: int = 1 << 16) -> dict:
 
 
 
-def estimator_work(engine, method: str, substeps: int, h_s: float = 0.01) -> dict:
+def estimator_work(engine, method: str, substeps: int, h_s: float = 0.01,
+                   corrected: bool = False, quartic: bool = False) -> dict:
     """Floating-point work of one ``Estimator.update``, from the engine's array shapes.
 
     N spatial frequencies, P conjugate pole pairs and Q real poles (table, plus the appended
@@ -86,9 +87,13 @@ def estimator_work(engine, method: str, substeps: int, h_s: float = 0.01) -> dic
     Quasi-stationary basis: 14 flops and one division per (n, pair), 4 and one per (n, real
     pole) (complex form: 6 and one per (n, pole)); |W|²: 9 flops and one division per
     (n, k, section). Evolutionary, per sub-step of h_s and (n, pole): the quotient
-    (12 flops, one division) and the state update (12 flops); 4 cos/sin per n and 3 per pole;
-    then 4 flops per (n, pair) for the basis. ``divide_real`` counts real divisions, ``cos``
-    real cos/sin/exp (the series used at a few points near resonance is left out).
+    (12 flops, one division) and the state update (12 flops); 4 cos/sin per n; 3 per pole
+    and interval (e^{λh}, a conjugate pole's is the conjugate);
+    then 4 flops per (n, pair) for the basis; a ``corrected`` step (`solver.kernels.step_plan`)
+    adds its phase correction, 21 flops per (n, pole) for a linear speed, 56 for the
+    ``quartic`` chord deviation of a cubic Hermite speed. ``divide_real`` counts real
+    divisions, ``cos`` real cos/sin/exp (the series used at a few points near resonance is
+    left out).
     """
     form = engine.form
     n = int(engine.n.size)
@@ -124,10 +129,13 @@ def estimator_work(engine, method: str, substeps: int, h_s: float = 0.01) -> dic
         flops += 9 * n * k_w * s_w
         div += n * k_w * s_w
     else:
-        flops += substeps * 24 * n * r + 4 * n * p
+        per_point = 24 + ((56 if quartic else 21) if corrected else 0)
+        flops += substeps * per_point * n * r + 4 * n * p
         div += substeps * n * r
-        trig += substeps * (4 * n + 3 * r)
+        trig += substeps * 4 * n + 3 * (p + q)  # e^{λh} once per interval, conjugates free
     return {"N": n, "r": r, "pairs": p, "real_poles": q, "O": o, "I": i, "J": jj,
+            "substeps": substeps if method != "quasi-stationary" else 0,
+            "corrected": bool(corrected and method != "quasi-stationary"),
             "direct_terms": n_direct, "real_form": real, "complex_macs": macs, "flops": flops,
             "divide_real": div, "cos": trig}
 

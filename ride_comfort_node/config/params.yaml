@@ -40,7 +40,7 @@
     outputs: [""]               # table output names, e.g. ["driver_seat.z"]; [""] or [] = all seats
     method: "evolutionary"      # evolutionary (exact transient; uses accel) | quasi-stationary (the paper's)
     n_frequencies: 256          # log-spaced spatial grid size
-    max_substep_s: 0.01         # evolutionary sub-step
+    max_substep_s: 0.1          # longest evolutionary sub-step (shorter where the speed changes: solver.kernels.step_plan)
     # --- inputs ---------------------------------------------------------------------------
     speed_topic: "speed"
     speed_type: "std_msgs/msg/Float64"  # Float32 | Float64 | geometry_msgs TwistStamped,

@@ -68,7 +68,7 @@ class NodeParams:
     outputs: list[str] = field(default_factory=list)  # table output names; [] = every seat output
     method: str = "evolutionary"  # exact; "quasi-stationary" = the paper's steady-state form
     n_frequencies: int = 256
-    max_substep_s: float = 0.01
+    max_substep_s: float = 0.1
     # --- inputs ---------------------------------------------------------------------------
     speed_topic: str = "speed"
     speed_type: str = "std_msgs/msg/Float64"
