@@ -8,6 +8,7 @@ Integrals over sampled data use the trapezoidal rule on the caller's grid.
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Mapping
 
@@ -215,9 +216,20 @@ def comfort_reaction(a_v: float) -> tuple[str, ...]:
     return tuple(label for label, lo, hi in COMFORT_BANDS if lo <= val < hi)
 
 
+#: the band edges in increasing order, and the label of each interval [edge_i, edge_i+1): the
+#: bands containing a value change only at an edge (the online estimator labels every state)
+_EDGES = sorted({x for _, lo, hi in COMFORT_BANDS for x in (lo, hi)})
+_EDGE_LABELS = [" / ".join(label for label, lo, hi in COMFORT_BANDS if lo <= e < hi)
+                for e in _EDGES]
+
+
 def comfort_label(a_v: float) -> str:
-    """:func:`comfort_reaction` joined with " / " (e.g. "a little uncomfortable / fairly ...")."""
-    return " / ".join(comfort_reaction(a_v))
+    """:func:`comfort_reaction` joined with " / " (e.g. "a little uncomfortable / fairly ..."),
+    looked up by the interval between band edges that holds a_v."""
+    val = float(a_v) if isinstance(a_v, (int, float)) else math.nan
+    if not (val >= 0.0 and val < math.inf):  # not a finite number >= 0: its error message
+        return " / ".join(comfort_reaction(a_v))
+    return _EDGE_LABELS[bisect.bisect_right(_EDGES, val) - 1]
 
 
 # --------------------------------------------------------------------- dose values

@@ -143,6 +143,11 @@ class Estimator:
         self._seat_rows = [(loc, [(int(i), float(k)) for i, k in zip(idx, ks)])
                            for loc, (idx, ks) in self._groups.items()]
         self._axes = [(m["location"], m["axis"]) for m in self._metas]
+        # location -> [(axis, output row)] in output order (the a_w dict of every state)
+        loc_axes: dict[str, list[tuple[str, int]]] = {}
+        for i, (loc, axis) in enumerate(self._axes):
+            loc_axes.setdefault(loc, []).append((axis, i))
+        self._loc_axes = list(loc_axes.items())
         self.seats = tuple(self._groups)
         #: seat -> axis -> row of `Metrics.psd` (`solver.seats.seat_rows`)
         self.seat_rows = seat_rows(self._metas)
@@ -271,9 +276,7 @@ class Estimator:
     def _metrics(self, t, v, a, psd_aw2) -> Metrics:
         psd, aw2 = psd_aw2
         a_w_all = [math.sqrt(x) for x in aw2.tolist()]
-        a_w: dict[str, dict[str, float]] = {}
-        for (loc, axis), value in zip(self._axes, a_w_all):
-            a_w.setdefault(loc, {})[axis] = value
+        a_w = {loc: {axis: a_w_all[i] for axis, i in axes} for loc, axes in self._loc_axes}
         # point vibration total value √Σ k²·a_w² per seat (as solver.seats.seat_totals)
         a_v = {loc: math.sqrt(sum((k * a_w_all[i]) ** 2 for i, k in rows))
                for loc, rows in self._seat_rows}

@@ -133,6 +133,19 @@ def test_comfort_bands_cover_everything():
 def test_comfort_reaction_bad(bad):
     with pytest.raises(ValueError, match="a_v"):
         comfort_reaction(bad)
+    with pytest.raises(ValueError, match="a_v"):
+        comfort_label(bad)
+
+
+def test_comfort_label_just_below_each_edge():
+    """The label is looked up by the interval between band edges: one ulp below an edge it
+    is still the lower interval's (ANNEX_C above checks the edges themselves)."""
+    for _, lo, hi in COMFORT_BANDS:
+        for edge in (lo, hi):
+            if 0.0 < edge < math.inf:
+                x = float(np.nextafter(edge, 0.0))
+                expected = [label for label, b_lo, b_hi in COMFORT_BANDS if b_lo <= x < b_hi]
+                assert comfort_label(x) == " / ".join(expected), edge
 
 
 def test_vdv_msdv_of_sine():
