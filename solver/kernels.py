@@ -100,11 +100,6 @@ class Kernels:
         of aw2 (and of psd when it has T − k0 rows, else psd (1, O, N) is scratch); k0 = 0
         when state 0 is the start of the history, 1 when it is the state the modes are at.
         Returns the distance at the last state, m.
-    evo_step(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t0, t1, v0, v1, a0, a1,
-             has_a, max_step, v, a, powers, coef_t, xr, xi, widx, w2, q, phi, h_t, ybuf,
-             psd, aw2)
-        ``evo_advance`` from distance s0 then ``evo_state`` at speed v, acceleration a, in one
-        call (the online estimator's state: one dispatch); returns the distance travelled.
     """
 
     name: str
@@ -114,7 +109,6 @@ class Kernels:
     evo_state: Callable
     qs_real_run: Callable
     evo_run: Callable
-    evo_step: Callable
 
 
 def weighting_sections(weightings) -> np.ndarray:
@@ -466,18 +460,8 @@ def _np_evo_run(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t, v, a, h
     return s
 
 
-def _np_evo_step(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t0, t1, v0, v1, a0, a1,
-                 has_a, max_step, v, a, powers, coef_t, xr, xi, widx, w2, q, phi, h_t, ybuf,
-                 psd, aw2):
-    ds = _np_evo_advance(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t0, t1, v0, v1,
-                         a0, a1, has_a, max_step)
-    _np_evo_state(z1, z2, zr, two_pi_n, s0 + ds, v, a, powers, coef_t, xr, xi, widx, w2, q,
-                  phi, h_t, ybuf, psd, aw2)
-    return ds
-
-
 NUMPY = Kernels("numpy", _np_qs_real, _np_qs_complex, _np_evo_advance, _np_evo_state,
-                _np_qs_real_run, _np_evo_run, _np_evo_step)
+                _np_qs_real_run, _np_evo_run)
 
 
 # --------------------------------------------------------------------------- numba backend
@@ -901,9 +885,12 @@ def _nb_qs_real_run(two_pi_n, v, sig, wd, c, lr, powers, sections, coef_t, xr, x
     keep = psd.shape[0] == v.size
     for k in range(v.size):
         if k and v[k] == v[k - 1]:  # the same speed: the same steady state (standstill)
-            aw2[k] = aw2[k - 1]
-            if keep:
-                psd[k] = psd[k - 1]
+            # element loops: numba compiles array-slice assignment slowly (seconds)
+            for o in range(aw2.shape[1]):
+                aw2[k, o] = aw2[k - 1, o]
+                if keep:
+                    for n in range(psd.shape[2]):
+                        psd[k, o, n] = psd[k - 1, o, n]
             continue
         _nb_qs_real(two_pi_n, v[k], sig, wd, c, lr, powers, sections, coef_t, xr, xi, widx, q,
                     phi, h_t, w2, ybuf, psd[k if keep else 0], aw2[k])
@@ -926,17 +913,6 @@ def _nb_evo_run(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t, v, a, h
     return s
 
 
-@_jit
-def _nb_evo_step(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t0, t1, v0, v1, a0, a1,
-                 has_a, max_step, v, a, powers, coef_t, xr, xi, widx, w2, q, phi, h_t, ybuf,
-                 psd, aw2):
-    ds = _nb_evo_advance(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t0, t1, v0, v1,
-                         a0, a1, has_a, max_step)
-    _nb_evo_state(z1, z2, zr, two_pi_n, s0 + ds, v, a, powers, coef_t, xr, xi, widx, w2, q,
-                  phi, h_t, ybuf, psd, aw2)
-    return ds
-
-
 def real_basis(omega, sig, wd, c, lr, powers, phi) -> None:
     """Real-form basis at s = iω, ω (N,) rad/s, into phi (m, 2, N): compiled when numba is
     there, else numpy (used by :meth:`solver.frf.RealForm.frf`)."""
@@ -948,7 +924,7 @@ def real_basis(omega, sig, wd, c, lr, powers, phi) -> None:
 
 NUMBA = (None if _numba is None else
          Kernels("numba", _nb_qs_real, _nb_qs_complex, _nb_evo_advance, _nb_evo_state,
-                 _nb_qs_real_run, _nb_evo_run, _nb_evo_step))
+                 _nb_qs_real_run, _nb_evo_run))
 
 
 def kernels(backend: str = "auto") -> Kernels:

@@ -355,7 +355,6 @@ class EvolutionaryEngine(_Engine):
         state = self.start(1.0)
         self.advance(state, Interval(0.0, 1e-3, 1.0, 1.0, 0.0, 0.0), 1e-3)
         self.evaluate(state, 1.0, 0.0, *self.new_outputs())
-        self.step(state, 1e-3, 2e-3, 1.0, 1.0, 0.0, 0.0, True, 1e-3, 0.0, *self.new_outputs())
         self.run(state, np.array([0.0, 1e-3]), np.ones(2), np.zeros(2), np.ones(2, dtype=bool),
                  0, 1e-3, self.new_outputs((2,))[1])
 
@@ -393,14 +392,15 @@ class EvolutionaryEngine(_Engine):
              a0_mps2: float, a1_mps2: float, has_a: bool, max_substep_s: float, a_mps2: float,
              psd, aw2) -> None:
         """`advance` over (t0, t1, v0, v1, a0, a1; the accelerations used when ``has_a``) then
-        `evaluate` at speed v1 and acceleration ``a_mps2``, in one compiled call (floats in,
-        no `Interval`: the online estimator's per-state path)."""
-        state.s_m += self.k.evo_step(state.z1, state.z2, state.zr, self._lam, self._lam_conj,
-                                     self._lr, self._scratch, self.two_pi_n, state.s_m, t0_s,
-                                     t1_s, v0_mps, v1_mps, a0_mps2, a1_mps2, has_a,
-                                     max_substep_s, v1_mps, a_mps2, self._powers,
-                                     self._coef_t, self.xr, self.xi, self._widx, self._w2,
-                                     self.q, self._phi, self._h_t, self._ybuf, psd, aw2)
+        `evaluate` at speed v1 and acceleration ``a_mps2`` (floats in, no `Interval`: the
+        online estimator's per-state path)."""
+        k = self.k
+        state.s_m += k.evo_advance(state.z1, state.z2, state.zr, self._lam, self._lam_conj,
+                                   self._lr, self._scratch, self.two_pi_n, state.s_m, t0_s, t1_s,
+                                   v0_mps, v1_mps, a0_mps2, a1_mps2, has_a, max_substep_s)
+        k.evo_state(state.z1, state.z2, state.zr, self.two_pi_n, state.s_m, v1_mps, a_mps2,
+                    self._powers, self._coef_t, self.xr, self.xi, self._widx, self._w2, self.q,
+                    self._phi, self._h_t, self._ybuf, psd, aw2)
 
     def evaluate(self, state: ModeState, v_mps: float, a_mps2: float, psd, aw2) -> None:
         """(O, N) PSD at the state (speed v, acceleration a for the polynomial terms) into
