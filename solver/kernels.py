@@ -49,8 +49,9 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["BACKENDS", "CF_SIZE", "NUMBA", "NUMPY", "N_SERIES", "PHASE_TOL", "SCRATCH_ROWS",
-           "SERIES_SWITCH", "Kernels", "correction_coefficients", "kernels", "real_basis",
-           "speed_coefficients", "step_plan", "sub_geometry", "substeps", "weighting_sections"]
+           "SERIES_SWITCH", "Kernels", "correction_coefficients", "evolutionary_scratch", "kernels",
+           "real_basis", "speed_coefficients", "step_plan", "sub_geometry", "substeps",
+           "switch_squared", "weighting_sections"]
 
 #: |x| below which φ₁(x) = (e^x − 1)/x is summed as a series (both backends)
 SERIES_SWITCH = 1e-2
@@ -60,11 +61,11 @@ PHASE_TOL = 1e-5
 #: most terms of the series of a corrected step's forced term (:func:`correction_coefficients`)
 N_SERIES = 20
 #: size of the coefficient array of a corrected step
-CF_SIZE = 11 + N_SERIES
-#: rows of the evolutionary scratch array (N,) each
-SCRATCH_ROWS = 13
+CF_SIZE = 15 + N_SERIES
+#: rows of the evolutionary scratch array (N,) each (:func:`evolutionary_scratch`)
+SCRATCH_ROWS = 18
 #: rounding the cancelling terms of a corrected step are held to, relative to h
-_CANCEL_TOL = 1e-14
+_CANCEL_TOL = 1e-13
 BACKENDS = ("numba", "numpy")
 
 
@@ -240,14 +241,14 @@ def sub_geometry(dt, c0, c1, c2, c3, k, m):
 @_jitable
 def correction_coefficients(h, d2, d3, d4, omega_max, cf):
     """Fill cf (:data:`CF_SIZE`,) for a corrected step of length h with chord deviation
-    (d2, d3, d4) (:func:`sub_geometry`): [degree, |x| switch, series terms, α1..α4, β1..β4,
-    ρ0..], where the forced term is
+    (d2, d3, d4) (:func:`sub_geometry`): [degree, |x| switch at the top frequency, series
+    terms, α1..α4, β1..β4, switch factors c1..c4, ρ0..], where the forced term is
 
         F = (E − e)/d + iΩ·D·Σ_k D^k (α_k·E − β_k·e),  D = 1/d, d = iω − λ, E = e^{iωh}, e = e^{λh}
 
     (integration by parts of ∫₀ʰ e^{λ(h−τ)} e^{iΩ(s_a + v̄τ)} (1 + iΩδ) dτ; α_k = (−h)^{−k}δ⁽ᵏ⁾(1),
-    β_k = (−h)^{−k}δ⁽ᵏ⁾(0)) and, where |x| = |d|h is below the switch (the terms cancel),
-    F = h·e·(φ₁(x) + iΩ·Σ_j ρ_j x^j), ρ_j = Σ_m D_m/((m + j + 1)·j!)."""
+    β_k = (−h)^{−k}δ⁽ᵏ⁾(0)) and, where |x| = |d|h is below the switch (the terms cancel:
+    :func:`switch_squared`), F = h·e·(φ₁(x) + iΩ·Σ_j ρ_j x^j), ρ_j = Σ_m D_m/((m + j + 1)·j!)."""
     if omega_max * (abs(d3) + abs(d4)) < 1e-16:  # a linear speed up to rounding
         d3 = d4 = 0.0
     d1 = -((d2 + d3) + d4)
@@ -263,9 +264,12 @@ def correction_coefficients(h, d2, d3, d4, omega_max, cf):
         cf[7 + k] = b_k[k] * scale
         # rounding of the k-th term, ε·Ω(|A_k| + |B_k|)/|x|^{k+1} (relative to h), held below
         # _CANCEL_TOL: the |x| below which the series takes over
-        amp = 4.0 * 2.220446049250313e-16 * omega_max * (abs(a_k[k]) + abs(b_k[k]))
+        amp = 4.0 * 2.220446049250313e-16 * (abs(a_k[k]) + abs(b_k[k]))
+        # per frequency the switch is |x|² < max_k cf[11+k]·Ω^(2/(k+2)) (Ω's own rounding
+        # scale: most points near a low pole's resonance lie at small Ω)
+        cf[11 + k] = (amp / _CANCEL_TOL) ** (2.0 / (k + 2))
         if amp > 0.0:
-            x_sw = max(x_sw, (amp / _CANCEL_TOL) ** (1.0 / (k + 2)))
+            x_sw = max(x_sw, (amp * omega_max / _CANCEL_TOL) ** (1.0 / (k + 2)))
     n_terms = 6
     term = x_sw ** 6 / 720.0
     while term > 1e-18 and n_terms < N_SERIES:
@@ -276,8 +280,29 @@ def correction_coefficients(h, d2, d3, d4, omega_max, cf):
         if j:
             fact *= j
         r = (d1 / (j + 2) + d2 / (j + 3)) + (d3 / (j + 4) + d4 / (j + 5))
-        cf[11 + j] = r / fact
+        cf[15 + j] = r / fact
     cf[0], cf[1], cf[2] = deg, x_sw, float(n_terms)
+
+
+def evolutionary_scratch(two_pi_n) -> np.ndarray:
+    """The (SCRATCH_ROWS, N) scratch array of the evolutionary kernels: rows 0-12 per step,
+    rows 13-16 Ω^(2/(k+2)) (k = 0..3, fixed for the grid), row 17 the step's switch."""
+    sc = np.zeros((SCRATCH_ROWS, np.size(two_pi_n)))
+    for k in range(4):
+        sc[13 + k] = np.power(two_pi_n, 2.0 / (k + 2))
+    return sc
+
+
+@_jitable
+def switch_squared(cf, sc, n):
+    """|x|² below which point n of a corrected step takes the series: where the rounding of
+    the k-th cancelling term, ε·Ω(|δ⁽ᵏ⁾(1)| + |δ⁽ᵏ⁾(0)|)/|x|^(k+1) relative to h, would exceed
+    _CANCEL_TOL (cf, sc as filled by :func:`correction_coefficients` and
+    :func:`evolutionary_scratch`)."""
+    s2 = SERIES_SWITCH * SERIES_SWITCH
+    for k in range(4):
+        s2 = max(s2, cf[11 + k] * sc[13 + k, n])
+    return s2
 
 
 # --------------------------------------------------------------------------- numpy backend
@@ -364,10 +389,13 @@ def _np_forced(lam, iw, e_lam, e_iw, h):
 
 def _np_forced_corrected(lam, iw, e_lam, e_iw, h, two_pi_n, cf):
     """The forced term of a corrected step (:func:`correction_coefficients`) for λ (r, 1) and
-    iω (1, N): the integration-by-parts form, the series where |x| is below cf[1]."""
+    iω (1, N): the integration-by-parts form, the series where |x| is below the switch."""
     d = iw - lam
     x = d * h
-    small = np.abs(x) < cf[1]
+    s2 = np.full(two_pi_n.size, SERIES_SWITCH * SERIES_SWITCH)
+    for k in range(4):
+        s2 = np.maximum(s2, cf[11 + k] * np.power(two_pi_n, 2.0 / (k + 2)))
+    small = (x.real * x.real + x.imag * x.imag) < s2
     dd = 1.0 / np.where(small, 1.0, d)
     acc = 0.0
     for k in range(int(cf[0]), 0, -1):  # Σ_k D^k (α_k E − β_k e), Horner in D
@@ -379,7 +407,7 @@ def _np_forced_corrected(lam, iw, e_lam, e_iw, h, two_pi_n, cf):
     r = np.zeros_like(xs)
     for j in range(n_terms - 1, -1, -1):
         p1 = p1 * xs + 1.0 / math.factorial(j + 1)
-        r = r * xs + cf[11 + j]
+        r = r * xs + cf[15 + j]
     return np.where(small, h * e_lam * (p1 + 1j * two_pi_n * r), big)
 
 
@@ -648,6 +676,9 @@ def _nb_qs_complex(two_pi_n, v, poles, powers, sections, coef_t, xr, xi, widx, q
 
 #: 1/(j + 1)!, the φ₁ series
 _INV_FACT = np.array([1.0 / math.factorial(j + 1) for j in range(N_SERIES)])
+#: |x|² up to which J terms of the series suffice (|x|^J/J! ≤ 1e-18), J = 0..N_SERIES
+_TERMS_R2 = np.array([(1e-18 * math.factorial(j)) ** (2.0 / j) if j else 0.0
+                      for j in range(N_SERIES + 1)])
 
 
 @_jit
@@ -715,8 +746,7 @@ def _nb_step_corrected(z, lam, el, sc, h, two_pi_n, cf):
     nn = z.shape[2]
     om, w0r, w0i, er_, ei_ = sc[0], sc[1], sc[2], sc[3], sc[4]
     quartic = cf[0] > 2.0
-    x_sw = cf[1]
-    s2 = x_sw * x_sw
+    s2 = sc[17]  # the step's switch per frequency (|x|², switch_squared)
     h2 = h * h
     hh = 0.5 * h
     kap = cf[4]  # linear speed: α2 = a, the sub-step's acceleration (compact form)
@@ -750,7 +780,7 @@ def _nb_step_corrected(z, lam, el, sc, h, two_pi_n, cf):
                 tr, ti = cr * pr - ci * pi, cr * pi + ci * pr
                 ur, ui = tr * pr - ti * pi, tr * pi + ti * pr
                 w = two_pi_n[n]
-                small = d2 * h2 < s2
+                small = d2 * h2 < s2[n]
                 gr = 0.0 if small else fr - w * ui
                 gi = 0.0 if small else fi + w * ur
                 n_small += small
@@ -773,7 +803,7 @@ def _nb_step_corrected(z, lam, el, sc, h, two_pi_n, cf):
                 p2r, p2i = pr * pr - pi * pi, 2.0 * pr * pi
                 ur, ui = p2r * qr - p2i * qi, p2r * qi + p2i * qr
                 w = two_pi_n[n] * kap
-                small = d2 * h2 < s2
+                small = d2 * h2 < s2[n]
                 gr = 0.0 if small else fr - w * ui
                 gi = 0.0 if small else fi + w * ur
                 n_small += small
@@ -787,13 +817,17 @@ def _nb_step_corrected(z, lam, el, sc, h, two_pi_n, cf):
             e = complex(elr, eli)
             for n in range(nn):
                 di = om[n] - li
-                if (dr * dr + di * di) * h2 < s2:
+                xa2 = (dr * dr + di * di) * h2
+                if xa2 < s2[n]:
                     x = complex(dr * h, di * h)
                     p1 = complex(0.0, 0.0)
                     r = complex(0.0, 0.0)
-                    for j in range(n_terms - 1, -1, -1):
+                    nt = 6  # the terms this |x| needs (at most the step's n_terms)
+                    while nt < n_terms and xa2 >= _TERMS_R2[nt]:
+                        nt += 1
+                    for j in range(nt - 1, -1, -1):
                         p1 = p1 * x + _INV_FACT[j]
-                        r = r * x + cf[11 + j]
+                        r = r * x + cf[15 + j]
                     f = h * e * (p1 + complex(0.0, two_pi_n[n]) * r)
                     zn = complex(zr_[n], zi_[n]) + complex(w0r[n], w0i[n]) * f
                     zr_[n] = zn.real
@@ -829,6 +863,8 @@ def _nb_evo_advance(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t0, t1
             scratch[3, n], scratch[4, n] = math.cos(om * h), math.sin(om * h)
         if corrected:
             correction_coefficients(h, d2, d3, d4, omega_max, cf)
+            for n in range(nn):
+                scratch[17, n] = switch_squared(cf, scratch, n)
             for j in range(4):
                 al = cf[3 + j]
                 for n in range(nn):

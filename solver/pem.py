@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .frf import PoleResidue, RealForm
-from .kernels import SCRATCH_ROWS, kernels, substeps, weighting_sections
+from .kernels import evolutionary_scratch, kernels, substeps, weighting_sections
 from .profile import SpeedProfile
 from .seats import seat_totals
 from .weighting import weighting
@@ -337,7 +337,7 @@ class EvolutionaryEngine(_Engine):
         self._lam = np.ascontiguousarray(form.pair_poles, dtype=complex)
         self._lam_conj = np.ascontiguousarray(self._lam.conj())
         self._lr = np.ascontiguousarray(form.real_poles, dtype=complex)
-        self._scratch = np.zeros((SCRATCH_ROWS, self.n.size))
+        self._scratch = evolutionary_scratch(self.two_pi_n)
         self._powers = np.array(form.direct_powers, dtype=np.int64)
         self._real_buffers(form.coef)
         self._widx = np.full(self.shape[0], -1, dtype=np.int64)

@@ -186,7 +186,7 @@ def test_corrected_step_equals_quadrature_of_its_integrand(backend, accel):
     z1 = np.zeros((2, 1, two_pi_n.size))
     z2 = np.zeros((2, 1, two_pi_n.size))
     zr = np.zeros((2, 0, two_pi_n.size))
-    scratch = np.zeros((kernels.SCRATCH_ROWS, two_pi_n.size))
+    scratch = kernels.evolutionary_scratch(two_pi_n)
     c = kernels.speed_coefficients(dt, v0, v1, a0 or 0.0, a1 or 0.0, accel is not None)
     assert kernels.step_plan(dt, *c[1:], 1.0, two_pi_n.max()) == (1, True)
     ds = k.evo_advance(z1, z2, zr, lam, lam.conj(), np.zeros(0, complex), scratch, two_pi_n,
