@@ -30,19 +30,35 @@ class LogFuzzResult:
     """Counts of the drive-log fuzz."""
 
     logs: int = 0
-    damage: Counter = field(default_factory=Counter)  # flip / cut / flip+cut -> logs
-    outcomes: Counter = field(default_factory=Counter)  # replayed / refused
+    """Damaged copies made and read."""
+    damage: Counter = field(default_factory=Counter)
+    """Damaged copies per kind of damage: ``flip``, ``cut``, ``flip+cut``."""
+    outcomes: Counter = field(default_factory=Counter)
+    """Damaged copies per outcome: ``replayed`` (a replay result) or ``refused`` (a
+    `DriveLogError`)."""
     messages_original: int = 0
+    """Messages of the undamaged logs, summed over the copies (read by mcap's own reader)."""
     messages_read: int = 0
+    """Messages our reader (`iter_raw`) read from the damaged copies."""
     messages_reported_lost: int = 0
+    """Messages our reader reported lost (`ReadReport.messages_lost`)."""
     logs_truncated_reported: int = 0
+    """Damaged copies our reader reported truncated."""
     states: int = 0
+    """Vehicle states the replays of the replayed copies gave."""
     corrupt_values: int = 0
-    silent_losses: int = 0  # logs missing messages with nothing reported
+    """Messages read with other bytes than the original's at that log time and topic."""
+    silent_losses: int = 0
+    """Damaged copies missing messages with nothing reported (no messages lost, no truncation,
+    no problem line)."""
     silent_examples: list = field(default_factory=list)
+    """The first five silent losses: copy, kind of damage, messages missing."""
     tracebacks: int = 0
+    """Damaged copies whose read or replay raised anything but a `DriveLogError`."""
     traceback_examples: list = field(default_factory=list)
-    refusals: list = field(default_factory=list)  # first few one-line refusals
+    """The first five tracebacks' last lines, with the copy and its kind of damage."""
+    refusals: list = field(default_factory=list)
+    """The first five refusals' first lines (up to 200 characters each)."""
 
     def to_dict(self) -> dict:
         d = dict(vars(self))

@@ -92,12 +92,25 @@ class PolicyConfig:
     its policy parameters, same names, from here)."""
 
     max_speed_mps: float = 100.0
+    """Largest plausible speed, m/s; a faster sample is rejected (``implausible_speed``)."""
     max_accel_mps2: float = 30.0
+    """Largest plausible magnitude of the longitudinal acceleration, m/s^2; a larger one is
+    rejected (``implausible_accel``)."""
     negative_speed_tolerance_mps: float = 0.05
+    """Sensor noise at rest, m/s: a speed in [-tolerance, 0) is repaired to 0
+    (``negative_speed_repaired``), a more negative one rejected (``negative_speed``)."""
     max_gap_s: float = 1.0
+    """Longest gap between two stamps of a stream, s; a longer one resets the estimator
+    (``large_gap``: the history in between is unknown)."""
     backwards_reset_s: float = 1.0
+    """A stamp more than this before the previous one, s, resets the estimator (``time_reset``:
+    a bag loop, a simulator restart); a smaller step back is rejected (``time_backwards``)."""
     min_interval_s: float = 0.0
+    """Shortest interval between two processed states, s; a state closer to the last one is
+    dropped (``burst``, decimation); 0 keeps every state."""
     stamp_tolerance_s: float = 5.0
+    """Largest distance of a stamp from the node's clock, s (system time, ``/clock`` with
+    ``use_sim_time``, the log time in replay); a farther one is rejected (``stamp_far``)."""
 
 
 @dataclass

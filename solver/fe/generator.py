@@ -320,19 +320,34 @@ class VehicleSpec:
     """
 
     length_m: float = 4.5
+    """Length of the body from the rear end (x = 0) to the front end, m."""
     width_m: float = 1.8
+    """Width of the body, m (the side walls at y = +-width/2)."""
     z_floor_m: float = 0.30
+    """Height of the floor above the road, m: the floor panel, sills, rails, tunnel and cross
+    members, the suspension and seat mounting points."""
     z_sill_m: float = 0.50
+    """Height of the sill tops, m: the lower edge of the door openings."""
     z_belt_m: float = 0.85
+    """Height of the belt line, m: the top of the rear quarters, front aprons and bulkheads."""
     z_rail_m: float = 1.35
+    """Height of the top of the door openings, m (the header strip above it up to the roof)."""
     z_roof_m: float = 1.45
+    """Height of the roof above the road, m."""
     x_rear_axle_m: float = 0.90
+    """Position of the rear axle from the rear end, m."""
     x_front_axle_m: float = 3.60
+    """Position of the front axle from the rear end, m."""
     half_track_m: float = 0.75
-    x_c_m: float = 1.10          # C pillar / rear seat bulkhead (rear end of the roof)
-    x_b_m: float = 2.00          # B pillar (front edge of a 0.15 m strip)
-    x_a_m: float = 3.25          # A pillar / firewall (front end of the roof)
+    """Half the track, m: the wheels and the two longitudinal rails at y = +-half_track."""
+    x_c_m: float = 1.10
+    """C pillar / rear seat bulkhead from the rear end, m (the rear end of the roof)."""
+    x_b_m: float = 2.00
+    """B pillar from the rear end, m (the front edge of a ``pillar_width_m`` strip)."""
+    x_a_m: float = 3.25
+    """A pillar / firewall from the rear end, m (the front end of the roof)."""
     pillar_width_m: float = 0.15
+    """Width of each pillar strip along x, m."""
     thickness_m: dict = field(default_factory=lambda: {
         "floor": 0.7e-3, "roof": 0.8e-3, "side": 0.7e-3, "pillar": 1.0e-3, "bulkhead": 0.7e-3})
     # bead/rib-stiffened sheet as an equivalent isotropic plate: bending stiffness x factor,
