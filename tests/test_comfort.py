@@ -1,7 +1,9 @@
 """Comfort metrics against closed forms, direct quadrature and Monte Carlo."""
 
 import itertools
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,6 +24,8 @@ from solver.comfort import (
     weighted_rms_spatial,
 )
 from solver.weighting import weighting
+
+DATA = Path(__file__).parent / "data"
 
 
 def _quad_w2(w, lo, hi):
@@ -91,30 +95,13 @@ def test_point_vibration_total_value():
         point_vibration_total_value([np.nan, 0.2])
 
 
-# ISO 2631-1 Annex C, written out independently of the module's table
-ANNEX_C = [
-    (0.0, ("not uncomfortable",)),
-    (0.3149, ("not uncomfortable",)),
-    (0.315, ("a little uncomfortable",)),
-    (0.4999, ("a little uncomfortable",)),
-    (0.5, ("a little uncomfortable", "fairly uncomfortable")),
-    (0.55, ("a little uncomfortable", "fairly uncomfortable")),
-    (0.6299, ("a little uncomfortable", "fairly uncomfortable")),
-    (0.63, ("fairly uncomfortable",)),
-    (0.7999, ("fairly uncomfortable",)),
-    (0.8, ("fairly uncomfortable", "uncomfortable")),
-    (0.9999, ("fairly uncomfortable", "uncomfortable")),
-    (1.0, ("uncomfortable",)),
-    (1.2499, ("uncomfortable",)),
-    (1.25, ("uncomfortable", "very uncomfortable")),
-    (1.5999, ("uncomfortable", "very uncomfortable")),
-    (1.6, ("very uncomfortable",)),
-    (1.9999, ("very uncomfortable",)),
-    (2.0, ("very uncomfortable", "extremely uncomfortable")),
-    (2.4999, ("very uncomfortable", "extremely uncomfortable")),
-    (2.5, ("extremely uncomfortable",)),
-    (40.0, ("extremely uncomfortable",)),
-]
+def _annex_c() -> list[tuple[float, tuple[str, ...]]]:
+    """ISO 2631-1 Annex C, written out independently of the module's table (tests/data)."""
+    doc = json.loads((DATA / "iso2631_annex_c_reactions.json").read_text())
+    return [(a_v, tuple(reactions)) for a_v, reactions in doc["rows"]]
+
+
+ANNEX_C = _annex_c()
 
 
 @pytest.mark.parametrize(("a_v", "expected"), ANNEX_C)

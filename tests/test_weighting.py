@@ -1,6 +1,8 @@
 """ISO 2631-1 weightings: standard's values, equivalent rational forms, digital filters."""
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,6 +14,8 @@ from solver.weighting import (
     multiplying_factor,
     weighting,
 )
+
+DATA = Path(__file__).parent / "data"
 
 # |W| from ISO 2631-1:1997 Table 3 / METHOD.md, as printed (3 or 4 significant digits).
 # The standard tabulates at nominal one-third-octave frequencies; these are evaluated at the
@@ -196,21 +200,14 @@ def test_bad_input():
         w.filter_time_history(np.array([0.0, np.nan]), 100.0)
 
 
-COMFORT_TABLE = {
-    # ISO 2631-1:1997 clause 8.2.2 / Table 1: (location, axis) -> (weighting, k)
-    ("seat", "x"): ("Wd", 1.0),
-    ("seat", "y"): ("Wd", 1.0),
-    ("seat", "z"): ("Wk", 1.0),
-    ("seat", "rx"): ("We", 0.63),
-    ("seat", "ry"): ("We", 0.4),
-    ("seat", "rz"): ("We", 0.2),
-    ("backrest", "x"): ("Wc", 0.8),
-    ("backrest", "y"): ("Wd", 0.5),
-    ("backrest", "z"): ("Wd", 0.4),
-    ("feet", "x"): ("Wk", 0.25),
-    ("feet", "y"): ("Wk", 0.25),
-    ("feet", "z"): ("Wk", 0.4),
-}
+def _comfort_table() -> dict[tuple[str, str], tuple[str, float]]:
+    """ISO 2631-1:1997 clause 8.2.2 / Table 1: (location, axis) -> (weighting, k), written out
+    from the standard in tests/data."""
+    doc = json.loads((DATA / "iso2631_comfort_factors.json").read_text())
+    return {(loc, axis): (w, k) for loc, axis, w, k in doc["rows"]}
+
+
+COMFORT_TABLE = _comfort_table()
 
 
 @pytest.mark.parametrize(("key", "expected"), COMFORT_TABLE.items())
