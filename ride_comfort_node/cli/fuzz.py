@@ -1,6 +1,8 @@
 """``ride-comfort fuzz``: bad inputs, damaged drive logs and hostile tables, counted.
 
-    ride-comfort fuzz [--quick] [--messages N] [--logs N] [--tables N] [--seed S] [--json FILE]
+Messages of every bad-input class through the online pipeline (in process, no DDS), damaged
+copies of the bundled drive logs through replay, hostile table files through the loader;
+counts tracebacks, silent losses and memory.
 
 Exit 0 when no traceback, silent loss, stall, corrupt value, hang or unusable accepted table
 was found; 1 otherwise (the JSON and the summary say which).
@@ -8,6 +10,7 @@ was found; 1 otherwise (the JSON and the summary say which).
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from pathlib import Path
@@ -24,10 +27,7 @@ _REPO_BAGS = Path(__file__).resolve().parents[2] / "bags"
 def register(sub) -> None:
     p = sub.add_parser(
         "fuzz", help="fuzz the online pipeline, replay and the table loader with bad inputs",
-        description="Messages of every bad-input class through the online pipeline (in "
-                    "process, no DDS), damaged copies of the bundled drive logs through replay, "
-                    "hostile table files through the loader; counts tracebacks, silent losses "
-                    "and memory. Exit 1 when anything that must be zero is not.")
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--quick", action="store_true",
                    help="a small run (3000 messages, 6 logs, 22 tables) for tests")
     p.add_argument("--messages", type=int, default=None,

@@ -171,6 +171,13 @@ def _opt(x: float) -> float | None:
     return None if math.isnan(x) else x
 
 
+def _state_field(index: int, doc: str) -> property:
+    """A read-only property: the filter state's field ``index``, None while it has none."""
+    def get(self) -> float | None:
+        return _opt(self._s[index])
+    return property(get, doc=doc)
+
+
 @dataclass
 class SpeedAccelFilter:
     """Scalar Kalman filter: speed samples corrected, acceleration samples propagate (see module).
@@ -209,25 +216,10 @@ class SpeedAccelFilter:
         """Drop the held acceleration (its stream had a gap or a reset); the speed stays."""
         forget_accel(self._s)
 
-    @property
-    def t_s(self) -> float | None:
-        """Time of the estimate, s (None before the first speed)."""
-        return _opt(self._s[_T])
-
-    @property
-    def v_mps(self) -> float | None:
-        """The speed estimate, m/s."""
-        return _opt(self._s[_V])
-
-    @property
-    def a_mps2(self) -> float | None:
-        """The held acceleration, m/s^2."""
-        return _opt(self._s[_A])
-
-    @property
-    def t_a_s(self) -> float | None:
-        """Stamp of the held acceleration, s."""
-        return _opt(self._s[_TA])
+    t_s = _state_field(_T, "Time of the estimate, s (None before the first speed).")
+    v_mps = _state_field(_V, "The speed estimate, m/s.")
+    a_mps2 = _state_field(_A, "The held acceleration, m/s^2.")
+    t_a_s = _state_field(_TA, "Stamp of the held acceleration, s.")
 
     @property
     def dead_reckoned(self) -> bool:
