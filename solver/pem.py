@@ -292,15 +292,22 @@ class QuasiStationaryEngine(_Engine):
 
 @dataclass(frozen=True)
 class Interval:
-    """From one vehicle state to the next: times t0_s < t1_s, s; speeds, m/s; accelerations
-    a0/a1, m/s² (both given: the speed between follows the cubic Hermite matching them)."""
+    """From one vehicle state to the next."""
 
     t0_s: float
+    """Time of the first state, s."""
     t1_s: float
+    """Time of the next state, s (> t0_s)."""
     v0_mps: float
+    """Speed at t0_s, m/s."""
     v1_mps: float
+    """Speed at t1_s, m/s."""
     a0_mps2: float | None = None
+    """Acceleration at t0_s, m/s²: with `a1_mps2` given too, the speed between follows the
+    cubic Hermite matching both speeds and accelerations where that stays non-negative, else
+    it is linear (`solver.kernels.speed_coefficients`)."""
     a1_mps2: float | None = None
+    """Acceleration at t1_s, m/s² (see `a0_mps2`)."""
 
 
 @dataclass
