@@ -48,8 +48,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["BACKENDS", "CF_SIZE", "NUMBA", "NUMPY", "N_SERIES", "PHASE_TOL", "SCRATCH_ROWS",
-           "SERIES_SWITCH", "Kernels", "correction_coefficients", "evolutionary_scratch", "kernels",
+__all__ = ["BACKENDS", "CF_SIZE", "LINEAR_PHASE_TOL", "NUMBA", "NUMPY", "N_SERIES", "PHASE_TOL", "SCRATCH_ROWS",
+           "SERIES_SWITCH", "Kernels", "correction_coefficients", "evolutionary_scratch", "is_linear_chord", "kernels",
            "real_basis", "speed_coefficients", "step_plan", "sub_geometry", "substeps",
            "switch_squared", "weighting_sections"]
 
@@ -66,6 +66,10 @@ CF_SIZE = 15 + N_SERIES
 SCRATCH_ROWS = 18
 #: rounding the cancelling terms of a corrected step are held to, relative to h
 _CANCEL_TOL = 1e-13
+#: phase, rad, at the grid's top 2πn below which a step's cubic and quartic chord terms are
+#: taken for rounding of a linear speed: equal accelerations a0 = a1 with v1 − v0 = a·dt
+#: leave c2, c3 of :func:`speed_coefficients` at ~ε·v0, not 0 (:func:`is_linear_chord`)
+LINEAR_PHASE_TOL = 1e-12
 BACKENDS = ("numba", "numpy")
 
 
@@ -239,6 +243,14 @@ def sub_geometry(dt, c0, c1, c2, c3, k, m):
 
 
 @_jitable
+def is_linear_chord(d3, d4, omega_max):
+    """Whether the cubic and quartic chord terms d3, d4, m (:func:`sub_geometry`) change the
+    phase at ``omega_max``, rad/m, by less than :data:`LINEAR_PHASE_TOL`: the step then takes
+    the linear-speed correction (the cheaper one; what it leaves out is below that phase)."""
+    return omega_max * (abs(d3) + abs(d4)) < LINEAR_PHASE_TOL
+
+
+@_jitable
 def correction_coefficients(h, d2, d3, d4, omega_max, cf):
     """Fill cf (:data:`CF_SIZE`,) for a corrected step of length h with chord deviation
     (d2, d3, d4) (:func:`sub_geometry`): [degree, |x| switch at the top frequency, series
@@ -249,7 +261,7 @@ def correction_coefficients(h, d2, d3, d4, omega_max, cf):
     (integration by parts of ∫₀ʰ e^{λ(h−τ)} e^{iΩ(s_a + v̄τ)} (1 + iΩδ) dτ; α_k = (−h)^{−k}δ⁽ᵏ⁾(1),
     β_k = (−h)^{−k}δ⁽ᵏ⁾(0)) and, where |x| = |d|h is below the switch (the terms cancel:
     :func:`switch_squared`), F = h·e·(φ₁(x) + iΩ·Σ_j ρ_j x^j), ρ_j = Σ_m D_m/((m + j + 1)·j!)."""
-    if omega_max * (abs(d3) + abs(d4)) < 1e-16:  # a linear speed up to rounding
+    if is_linear_chord(d3, d4, omega_max):
         d3 = d4 = 0.0
     d1 = -((d2 + d3) + d4)
     deg = 2.0 if d3 == 0.0 and d4 == 0.0 else 4.0

@@ -170,7 +170,8 @@ def _first_order_forced(lam, big_omega, dt, s):
 
 
 @pytest.mark.parametrize("backend", ["numba", "numpy"] if kernels.NUMBA else ["numpy"])
-@pytest.mark.parametrize("accel", [None, (1.2, -0.4)], ids=["linear", "hermite"])
+@pytest.mark.parametrize("accel", [None, (1.2, -0.4), (0.5, 0.5)],
+                         ids=["linear", "hermite", "equal-accelerations"])
 def test_corrected_step_equals_quadrature_of_its_integrand(backend, accel):
     """One corrected exact step (40 ms, speed 5 -> 5.02 m/s) from zero mode states: its
     forced term against Gauss–Legendre of e^{λ(h−τ)}e^{iΩv̄τ}(1 + iΩδ(τ)), the speed written out here,
@@ -196,6 +197,20 @@ def test_corrected_step_equals_quadrature_of_its_integrand(backend, accel):
         for z, pole in ((z1, lam[0]), (z2, lam[0].conjugate())):
             ref = _first_order_forced(pole, w, dt, s)
             assert abs(complex(z[0, 0, i], z[1, 0, i]) - ref) <= 1e-13 * abs(ref), (i, pole)
+
+
+@pytest.mark.parametrize("v0, a, dt", [(5.0, 0.5, 0.04), (30.0, 1.0, 0.01), (13.7, -0.8, 0.04)])
+def test_equal_accelerations_take_the_linear_correction(v0, a, dt):
+    """A speed that is linear (a0 = a1 = a, v1 = v0 + a·dt) leaves rounding in the cubic
+    Hermite's c2, c3: the step must still take the linear-speed correction (degree 2, the
+    cheaper loop); a real change of acceleration, however small, keeps the quartic one."""
+    omega_max = 17.8  # rad/m, the bundled grid's top 2πn
+    for a1, degree in ((a, 2.0), (a + 1e-3, 4.0)):
+        c = kernels.speed_coefficients(dt, v0, v0 + a * dt, a, a1, True)
+        _, d2, d3, d4 = kernels.sub_geometry(dt, *c, 0, 1)
+        cf = np.zeros(kernels.CF_SIZE)
+        kernels.correction_coefficients(dt, d2, d3, d4, omega_max, cf)
+        assert cf[0] == degree, (a1, d3, d4)
 
 
 @numba_only

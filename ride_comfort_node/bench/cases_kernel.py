@@ -34,7 +34,7 @@ from ride_comfort_node.bench.timing import (
     unavailable,
 )
 from solver.estimator import Estimator, EstimatorConfig
-from solver.kernels import speed_coefficients, step_plan, sub_geometry
+from solver.kernels import is_linear_chord, speed_coefficients, step_plan, sub_geometry
 from solver.road import Road
 
 __all__ = ["case_estimator", "case_frf", "case_gemm", "state_stream"]
@@ -175,8 +175,8 @@ def _estimator_case(name, cfg, ctx, road, method, table, tnote, n_freq, backend,
     c = speed_coefficients(dt, v[0], v[1], a[0], a[1], True)
     nsub, corrected = step_plan(dt, c[1], c[2], c[3], est.config.max_substep_s,
                                 float(eng.two_pi_n.max()))
-    quartic = corrected and float(eng.two_pi_n.max()) * sum(
-        abs(x) for x in sub_geometry(dt, *c, 0, nsub)[2:]) >= 1e-16
+    quartic = corrected and not is_linear_chord(*sub_geometry(dt, *c, 0, nsub)[2:],
+                                                float(eng.two_pi_n.max()))
     work = estimator_work(eng, method, nsub, dt / nsub, corrected, quartic)
     n, r = work["N"], work["r"]
     k = work["O"] * work["I"]
