@@ -105,6 +105,9 @@ class Kernels:
         of aw2 (and of psd when it has T − k0 rows, else psd (1, O, N) is scratch); k0 = 0
         when state 0 is the start of the history, 1 when it is the state the modes are at.
         Returns the distance at the last state, m.
+
+    ``qs_real_run`` and ``evo_run`` are None where a backend has no batch form (numpy): the
+    engines then call the per-state functions state by state.
     """
 
     name: str
@@ -112,8 +115,8 @@ class Kernels:
     qs_complex: Callable
     evo_advance: Callable
     evo_state: Callable
-    qs_real_run: Callable
-    evo_run: Callable
+    qs_real_run: Callable | None
+    evo_run: Callable | None
 
 
 def weighting_sections(weightings) -> np.ndarray:
@@ -471,37 +474,9 @@ def _np_evo_state(z1, z2, zr, two_pi_n, s, v, a, powers, coef_t, xr, xi, widx, w
     _np_contract(h_t, xr, xi, widx, w2, q, psd, aw2)
 
 
-def _np_qs_real_run(two_pi_n, v, sig, wd, c, lr, powers, sections, coef_t, xr, xi, widx, q,
-                    phi, h_t, w2, ybuf, psd, aw2):
-    keep = psd.shape[0] == v.size
-    for k in range(v.size):
-        if k and v[k] == v[k - 1]:  # the same speed: the same steady state (standstill)
-            aw2[k] = aw2[k - 1]
-            if keep:
-                psd[k] = psd[k - 1]
-            continue
-        _np_qs_real(two_pi_n, v[k], sig, wd, c, lr, powers, sections, coef_t, xr, xi, widx, q,
-                    phi, h_t, w2, ybuf, psd[k if keep else 0], aw2[k])
-
-
-def _np_evo_run(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s0, t, v, a, has_a, k0,
-                max_step, powers, coef_t, xr, xi, widx, w2, q, phi, h_t, ybuf, psd, aw2):
-    keep = psd.shape[0] == t.size - k0
-    s = s0
-    for k in range(k0, t.size):
-        if k > 0:
-            both = bool(has_a[k - 1] and has_a[k])
-            s += _np_evo_advance(z1, z2, zr, lam, lam_conj, lr, scratch, two_pi_n, s,
-                                 t[k - 1], t[k], v[k - 1], v[k], a[k - 1] if both else 0.0,
-                                 a[k] if both else 0.0, both, max_step)
-        _np_evo_state(z1, z2, zr, two_pi_n, s, v[k], a[k] if has_a[k] else 0.0, powers, coef_t,
-                      xr, xi, widx, w2, q, phi, h_t, ybuf, psd[k - k0 if keep else 0],
-                      aw2[k - k0])
-    return s
-
-
-NUMPY = Kernels("numpy", _np_qs_real, _np_qs_complex, _np_evo_advance, _np_evo_state,
-                _np_qs_real_run, _np_evo_run)
+# no batch forms: the engines loop over the states with the per-state kernels (the reference
+# the compiled batch forms are tested against)
+NUMPY = Kernels("numpy", _np_qs_real, _np_qs_complex, _np_evo_advance, _np_evo_state, None, None)
 
 
 # --------------------------------------------------------------------------- numba backend
@@ -703,6 +678,13 @@ def _nb_exp_poles(lam, h):
     return el
 
 
+@_jitable
+def _pole_row(lam, el, z, k):
+    """(−Re λ, Im λ, Re e^{λh}, Im e^{λh}, Re z, Im z) of pole k of a step (the z rows are
+    views, (N,) each)."""
+    return -lam[k].real, lam[k].imag, el[0, k], el[1, k], z[0, k], z[1, k]
+
+
 @_jit
 def _nb_step(z, lam, el, sc, h):
     """One exact sub-step over h of the mode states z (2, r, N) of the poles lam (r,), el
@@ -712,10 +694,7 @@ def _nb_step(z, lam, el, sc, h):
     s2 = SERIES_SWITCH * SERIES_SWITCH
     h2 = h * h
     for k in range(lam.size):
-        lr_, li = lam[k].real, lam[k].imag
-        elr, eli = el[0, k], el[1, k]
-        zr_, zi_ = z[0, k], z[1, k]
-        dr = -lr_
+        dr, li, elr, eli, zr_, zi_ = _pole_row(lam, el, z, k)
         n_small = 0
         # z ← e^{λh} z + w₀ (E − e^{λh})/(iω − λ): one vectorised pass
         for n in range(nn):
@@ -750,6 +729,26 @@ def _nb_step(z, lam, el, sc, h):
                     zi_[n] = zn.imag
 
 
+@_jitable
+def _quotient(di, dr, nr, ni):
+    """(|d|², Re D, Im D, Re f, Im f) of one point of a step: d = iω − λ = dr + i·di,
+    D = 1/d, f = (E − e)·D with E − e = nr + i·ni."""
+    d2 = dr * dr + di * di
+    inv = 1.0 / d2
+    pr, pi = dr * inv, -di * inv
+    return d2, pr, pi, nr * pr - ni * pi, nr * pi + ni * pr
+
+
+@_jitable
+def _forced_update(a, b, elr, eli, w0r, w0i, fr, fi, ur, ui, w, small):
+    """z = a + i·b after a corrected step: e^{λh}·z + w₀·F with F = f + i·w·u (f, u the
+    step's terms at the point), or e^{λh}·z alone where the series takes the point
+    (``small``: its forced term is added after)."""
+    gr = 0.0 if small else fr - w * ui
+    gi = 0.0 if small else fi + w * ur
+    return elr * a - eli * b + (w0r * gr - w0i * gi), elr * b + eli * a + (w0r * gi + w0i * gr)
+
+
 @_jit
 def _nb_step_corrected(z, lam, el, sc, h, two_pi_n, cf):
     """One corrected exact sub-step (:func:`correction_coefficients`) of the mode states z
@@ -766,21 +765,11 @@ def _nb_step_corrected(z, lam, el, sc, h, two_pi_n, cf):
     ae1r, ae1i, ae2r, ae2i = sc[5], sc[6], sc[7], sc[8]
     ae3r, ae3i, ae4r, ae4i = sc[9], sc[10], sc[11], sc[12]
     for k in range(lam.size):
-        lr_, li = lam[k].real, lam[k].imag
-        elr, eli = el[0, k], el[1, k]
-        zr_, zi_ = z[0, k], z[1, k]
-        dr = -lr_
+        dr, li, elr, eli, zr_, zi_ = _pole_row(lam, el, z, k)
         n_small = 0
         if quartic:
             for n in range(nn):
-                di = om[n] - li
-                d2 = dr * dr + di * di
-                inv = 1.0 / d2
-                pr, pi = dr * inv, -di * inv  # D = 1/d
-                nr = er_[n] - elr
-                ni = ei_[n] - eli
-                fr = nr * pr - ni * pi
-                fi = nr * pi + ni * pr
+                d2, pr, pi, fr, fi = _quotient(om[n] - li, dr, er_[n] - elr, ei_[n] - eli)
                 # Σ_k D^k (α_k E − β_k e), Horner in D; then F = f + iΩ·D·(that)
                 cr, ci = ae4r[n] - b4 * elr, ae4i[n] - b4 * eli
                 tr, ti = cr * pr - ci * pi, cr * pi + ci * pr
@@ -791,37 +780,22 @@ def _nb_step_corrected(z, lam, el, sc, h, two_pi_n, cf):
                 cr, ci = tr + ae1r[n] - b1 * elr, ti + ae1i[n] - b1 * eli
                 tr, ti = cr * pr - ci * pi, cr * pi + ci * pr
                 ur, ui = tr * pr - ti * pi, tr * pi + ti * pr
-                w = two_pi_n[n]
                 small = d2 * h2 < s2[n]
-                gr = 0.0 if small else fr - w * ui
-                gi = 0.0 if small else fi + w * ur
                 n_small += small
-                a, b = zr_[n], zi_[n]
-                zr_[n] = elr * a - eli * b + (w0r[n] * gr - w0i[n] * gi)
-                zi_[n] = elr * b + eli * a + (w0r[n] * gi + w0i[n] * gr)
+                zr_[n], zi_[n] = _forced_update(zr_[n], zi_[n], elr, eli, w0r[n], w0i[n], fr, fi,
+                                                ur, ui, two_pi_n[n], small)
         else:
             for n in range(nn):
-                di = om[n] - li
-                d2 = dr * dr + di * di
-                inv = 1.0 / d2
-                pr, pi = dr * inv, -di * inv
-                nr = er_[n] - elr
-                ni = ei_[n] - eli
-                fr = nr * pr - ni * pi
-                fi = nr * pi + ni * pr
+                d2, pr, pi, fr, fi = _quotient(om[n] - li, dr, er_[n] - elr, ei_[n] - eli)
                 # linear speed: F = f + iΩ·a·D²·(f − (h/2)(E + e))
                 qr = fr - hh * (er_[n] + elr)
                 qi = fi - hh * (ei_[n] + eli)
                 p2r, p2i = pr * pr - pi * pi, 2.0 * pr * pi
                 ur, ui = p2r * qr - p2i * qi, p2r * qi + p2i * qr
-                w = two_pi_n[n] * kap
                 small = d2 * h2 < s2[n]
-                gr = 0.0 if small else fr - w * ui
-                gi = 0.0 if small else fi + w * ur
                 n_small += small
-                a, b = zr_[n], zi_[n]
-                zr_[n] = elr * a - eli * b + (w0r[n] * gr - w0i[n] * gi)
-                zi_[n] = elr * b + eli * a + (w0r[n] * gi + w0i[n] * gr)
+                zr_[n], zi_[n] = _forced_update(zr_[n], zi_[n], elr, eli, w0r[n], w0i[n], fr, fi,
+                                                ur, ui, two_pi_n[n] * kap, small)
         if n_small:
             # where |x| = |iω − λ|·h is below the switch the terms above cancel: the forced
             # term from the series instead, h·e·(φ₁(x) + iΩ·Σ_j ρ_j x^j)

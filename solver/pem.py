@@ -272,7 +272,7 @@ class QuasiStationaryEngine(_Engine):
         into ``psd`` (T, O, N) when given (else they are not kept)."""
         v = np.ascontiguousarray(v_mps, dtype=float)
         out = psd if psd is not None else self.new_outputs((1,))[0]
-        if not self._real:  # tabulated tables: one call per state
+        if not self._real or self.k.qs_real_run is None:  # one call per state
             for k in range(v.size):
                 self.evaluate(v[k], out[k if psd is not None else 0], aw2[k])
             return
@@ -376,11 +376,29 @@ class EvolutionaryEngine(_Engine):
         a = np.ascontiguousarray(a_mps2, dtype=float)
         has = np.ascontiguousarray(has_a, dtype=np.bool_)
         out = psd if psd is not None else self.new_outputs((1,))[0]
+        if self.k.evo_run is None:  # the backend has no batch form: state by state
+            self._run_states(state, t, v, a, has, int(k0), float(max_substep_s), aw2, out,
+                             psd is not None)
+            return
         state.s_m = self.k.evo_run(state.z1, state.z2, state.zr, self._lam, self._lam_conj,
                                    self._lr, self._scratch, self.two_pi_n, float(state.s_m), t, v,
                                    a, has, int(k0), float(max_substep_s), self._powers,
                                    self._coef_t, self.xr, self.xi, self._widx, self._w2, self.q,
                                    self._phi, self._h_t, self._ybuf, out, aw2)
+
+    def _run_states(self, state, t, v, a, has, k0, max_substep_s, aw2, out, keep) -> None:
+        """`run` by one `step` (or, at k = 0, `evaluate`) per state."""
+        for k in range(k0, t.size):
+            row = k - k0
+            psd = out[row if keep else 0]
+            a_k = float(a[k]) if has[k] else 0.0
+            if k == 0:
+                self.evaluate(state, v[0], a_k, psd, aw2[row])
+                continue
+            both = bool(has[k - 1] and has[k])
+            self.step(state, float(t[k - 1]), float(t[k]), float(v[k - 1]), float(v[k]),
+                      float(a[k - 1]) if both else 0.0, a_k if both else 0.0, both,
+                      max_substep_s, a_k, psd, aw2[row])
 
     def advance(self, state: ModeState, step: Interval, max_substep_s: float) -> float:
         """Advance ``state`` in place over ``step`` by exact sub-steps of ≤ max_substep_s;
