@@ -222,20 +222,29 @@ def _compile_case(name, cache_dir) -> dict:
 
 
 def _overhead_case(name, cfg, road, method, table, dt) -> dict:
-    """Fixed cost per state: medians at N = 32 ... 512 and the intercept of their line."""
-    sizes = (32, 64, 128, 256, 512)
+    """Fixed cost per state: medians at N = 32 ... 512 and the intercept of their line over
+    N ≤ 128, where the per-state working set stays in a core's L2 cache (~2–3 kB per
+    frequency); how far N = 256, 512 lie above that line is reported beside it."""
+    sizes = np.array([32, 64, 128, 256, 512])
     meds = []
     for n_freq in sizes:
-        est = Estimator(table, road, EstimatorConfig(method=method, n_frequencies=n_freq))
+        est = Estimator(table, road, EstimatorConfig(method=method, n_frequencies=int(n_freq)))
         t, v, a = state_stream(cfg.n_states + 5, dt)
         meds.append(float(np.median(time_calls(_stepper(est, t, v, a), cfg.n_states,
                                                warmup=5))))
-    slope, intercept = np.polyfit(np.array(sizes, float), np.array(meds), 1)
-    resid = np.array(meds) - (slope * np.array(sizes) + intercept)
+    meds = np.array(meds)
+    small = sizes <= 128
+    slope, intercept = np.polyfit(sizes[small].astype(float), meds[small], 1)
+    resid = meds - (slope * sizes + intercept)
+    full_slope, full_intercept = np.polyfit(sizes.astype(float), meds, 1)
     return entry(name, median_s=float(intercept), p99_s=None, repeats=len(sizes),
-                 params={"n_frequencies": list(sizes), "table": "bundled full-vehicle table",
+                 params={"n_frequencies": sizes.tolist(), "fit_n_frequencies":
+                         sizes[small].tolist(), "table": "bundled full-vehicle table",
                          "note": "median_s = intercept of the per-state median against N "
-                                 "(least squares): the fixed overhead of a call"},
-                 metrics={"medians_s": meds, "per_frequency_s": float(slope),
-                          "max_fit_residual_s": float(np.abs(resid).max()),
+                                 "(least squares over N <= 128): the fixed overhead of a call"},
+                 metrics={"medians_s": meds.tolist(), "per_frequency_s": float(slope),
+                          "max_fit_residual_s": float(np.abs(resid[small]).max()),
+                          "above_line_s": {int(n): float(r) for n, r in
+                                           zip(sizes[~small], resid[~small])},
+                          "intercept_all_sizes_s": float(full_intercept),
                           "target_s": 10e-6})

@@ -39,10 +39,12 @@ def _note(e: dict) -> str:
         return (f"{m['backend']}: first state {m['quasi-stationary']:.2f} s quasi-stationary, "
                 f"{m['evolutionary']:.2f} s evolutionary (construction included)")
     if g == "estimator" and "per_frequency_s" in m:
-        return (f"fixed overhead per call (intercept over N = "
-                f"{', '.join(str(x) for x in e['params']['n_frequencies'])}); "
-                f"{m['per_frequency_s'] * 1e9:.0f} ns per frequency; target ≤ 10 µs: "
-                f"{'met' if e['median_s'] <= 10e-6 else 'NOT met'}")
+        fit = e["params"].get("fit_n_frequencies", e["params"]["n_frequencies"])
+        above = m.get("above_line_s", {})
+        return (f"fixed overhead per call (intercept over N = {', '.join(str(x) for x in fit)}); "
+                f"{m['per_frequency_s'] * 1e9:.0f} ns per frequency"
+                + "".join(f"; N = {n} {r * 1e6:+.1f} µs off the line" for n, r in above.items())
+                + f"; target ≤ 10 µs: {'met' if e['median_s'] <= 10e-6 else 'NOT met'}")
     if g == "estimator":
         w = m["work"]
         return (f"{e['params'].get('backend', 'numpy')}; "
