@@ -277,7 +277,12 @@ class Estimator:
         psd, aw2 = psd_aw2
         a_w_all = [math.sqrt(x) for x in aw2.tolist()]
         a_w = {loc: {axis: a_w_all[i] for axis, i in axes} for loc, axes in self._loc_axes}
-        # point vibration total value √Σ k²·a_w² per seat (as solver.seats.seat_totals)
-        a_v = {loc: math.sqrt(sum((k * a_w_all[i]) ** 2 for i, k in rows))
-               for loc, rows in self._seat_rows}
+        # point vibration total value √Σ k²·a_w² per seat (as solver.seats.seat_totals); plain
+        # loops: a generator per seat costs ~1 µs of this per-state path
+        a_v = {}
+        for loc, rows in self._seat_rows:
+            acc = 0
+            for i, k in rows:
+                acc += (k * a_w_all[i]) ** 2
+            a_v[loc] = math.sqrt(acc)
         return Metrics(t, v, a, a_w, a_v, {k: comfort_label(x) for k, x in a_v.items()}, psd)

@@ -30,6 +30,7 @@ from ride_comfort_node.bench.timing import (
     entry,
     stats,
     time_calls,
+    time_interleaved,
     time_per_call,
     unavailable,
 )
@@ -86,7 +87,9 @@ def case_estimator(cfg: BenchConfig, ctx: dict) -> list[dict]:
     road = Road.from_class("A")
     tables = [("7dof", seven_dof_table(), "lumped 7-DOF table (solver.modal.build_table)")]
     out = []
-    if any(cfg.wants(f"estimator/{m}/full-vehicle") for m in ("quasi-stationary", "evolutionary")):
+    # the bundled table serves the full-vehicle cases and the overhead fit
+    if any(cfg.wants_group(f"estimator/{m}/full-vehicle") or cfg.wants_group(f"estimator/overhead/{m}")
+           for m in ("quasi-stationary", "evolutionary")):
         try:
             fv, label, note = full_vehicle_table()
         except Exception as exc:  # noqa: BLE001
@@ -222,29 +225,28 @@ def _compile_case(name, cache_dir) -> dict:
 
 
 def _overhead_case(name, cfg, road, method, table, dt) -> dict:
-    """Fixed cost per state: medians at N = 32 ... 512 and the intercept of their line over
-    N ≤ 128, where the per-state working set stays in a core's L2 cache (~2–3 kB per
-    frequency); how far N = 256, 512 lie above that line is reported beside it."""
+    """Fixed cost per state: per-state medians at N = 32 ... 512, timed in interleaved blocks
+    (`time_interleaved`: the VM's speed drift reaches all sizes alike), and the intercept of
+    their least-squares line over N ≤ 256. At N = 512 the per-state arrays (~1.5 kB per
+    frequency quasi-stationary, ~2.8 kB evolutionary) approach a core's L2 and the cost per
+    frequency rises: that size's distance above the line is reported beside it."""
     sizes = np.array([32, 64, 128, 256, 512])
-    meds = []
+    steppers = []
     for n_freq in sizes:
         est = Estimator(table, road, EstimatorConfig(method=method, n_frequencies=int(n_freq)))
-        t, v, a = state_stream(cfg.n_states + 5, dt)
-        meds.append(float(np.median(time_calls(_stepper(est, t, v, a), cfg.n_states,
-                                               warmup=5))))
-    meds = np.array(meds)
-    small = sizes <= 128
-    slope, intercept = np.polyfit(sizes[small].astype(float), meds[small], 1)
+        steppers.append(_stepper(est, *state_stream(cfg.n_states + 5, dt)))
+    meds = np.median(time_interleaved(steppers, cfg.n_states, warmup=5), axis=1)
+    fit = sizes <= 256
+    slope, intercept = np.polyfit(sizes[fit].astype(float), meds[fit], 1)
     resid = meds - (slope * sizes + intercept)
-    full_slope, full_intercept = np.polyfit(sizes.astype(float), meds, 1)
     return entry(name, median_s=float(intercept), p99_s=None, repeats=len(sizes),
                  params={"n_frequencies": sizes.tolist(), "fit_n_frequencies":
-                         sizes[small].tolist(), "table": "bundled full-vehicle table",
+                         sizes[fit].tolist(), "table": "bundled full-vehicle table",
                          "note": "median_s = intercept of the per-state median against N "
-                                 "(least squares over N <= 128): the fixed overhead of a call"},
+                                 "(least squares over N <= 256; sizes timed in interleaved "
+                                 "blocks): the fixed overhead of a call"},
                  metrics={"medians_s": meds.tolist(), "per_frequency_s": float(slope),
-                          "max_fit_residual_s": float(np.abs(resid[small]).max()),
+                          "max_fit_residual_s": float(np.abs(resid[fit]).max()),
                           "above_line_s": {int(n): float(r) for n, r in
-                                           zip(sizes[~small], resid[~small])},
-                          "intercept_all_sizes_s": float(full_intercept),
+                                           zip(sizes[~fit], resid[~fit])},
                           "target_s": 10e-6})

@@ -40,11 +40,11 @@ def _note(e: dict) -> str:
                 f"{m['evolutionary']:.2f} s evolutionary (construction included)")
     if g == "estimator" and "per_frequency_s" in m:
         fit = e["params"].get("fit_n_frequencies", e["params"]["n_frequencies"])
-        above = m.get("above_line_s", {})
+        above = "".join(f"; N = {n} {r * 1e6:+.1f} µs off the line"
+                        for n, r in m.get("above_line_s", {}).items())
         return (f"fixed overhead per call (intercept over N = {', '.join(str(x) for x in fit)}); "
-                f"{m['per_frequency_s'] * 1e9:.0f} ns per frequency"
-                + "".join(f"; N = {n} {r * 1e6:+.1f} µs off the line" for n, r in above.items())
-                + f"; target ≤ 10 µs: {'met' if e['median_s'] <= 10e-6 else 'NOT met'}")
+                f"{m['per_frequency_s'] * 1e9:.0f} ns per frequency{above}; target ≤ 10 µs: "
+                f"{'met' if e['median_s'] <= 10e-6 else 'NOT met'}")
     if g == "estimator":
         w = m["work"]
         return (f"{e['params'].get('backend', 'numpy')}; "

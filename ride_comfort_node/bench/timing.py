@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["describe_error", "entry", "stats", "time_calls", "time_per_call", "unavailable"]
+__all__ = ["describe_error", "entry", "stats", "time_calls", "time_interleaved", "time_per_call",
+           "unavailable"]
 
 
 def stats(samples_s) -> dict:
@@ -28,6 +29,25 @@ def time_calls(fn, repeats: int, warmup: int = 2) -> np.ndarray:
         t0 = clock()
         fn()
         out[k] = clock() - t0
+    return out
+
+
+def time_interleaved(fns, repeats: int, warmup: int = 2, block: int = 25) -> np.ndarray:
+    """Wall time (s) of ``repeats`` calls of each of ``fns``, (len(fns), repeats), taken in
+    rounds of ``block`` consecutive calls of each function: a slow drift of the machine's speed
+    then reaches every function alike (consecutive `time_calls` runs do not see it), while
+    within a block the function runs on warm caches as it would alone."""
+    for _ in range(warmup):
+        for fn in fns:
+            fn()
+    out = np.empty((len(fns), repeats))
+    clock = time.perf_counter
+    for k0 in range(0, repeats, block):
+        for i, fn in enumerate(fns):
+            for k in range(k0, min(k0 + block, repeats)):
+                t0 = clock()
+                fn()
+                out[i, k] = clock() - t0
     return out
 
 
