@@ -125,14 +125,14 @@ def test_comfort_reaction_bad(bad):
 
 
 def test_comfort_label_just_below_each_edge():
-    """The label is looked up by the interval between band edges: one ulp below an edge it
-    is still the lower interval's (ANNEX_C above checks the edges themselves)."""
-    for _, lo, hi in COMFORT_BANDS:
-        for edge in (lo, hi):
-            if 0.0 < edge < math.inf:
-                x = float(np.nextafter(edge, 0.0))
-                expected = [label for label, b_lo, b_hi in COMFORT_BANDS if b_lo <= x < b_hi]
-                assert comfort_label(x) == " / ".join(expected), edge
+    """One ulp below each band edge of Annex C the label is still the lower interval's: the
+    edges (where the reactions change) and the reactions below them from tests/data, not from
+    the module's table (ANNEX_C above checks the edges themselves)."""
+    edges = [(a_v, below) for (a_v, here), (_, below) in zip(ANNEX_C[1:], ANNEX_C[:-1])
+             if here != below]
+    assert [a_v for a_v, _ in edges] == [0.315, 0.5, 0.63, 0.8, 1.0, 1.25, 1.6, 2.0, 2.5]
+    for edge, below in edges:
+        assert comfort_label(float(np.nextafter(edge, 0.0))) == " / ".join(below), edge
 
 
 def test_vdv_msdv_of_sine():
