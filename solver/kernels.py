@@ -48,10 +48,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["BACKENDS", "CF_SIZE", "LINEAR_PHASE_TOL", "NUMBA", "NUMPY", "N_SERIES", "PHASE_TOL", "SCRATCH_ROWS",
-           "SERIES_SWITCH", "Kernels", "correction_coefficients", "evolutionary_scratch", "is_linear_chord", "kernels",
-           "real_basis", "speed_coefficients", "step_plan", "sub_geometry", "substeps",
-           "switch_squared", "weighting_sections"]
+__all__ = ["BACKENDS", "CF_SIZE", "LINEAR_PHASE_TOL", "NUMBA", "NUMPY", "N_SERIES", "PHASE_TOL",
+           "SCRATCH_ROWS", "SERIES_SWITCH", "Kernels", "correction_coefficients",
+           "evolutionary_scratch", "is_linear_chord", "kernels", "real_basis",
+           "speed_coefficients", "step_plan", "sub_geometry", "substeps", "switch_squared",
+           "weighting_sections"]
 
 #: |x| below which φ₁(x) = (e^x − 1)/x is summed as a series (both backends)
 SERIES_SWITCH = 1e-2

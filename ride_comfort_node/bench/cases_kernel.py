@@ -88,7 +88,8 @@ def case_estimator(cfg: BenchConfig, ctx: dict) -> list[dict]:
     tables = [("7dof", seven_dof_table(), "lumped 7-DOF table (solver.modal.build_table)")]
     out = []
     # the bundled table serves the full-vehicle cases and the overhead fit
-    if any(cfg.wants_group(f"estimator/{m}/full-vehicle") or cfg.wants_group(f"estimator/overhead/{m}")
+    if any(cfg.wants_group(f"estimator/{m}/full-vehicle")
+           or cfg.wants_group(f"estimator/overhead/{m}")
            for m in ("quasi-stationary", "evolutionary")):
         try:
             fv, label, note = full_vehicle_table()
